@@ -1,0 +1,23 @@
+PYTHON ?= python3
+STAMP := .make/installed
+
+.PHONY: setup demo test bench lint
+
+$(STAMP): pyproject.toml
+	bash scripts/setup.sh
+	@mkdir -p .make && touch $(STAMP)
+
+setup: $(STAMP)
+
+demo: $(STAMP)
+	$(PYTHON) -m services.cli.main demo
+
+test: $(STAMP)
+	$(PYTHON) -m pytest
+
+bench: $(STAMP)
+	$(PYTHON) bench/solver.py
+
+lint: $(STAMP)
+	$(PYTHON) -m ruff check libcal schemas services tests bench
+	$(PYTHON) -m mypy libcal schemas services

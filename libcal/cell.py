@@ -1,0 +1,66 @@
+"""The calibrated (or true, or nominal) cell: robot DH table, scanner pose ``T_S_B``, sphere ``c_E``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from libcal._validation import FloatArray, as_array, as_batch, as_transform
+from libcal.frames import transform_points, twist_to_transform
+from libcal.kinematics import RobotModel, forward_kinematics
+
+#: Names of the 9 non-DH unknowns, after the robot's 4n DH names (paper's D_B, then c_E).
+POSE_PARAMETER_NAMES: tuple[str, ...] = ("dBx", "dBy", "dBz", "deltaBx", "deltaBy", "deltaBz")
+SPHERE_PARAMETER_NAMES: tuple[str, ...] = ("cEx", "cEy", "cEz")
+
+
+@dataclass(frozen=True, eq=False)
+class CellModel:
+    """What the scanner sees: ``c_S = T_S_B · T_B_E(q; robot) · c_E``.
+
+    Attributes
+    ----------
+    robot : RobotModel — DH table (nominal, true or calibrated).
+    T_S_B : (4, 4) base {B} into scanner {S}, mm.
+    c_E : (3,) criterion-sphere centre in the flange frame {E}, mm.
+    """
+
+    robot: RobotModel
+    T_S_B: FloatArray
+    c_E: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "T_S_B", as_transform(self.T_S_B, "T_S_B"))
+        object.__setattr__(self, "c_E", as_array(self.c_E, (3,), "c_E"))
+        self.T_S_B.setflags(write=False)
+        self.c_E.setflags(write=False)
+
+    def parameter_names(self) -> list[str]:
+        """Names of the ``4n + 9`` model parameters in Jacobian column order."""
+        return [*self.robot.dh_parameter_names(), *POSE_PARAMETER_NAMES, *SPHERE_PARAMETER_NAMES]
+
+    def T_S_E(self, q: FloatArray) -> FloatArray:
+        """Flange poses in the scanner frame ``(N, 4, 4)`` for joint readings ``q`` ``(N, n)`` rad."""
+        return self.T_S_B @ forward_kinematics(self.robot, q)
+
+    def predict_centres(self, q: FloatArray) -> FloatArray:
+        """Sphere centres in {S} ``(N, 3)`` mm for joint readings ``q`` ``(N, n)`` or ``(n,)`` rad."""
+        q = as_batch(q, (self.robot.n_joints,), "q")
+        return transform_points(self.T_S_E(q), self.c_E)
+
+    def updated(self, step: FloatArray) -> CellModel:
+        """The model moved by ``step`` ``(4n + 9,)``: DH added, ``T_S_B ← T_S_B·exp(D_B)``, c_E added."""
+        k = 4 * self.robot.n_joints
+        return CellModel(
+            robot=self.robot.with_errors(step[:k]),
+            T_S_B=self.T_S_B @ twist_to_transform(step[k : k + 6]),
+            c_E=self.c_E + step[k + 6 : k + 9],
+        )
+
+
+def prediction_errors(model: CellModel, q: FloatArray, centres_S: FloatArray) -> FloatArray:
+    """Distances (N,) mm between ``model``'s predicted and the given sphere centres ``(N, 3)`` in {S}."""
+    q = as_batch(q, (model.robot.n_joints,), "q")
+    c = as_array(centres_S, (len(q), 3), "centres_S")
+    return np.asarray(np.linalg.norm(model.predict_centres(q) - c, axis=1))

@@ -1,0 +1,243 @@
+"""The default method: Levenberg–Marquardt to convergence over the identifiable parameters."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+
+from libcal._validation import FloatArray
+from libcal.cell import CellModel
+from libcal.identification._data import Observations
+from libcal.identification._identifiability import (
+    FixedParameter,
+    Identifiability,
+    analyse_identifiability,
+)
+from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
+from libcal.identification._result import CalibrationResult
+from libcal.kinematics import forward_kinematics, sphere_centre_jacobian
+
+RobustLoss = Literal["none", "huber"]
+
+
+def parameter_groups(model: CellModel) -> dict[str, str]:
+    """Each parameter name → ``"dh"``, ``"base"`` (the 6 of ``T_S_B``) or ``"sphere"`` (c_E)."""
+    k = 4 * model.robot.n_joints
+    names = model.parameter_names()
+    return {nm: ("dh" if i < k else "base" if i < k + 6 else "sphere") for i, nm in enumerate(names)}
+
+
+def preference_order(model: CellModel) -> list[int]:
+    """Pivot order for the identifiability analysis: T_S_B, c_E, then the DH rows from the base.
+
+    Within a row: a_{i-1}, α_{i-1}, d_i, θ_i. So a DH parameter that duplicates the scanner pose
+    or c_E is the one fixed, and of two parallel-axis offsets the one nearer the base is kept.
+    """
+    n = model.robot.n_joints
+    k = 4 * n
+    rows = [q * n + i for i in range(n) for q in range(4)]
+    return [*range(k, k + 9), *rows]
+
+
+def _whitened(
+    model: CellModel, obs: Observations, chol_inv: FloatArray | None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Residuals (N, 3), whitened residuals (3N,) and whitened Jacobian (3N, P)."""
+    pred, J = sphere_centre_jacobian(model.robot, obs.q, model.T_S_B, model.c_E)
+    r = obs.centres_S - pred
+    if chol_inv is not None:
+        return r, np.einsum("nij,nj->ni", chol_inv, r).reshape(-1), np.einsum(
+            "nij,njk->nik", chol_inv, J
+        ).reshape(-1, J.shape[2])
+    return r, r.reshape(-1), J.reshape(-1, J.shape[2])
+
+
+def _fit_initial_pose(prior: CellModel, obs: Observations) -> CellModel:
+    """Prior robot, ``T_S_B`` from eq. (21–26) on the observation pairs, c_E from eq. (3)."""
+    T_B_E = forward_kinematics(prior.robot, obs.q)
+    T_S_B, _ = initial_scanner_pose(T_B_E, obs.centres_S, obs.pair_indices())
+    c_E = mean_centre_in_flange(T_S_B @ T_B_E, obs.centres_S)
+    return CellModel(prior.robot, T_S_B, c_E)
+
+
+def _check_variety(ident: Identifiability, names: list[str], groups: dict[str, str]) -> None:
+    missing = [f.name for f in ident.fixed if groups[f.name] != "dh"]
+    if missing:
+        raise ValueError(
+            "poses: too little variety — the scanner pose and the sphere centre on the flange "
+            f"cannot be separated ({', '.join(missing)} unobservable). Use poses whose flange "
+            "orientations differ by tens of degrees about at least two axes."
+        )
+
+
+def calibrate_identified(
+    obs: Observations,
+    prior: CellModel,
+    *,
+    initial: Literal["linear", "prior"] = "linear",
+    fix: Sequence[str] = (),
+    estimate: Sequence[str] | None = None,
+    robust: RobustLoss = "none",
+    huber_threshold: float = 2.5,
+    max_iterations: int = 50,
+    tolerance: float = 1e-10,
+    rank_tol: float = 1e-7,
+) -> CalibrationResult:
+    """Identify DH errors, ``T_S_B`` and ``c_E`` from sphere centres, iterated to convergence.
+
+    The model ``c_S = T_S_B·exp(D_B)·T_B_E(q; DH)·c_E`` is fitted by Levenberg–Marquardt with column
+    scaling over the identifiable parameters only: the identifiable set is found from the
+    Jacobian at the initial estimate (:func:`analyse_identifiability`), the rest are held at the
+    prior and reported with the reason. Residuals are whitened by ``obs.centre_cov`` when given.
+
+    Parameters
+    ----------
+    obs : Observations — N poses, joint readings (rad) and centres in {S} (mm).
+    prior : CellModel — nominal robot, and a ``T_S_B`` / ``c_E`` guess (used as the start when
+        ``initial="prior"``; with ``"linear"`` they come from seed eq. 21–26 instead).
+    fix : names of parameters to hold at the prior in addition to the unidentifiable ones.
+    estimate : if given, estimate only these (every one must be identifiable).
+    robust : ``"huber"`` down-weights observations whose whitened residual exceeds
+        ``huber_threshold`` robust σ (iteratively re-weighted least squares).
+    max_iterations, tolerance : stop when the scaled step is below ``tolerance``.
+    rank_tol : threshold of the identifiability analysis (unit-norm columns).
+
+    Raises
+    ------
+    ValueError
+        Too few poses, too little pose variety, unknown names, or a requested parameter that the
+        poses cannot identify.
+    """
+    n = prior.robot.n_joints
+    if obs.q.shape[1] != n:
+        raise ValueError(f"q: robot {prior.robot.name!r} has {n} joints, observations have {obs.q.shape[1]}")
+    names = prior.parameter_names()
+    groups = parameter_groups(prior)
+    unknown = [nm for nm in [*fix, *(estimate or [])] if nm not in groups]
+    if unknown:
+        raise ValueError(f"fix/estimate: unknown parameter names {unknown}; valid: {names}")
+    if obs.n < 6:
+        raise ValueError(
+            f"observations: {obs.n} poses are too few; at least 6 are needed for T_S_B and c_E "
+            "alone, and about 20 or more to identify the DH errors"
+        )
+    model = _fit_initial_pose(prior, obs) if initial == "linear" else prior
+    chol_inv = None
+    if obs.centre_cov is not None:
+        chol_inv = np.linalg.inv(np.linalg.cholesky(obs.centre_cov))
+    _, _, J = _whitened(model, obs, chol_inv)
+    ident = analyse_identifiability(J, names, groups, preference=preference_order(prior), rank_tol=rank_tol)
+    _check_variety(ident, names, groups)
+    free = [names[i] for i in ident.identified]
+    if estimate is not None:
+        refused = [nm for nm in estimate if nm not in free]
+        if refused:
+            reasons = "; ".join(f"{f.name}: {f.reason}" for f in ident.fixed if f.name in refused)
+            raise ValueError(
+                f"estimate: the poses cannot identify {refused} (rank {ident.rank} of {len(names)}). "
+                f"{reasons}. Fix them, or add poses that move them."
+            )
+        free = [nm for nm in free if nm in estimate or groups[nm] != "dh"]
+    fixed = list(ident.fixed)
+    for nm in names:
+        if nm not in free and all(f.name != nm for f in fixed):
+            fixed.append(FixedParameter(nm, "held at the prior on request"))
+    for nm in fix:
+        if nm in free:
+            free.remove(nm)
+            fixed.append(FixedParameter(nm, "held at the prior on request"))
+    cols = np.array([names.index(nm) for nm in free], dtype=int)
+    if 3 * obs.n <= len(cols):
+        raise ValueError(
+            f"observations: {obs.n} poses give {3 * obs.n} equations for {len(cols)} identifiable "
+            f"parameters; use at least {len(cols) // 3 + 10} poses"
+        )
+
+    start = model
+    total = np.zeros(len(names))
+    lam = 1e-6
+    weights = np.ones(3 * obs.n)
+    r, rw, Jw = _whitened(model, obs, chol_inv)
+    scale = np.linalg.norm(Jw[:, cols], axis=0)
+    converged = False
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):
+        if robust == "huber":
+            per_obs = np.linalg.norm(rw.reshape(-1, 3), axis=1)
+            s = 1.4826 * np.median(per_obs) / np.sqrt(3.0) + 1e-15
+            w_obs = np.minimum(1.0, huber_threshold * s * np.sqrt(3.0) / np.maximum(per_obs, 1e-300))
+            weights = np.repeat(w_obs, 3)
+        sw = np.sqrt(weights)
+        A = Jw[:, cols] / scale * sw[:, None]
+        b = rw * sw
+        cost = b @ b
+        H = A.T @ A
+        g = A.T @ b
+        while True:
+            step_scaled = np.linalg.solve(H + lam * np.diag(np.diag(H)), g)
+            step = np.zeros(len(names))
+            step[cols] = step_scaled / scale
+            trial = model.updated(step)
+            r_t, rw_t, Jw_t = _whitened(trial, obs, chol_inv)
+            b_t = rw_t * sw
+            if b_t @ b_t <= cost * (1 + 1e-12) or lam > 1e8:
+                break
+            lam *= 10.0
+        model, r, rw, Jw = trial, r_t, rw_t, Jw_t
+        total += step
+        lam = max(lam / 10.0, 1e-12)
+        if np.linalg.norm(step_scaled) < tolerance * (1 + np.linalg.norm(total[cols] * scale)):
+            converged = True
+            break
+
+    A = Jw[:, cols] * np.sqrt(weights)[:, None]
+    dof = max(3 * obs.n - len(cols), 1)
+    chi2 = float(rw @ (weights * rw))
+    s2 = chi2 / dof if obs.centre_cov is None else 1.0
+    As = A / np.linalg.norm(A, axis=0)
+    sv = np.linalg.svd(As, compute_uv=False)
+    cov = s2 * np.linalg.inv(A.T @ A)
+    std = np.full(len(names), np.nan)
+    std[cols] = np.sqrt(np.diag(cov))
+    corr = cov / np.outer(std[cols], std[cols])
+    delta = _delta(start, model, prior, total)
+    rms = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
+    message = (
+        f"converged in {iterations} iterations" if converged
+        else f"stopped after {iterations} iterations without meeting the tolerance"
+    )
+    message += f"; {len(cols)} of {len(names)} parameters identified, reduced chi² {chi2 / dof:.3g}"
+    return CalibrationResult(
+        method="identified",
+        model=model,
+        prior=prior,
+        parameter_names=tuple(names),
+        delta=delta,
+        std=std,
+        identified=tuple(free),
+        fixed=tuple(fixed),
+        correlation=corr,
+        rank=ident.rank,
+        condition_number=float(sv[0] / sv[-1]),
+        residuals=r,
+        rms=rms,
+        iterations=iterations,
+        converged=converged,
+        message=message,
+    )
+
+
+def _delta(start: CellModel, final: CellModel, prior: CellModel, steps: FloatArray) -> FloatArray:
+    """Calibrated minus prior, per parameter: DH and c_E by subtraction, ``T_S_B`` as a twist in {B}."""
+    from libcal.frames import invert, matrix_to_rotvec
+
+    k = 4 * prior.robot.n_joints
+    out = np.zeros(k + 9)
+    out[:k] = final.robot.dh_params - prior.robot.dh_params
+    rel = invert(prior.T_S_B) @ final.T_S_B
+    out[k : k + 3] = rel[:3, 3]
+    out[k + 3 : k + 6] = matrix_to_rotvec(rel[:3, :3])
+    out[k + 6 :] = final.c_E - prior.c_E
+    return out

@@ -1,0 +1,30 @@
+"""Modified-DH kinematics: the robot model, forward kinematics, Jacobians, inverse kinematics."""
+
+from libcal.kinematics._forward import dh_link_transforms, forward_kinematics, link_frames
+from libcal.kinematics._inverse import (
+    IKSolution,
+    flange_geometric_jacobian,
+    solve_ik,
+    solve_ik_multistart,
+)
+from libcal.kinematics._jacobian import (
+    dh_point_jacobian,
+    flange_twist_jacobian,
+    sphere_centre_jacobian,
+)
+from libcal.kinematics._robot import DH_QUANTITIES, RobotModel
+
+__all__ = [
+    "DH_QUANTITIES",
+    "IKSolution",
+    "RobotModel",
+    "dh_link_transforms",
+    "dh_point_jacobian",
+    "flange_geometric_jacobian",
+    "flange_twist_jacobian",
+    "forward_kinematics",
+    "link_frames",
+    "solve_ik",
+    "solve_ik_multistart",
+    "sphere_centre_jacobian",
+]

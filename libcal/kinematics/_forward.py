@@ -1,0 +1,50 @@
+"""Batched forward kinematics of a modified-DH robot (seed eq. 6)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from libcal._validation import FloatArray, as_batch
+from libcal.kinematics._robot import RobotModel
+
+
+def dh_link_transforms(
+    a: FloatArray, alpha: FloatArray, d: FloatArray, theta: FloatArray
+) -> FloatArray:
+    """``T_{i-1,i} = Trans(x,a) Rot(x,α) Trans(z,d) Rot(z,θ)`` (eq. 6), broadcast → ``(..., 4, 4)``."""
+    a, alpha, d, theta = np.broadcast_arrays(a, alpha, d, theta)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    ct, st = np.cos(theta), np.sin(theta)
+    T = np.zeros((*a.shape, 4, 4))
+    T[..., 0, 0], T[..., 0, 1], T[..., 0, 3] = ct, -st, a
+    T[..., 1, 0], T[..., 1, 1], T[..., 1, 2], T[..., 1, 3] = st * ca, ct * ca, -sa, -sa * d
+    T[..., 2, 0], T[..., 2, 1], T[..., 2, 2], T[..., 2, 3] = st * sa, ct * sa, ca, ca * d
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def _chain(robot: RobotModel, q: FloatArray) -> FloatArray:
+    """Cumulative frames ``T_B_i`` for i = 0..n, ``(N, n+1, 4, 4)``; q trusted (N, n) rad."""
+    links = dh_link_transforms(robot.a, robot.alpha, robot.d, q + robot.theta_offset)
+    N, n = q.shape
+    frames = np.empty((N, n + 1, 4, 4))
+    frames[:, 0] = np.eye(4)
+    for i in range(n):
+        frames[:, i + 1] = frames[:, i] @ links[:, i]
+    return frames
+
+
+def link_frames(robot: RobotModel, q: FloatArray) -> FloatArray:
+    """Frames of every link in the base: ``T_B_i`` for i = 0..n, shape ``(N, n+1, 4, 4)``.
+
+    Parameters
+    ----------
+    robot : RobotModel
+    q : (N, n) or (n,) joint readings, rad.
+    """
+    return _chain(robot, as_batch(q, (robot.n_joints,), "q"))
+
+
+def forward_kinematics(robot: RobotModel, q: FloatArray) -> FloatArray:
+    """Flange poses ``T_B_E`` ``(N, 4, 4)`` (mm) for joint readings ``q`` ``(N, n)`` or ``(n,)`` rad."""
+    return link_frames(robot, q)[:, -1]

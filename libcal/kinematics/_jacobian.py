@@ -1,0 +1,78 @@
+"""Analytic Jacobians of the predicted sphere centre in {S} (seed eq. 7–13, in closed form).
+
+A DH error of row i acts as a small motion of frame i-1 (``a_{i-1}``, ``α_{i-1}``: along / about
+its x axis) or of frame i (``d_i``, ``θ_i``: along / about its z axis). A point ``p`` carried by the
+flange then moves in {B} by ``ω × (p − o) + v`` with (ω, v) the axis of that motion and ``o`` the
+origin of the frame it acts in — the column form of the differential operators of eq. (8).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from libcal._validation import FloatArray
+from libcal.frames import skew, transform_points
+from libcal.kinematics._forward import _chain
+from libcal.kinematics._robot import RobotModel
+
+
+def dh_point_jacobian(frames: FloatArray, p_B: FloatArray) -> FloatArray:
+    """∂p_B/∂DH for points ``p_B`` (N, 3) mm carried by the flange → ``(N, 3, 4n)``.
+
+    ``frames`` are ``T_B_i`` (N, n+1, 4, 4) from :func:`link_frames`; the columns follow the DH
+    vector order ``[a_0.., α_0.., d_1.., θ_1..]``.
+    """
+    n = frames.shape[1] - 1
+    x_prev = frames[:, :n, :3, 0]  # x axis of frame i-1, (N, n, 3)
+    o_prev = frames[:, :n, :3, 3]
+    z_i = frames[:, 1:, :3, 2]  # z axis of frame i
+    o_i = frames[:, 1:, :3, 3]
+    p = p_B[:, None, :]
+    cols = [x_prev, np.cross(x_prev, p - o_prev), z_i, np.cross(z_i, p - o_i)]
+    return np.concatenate(cols, axis=1).transpose(0, 2, 1)
+
+
+def sphere_centre_jacobian(
+    robot: RobotModel, q: FloatArray, T_S_B: FloatArray, c_E: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Predicted sphere centres ``c_S`` (N, 3) mm and their Jacobian ``(N, 3, 4n + 9)``.
+
+    The model is ``c_S = T_S_B · exp(D_B) · T_B_E(q; DH) · c_E``; the columns are the 4n DH
+    parameters (mm / rad), then ``D_B`` = (translation ``d_B`` mm, rotation ``δ_B`` rad) applied in
+    {B} as in eq. (9), then ``c_E`` (mm, in {E}).
+
+    Parameters
+    ----------
+    robot : RobotModel
+    q : (N, n) joint readings, rad (trusted: callers validate).
+    T_S_B : (4, 4) scanner-from-base transform.
+    c_E : (3,) sphere centre in the flange frame, mm.
+    """
+    frames = _chain(robot, q)
+    T_B_E = frames[:, -1]
+    p_B = transform_points(T_B_E, c_E)
+    R_S_B = T_S_B[:3, :3]
+    J_dh = np.einsum("ij,njk->nik", R_S_B, dh_point_jacobian(frames, p_B))
+    J_base_t = np.broadcast_to(R_S_B, (len(q), 3, 3))
+    J_base_r = -np.einsum("ij,njk->nik", R_S_B, skew(p_B))
+    J_centre = np.einsum("ij,njk->nik", R_S_B, T_B_E[:, :3, :3])
+    J = np.concatenate([J_dh, J_base_t, J_base_r, J_centre], axis=2)
+    return transform_points(T_S_B, p_B), J
+
+
+def flange_twist_jacobian(frames: FloatArray) -> FloatArray:
+    """Spatial differential motion of the flange in {B} per DH parameter → ``(N, 6, 4n)``.
+
+    Rows are (d, δ) with a point ``p`` (in {B}) of the flange moving by ``δ × p + d``: the
+    ``^S D`` of eq. (13) when expressed in {B}. Used by the paper's method (eq. 14–18).
+    """
+    n = frames.shape[1] - 1
+    x_prev, o_prev = frames[:, :n, :3, 0], frames[:, :n, :3, 3]
+    z_i, o_i = frames[:, 1:, :3, 2], frames[:, 1:, :3, 3]
+    zero = np.zeros_like(x_prev)
+    # A screw with axis w through o: rotation part w, translation part −w × o.
+    trans = [x_prev, -np.cross(x_prev, o_prev), z_i, -np.cross(z_i, o_i)]
+    rot = [zero, x_prev, zero, z_i]
+    top = np.concatenate(trans, axis=1).transpose(0, 2, 1)
+    bottom = np.concatenate(rot, axis=1).transpose(0, 2, 1)
+    return np.concatenate([top, bottom], axis=1)

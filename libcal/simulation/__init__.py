@@ -1,0 +1,28 @@
+"""Simulation of a calibration cell: true cells, pose sets, measurements."""
+
+from libcal.simulation._cells import (
+    PAPER_C_E,
+    PAPER_T_S_B,
+    PAPER_TABLE_II,
+    paper_cell,
+    paper_dh_errors,
+    random_dh_errors,
+    ur10_cell,
+)
+from libcal.simulation._measurements import measure_centres, repeatability_sigma
+from libcal.simulation._poses import equal_posture_pairs, physical_poses, uniform_joint_poses
+
+__all__ = [
+    "PAPER_C_E",
+    "PAPER_TABLE_II",
+    "PAPER_T_S_B",
+    "equal_posture_pairs",
+    "measure_centres",
+    "paper_cell",
+    "paper_dh_errors",
+    "physical_poses",
+    "random_dh_errors",
+    "repeatability_sigma",
+    "uniform_joint_poses",
+    "ur10_cell",
+]

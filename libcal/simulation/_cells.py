@@ -1,0 +1,67 @@
+"""True cells for simulation: the seed paper's set-up, and random DH errors for any robot."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from libcal._validation import FloatArray
+from libcal.cell import CellModel
+from libcal.frames import euler_xyz_deg_to_matrix, make_transform
+from libcal.kinematics import RobotModel
+from libcal.robots import load_robot
+
+#: Seed Table II, rows i = 1..6: Δa_{i-1} mm, Δα_{i-1} rad, Δd_i mm, Δθ_i rad.
+PAPER_TABLE_II = np.array(
+    [
+        [0.0006, -0.0017, 0.3310, -0.0035],
+        [0.2187, 0.0036, 0.0024, 0.0000],
+        [0.6428, 0.0001, 0.0000, 0.0015],
+        [0.1279, 0.0028, 0.4710, 0.0023],
+        [0.0000, 0.0003, 0.0010, -0.0007],
+        [0.0016, -0.0018, 0.2042, 0.0102],
+    ]
+)
+
+#: Seed Section IV-A: the true ``T_S_B`` (X-Y-Z angles −91°, −8°, −1°; mm) and ``c_E`` (mm).
+PAPER_T_S_B = make_transform(
+    euler_xyz_deg_to_matrix([-91.0, -8.0, -1.0]), np.array([-1036.0, 1545.0, 1536.0])
+)
+PAPER_C_E = np.array([-35.0, 17.0, 360.0])
+
+
+def paper_dh_errors() -> FloatArray:
+    """Table II as a DH error vector ``(24,)`` in :attr:`RobotModel.dh_params` order."""
+    return np.asarray(PAPER_TABLE_II.T.reshape(-1))
+
+
+def paper_cell() -> tuple[CellModel, CellModel]:
+    """The seed's simulated cell: ``(true, nominal)`` — IRB6650S with Table II errors, IV-A pose."""
+    nominal_robot = load_robot("abb-irb6650s")
+    true = CellModel(nominal_robot.with_errors(paper_dh_errors()), PAPER_T_S_B, PAPER_C_E)
+    nominal = CellModel(nominal_robot, PAPER_T_S_B, PAPER_C_E)
+    return true, nominal
+
+
+def random_dh_errors(
+    robot: RobotModel, rng: np.random.Generator, length_sigma: float = 0.3, angle_sigma: float = 1e-3
+) -> FloatArray:
+    """Gaussian DH errors ``(4n,)``: lengths (a, d) σ ``length_sigma`` mm, angles σ rad."""
+    n = robot.n_joints
+    sigma = np.concatenate([np.full(n, length_sigma), np.full(n, angle_sigma)] * 2)
+    return np.asarray(rng.normal(0.0, 1.0, 4 * n) * sigma)
+
+
+def ur10_cell(rng: np.random.Generator) -> tuple[CellModel, CellModel]:
+    """A second, unlike cell ``(true, nominal)``: a UR10 with random DH errors.
+
+    The scanner looks back at the robot along −x of the base from 950 mm in front of it, so the
+    middle of the measurement volume lies 700 mm in front of the base, 200 mm up. The sphere sits
+    150 mm out on the flange, slightly off-axis.
+    """
+    robot = load_robot("ur10")
+    R_B_S = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    T_B_S = make_transform(R_B_S, np.array([950.0, 0.0, 200.0]))
+    T_S_B = np.linalg.inv(T_B_S)
+    c_E = np.array([12.0, -8.0, 150.0])
+    true = CellModel(robot.with_errors(random_dh_errors(robot, rng)), T_S_B, c_E)
+    return true, CellModel(robot, T_S_B, c_E)

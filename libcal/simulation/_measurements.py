@@ -1,0 +1,40 @@
+"""Simulated sphere-centre measurements: robot repeatability and scanner noise, seeded by ``rng``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from libcal._validation import FloatArray
+from libcal.cell import CellModel
+
+#: For isotropic Gaussian position scatter of σ per axis, ISO 9283 repeatability RP = l̄ + 3·S_l
+#: with l the distance from the mean: l̄ = 1.596σ, S_l = 0.673σ, so RP ≈ 3.615σ.
+ISO9283_RP_PER_SIGMA = 3.615
+
+
+def repeatability_sigma(rp: float) -> float:
+    """Per-axis σ (mm) of the flange position scatter for an ISO 9283 repeatability ``rp`` (mm)."""
+    return rp / ISO9283_RP_PER_SIGMA
+
+
+def measure_centres(
+    true: CellModel,
+    q: FloatArray,
+    rng: np.random.Generator,
+    *,
+    centre_sigma: float = 0.0,
+    repeatability: float = 0.0,
+) -> FloatArray:
+    """Measured sphere centres ``(N, 3)`` mm in {S} for joint readings ``q`` ``(N, n)`` rad.
+
+    The true centre, plus the robot's repeatability (an ISO 9283 RP in mm, turned into isotropic
+    per-axis scatter of the flange position in {B}), plus scanner noise of ``centre_sigma`` mm per
+    axis in {S}.
+    """
+    c = true.predict_centres(q)
+    if repeatability > 0:
+        jitter_B = rng.normal(0.0, repeatability_sigma(repeatability), size=c.shape)
+        c = c + jitter_B @ true.T_S_B[:3, :3].T
+    if centre_sigma > 0:
+        c = c + rng.normal(0.0, centre_sigma, size=c.shape)
+    return np.asarray(c)

@@ -1,0 +1,102 @@
+"""Pose generators: the seed's uniform joint sampling, equal-posture pairs, and physical poses."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from libcal._validation import FloatArray
+from libcal.cell import CellModel
+from libcal.frames import invert, make_transform, rotvec_to_matrix
+from libcal.kinematics import RobotModel, forward_kinematics, solve_ik, solve_ik_multistart
+from libcal.volume import MeasurementVolume
+
+
+def uniform_joint_poses(robot: RobotModel, n: int, rng: np.random.Generator) -> FloatArray:
+    """``n`` joint readings ``(n, n_joints)`` rad drawn uniformly inside the joint limits (seed §IV)."""
+    lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
+    return np.asarray(rng.uniform(lo, hi, size=(n, robot.n_joints)))
+
+
+def equal_posture_pairs(
+    robot: RobotModel,
+    n_pairs: int,
+    rng: np.random.Generator,
+    *,
+    shift_range: tuple[float, float] = (100.0, 300.0),
+) -> FloatArray:
+    """Pairs of joint readings ``(n_pairs, 2, n_joints)`` rad: equal flange orientation, shifted origin.
+
+    The first pose of each pair is uniform over the joint limits (as in the seed); the second keeps
+    its nominal flange orientation and moves the flange origin by a random vector of length in
+    ``shift_range`` mm — what the reference TCP-style method [6] needs. Pairs whose second pose is
+    unreachable inside the limits are redrawn.
+    """
+    out = np.zeros((0, 2, robot.n_joints))
+    while len(out) < n_pairs:
+        m = 2 * (n_pairs - len(out)) + 4
+        q1 = uniform_joint_poses(robot, m, rng)
+        T1 = forward_kinematics(robot, q1)
+        direction = rng.normal(size=(m, 3))
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        T2 = T1.copy()
+        T2[:, :3, 3] += direction * rng.uniform(*shift_range, size=(m, 1))
+        sol = solve_ik(robot, T2, q1)
+        good = sol.converged
+        out = np.concatenate([out, np.stack([q1[good], sol.q[good]], axis=1)])
+    return out[:n_pairs]
+
+
+def _rotation_taking(u: FloatArray, v: FloatArray) -> FloatArray:
+    """Rotations ``(N, 3, 3)`` taking unit vectors ``u`` (3,) onto ``v`` (N, 3) along the shortest arc."""
+    axis = np.cross(u, v)
+    s = np.linalg.norm(axis, axis=1, keepdims=True)
+    c = v @ u
+    angle = np.arctan2(s[:, 0], c)
+    safe = np.where(s > 1e-12, s, 1.0)
+    return rotvec_to_matrix(axis / safe * angle[:, None])
+
+
+def physical_poses(
+    nominal: CellModel,
+    volume: MeasurementVolume,
+    n: int,
+    rng: np.random.Generator,
+    *,
+    sphere_radius: float = 30.0,
+    stem_cone_deg: float = 60.0,
+    ik_starts: int = 8,
+) -> FloatArray:
+    """``n`` joint readings ``(n, n_joints)`` rad for which the scanner sees the whole sphere cap.
+
+    The sphere centre is drawn uniformly in the measurement volume shrunk by the radius; the stem
+    (flange origin → sphere centre) is drawn uniformly within ``stem_cone_deg`` of pointing straight
+    at the scanner from behind the sphere, so the stem is never between sphere and scanner; the
+    rotation about the stem is uniform. Each target is solved by multi-start inverse kinematics on
+    ``nominal`` (the model the robot controller uses) inside the joint limits; unreachable targets
+    are redrawn.
+    """
+    robot = nominal.robot
+    c_E = nominal.c_E
+    stem_E = -c_E / np.linalg.norm(c_E)  # from the sphere centre towards the flange, in {E}
+    cos_max = np.cos(np.deg2rad(stem_cone_deg))
+    T_B_S = invert(nominal.T_S_B)
+    found: list[FloatArray] = []
+    count = 0
+    while count < n:
+        m = max(8, 2 * (n - count))
+        centre = volume.sample(m, rng, margin=sphere_radius)
+        away = centre / np.linalg.norm(centre, axis=1, keepdims=True)
+        # Uniform direction in the cone around `away` (the stem points away from the scanner).
+        cos_t = rng.uniform(cos_max, 1.0, size=m)
+        phi = rng.uniform(0, 2 * np.pi, size=m)
+        sin_t = np.sqrt(1 - cos_t**2)
+        local = np.stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t], axis=1)
+        stem_S = np.einsum("nij,nj->ni", _rotation_taking(np.array([0.0, 0.0, 1.0]), away), local)
+        spin = rotvec_to_matrix(stem_S * rng.uniform(-np.pi, np.pi, size=(m, 1)))
+        R_S_E = spin @ _rotation_taking(stem_E, stem_S)
+        p_S_E = centre - np.einsum("nij,j->ni", R_S_E, c_E)
+        T_B_E = T_B_S @ make_transform(R_S_E, p_S_E)
+        sol = solve_ik_multistart(robot, T_B_E, rng, n_starts=ik_starts)
+        found.append(sol.q[sol.converged])
+        count += int(sol.converged.sum())
+    return np.concatenate(found)[:n]

@@ -1,0 +1,71 @@
+"""Held-out prediction figures: the ambiguity-free accuracy of a calibrated cell."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from libcal._validation import FloatArray, as_array, as_batch
+from libcal.cell import CellModel
+from libcal.kinematics import sphere_centre_jacobian
+
+
+@dataclass(frozen=True)
+class PredictionFigures:
+    """Distances between predicted and reference sphere centres in {S} over N poses, mm."""
+
+    n: int
+    mean: float
+    rms: float
+    p95: float
+    max: float
+
+    @classmethod
+    def from_errors(cls, errors: FloatArray) -> PredictionFigures:
+        """Summarise per-pose distances ``(N,)`` mm."""
+        e = np.asarray(errors, dtype=np.float64)
+        if e.size == 0:
+            raise ValueError("errors: at least one pose is needed")
+        return cls(
+            n=int(e.size),
+            mean=float(e.mean()),
+            rms=float(np.sqrt(np.mean(e**2))),
+            p95=float(np.percentile(e, 95)),
+            max=float(e.max()),
+        )
+
+
+def prediction_figures(model: CellModel, q: FloatArray, centres_S: FloatArray) -> PredictionFigures:
+    """Held-out figures of ``model`` on poses ``q`` ``(N, n)`` rad with reference centres ``(N, 3)`` mm.
+
+    On simulated data the reference is the true centre; on a real cell it is the measured centre
+    of poses not used in the fit (the figure then includes the measurement noise).
+    """
+    q = as_batch(q, (model.robot.n_joints,), "q")
+    ref = as_array(centres_S, (len(q), 3), "centres_S")
+    return PredictionFigures.from_errors(np.linalg.norm(model.predict_centres(q) - ref, axis=1))
+
+
+def prediction_crb_rms(
+    true: CellModel, q_fit: FloatArray, sigma: float, q_eval: FloatArray
+) -> float:
+    """Cramér–Rao bound on the held-out RMS prediction error, mm.
+
+    For isotropic Gaussian centre noise of ``sigma`` mm per axis at the fitting poses ``q_fit``
+    ``(N, n)``, an unbiased estimator's prediction covariance at a pose is at least
+    ``J_k (JᵀJ)⁺ J_kᵀ σ²``, with J the sphere-centre Jacobian at the truth. The pseudo-inverse is
+    exact here: the unidentifiable directions are the same for every pose, so they do not move any
+    prediction. Returns ``sqrt(mean_k trace(...))`` over the evaluation poses ``q_eval``.
+    """
+    _, J = sphere_centre_jacobian(true.robot, as_batch(q_fit, (true.robot.n_joints,), "q_fit"),
+                                  true.T_S_B, true.c_E)
+    _, Jk = sphere_centre_jacobian(true.robot, as_batch(q_eval, (true.robot.n_joints,), "q_eval"),
+                                   true.T_S_B, true.c_E)
+    A = J.reshape(-1, J.shape[2])
+    norms = np.linalg.norm(A, axis=0)
+    norms[norms == 0] = 1.0
+    info_pinv = np.linalg.pinv((A / norms).T @ (A / norms), rcond=1e-10, hermitian=True)
+    Jks = Jk / norms
+    var = np.einsum("nij,jk,nik->n", Jks, info_pinv, Jks) * sigma**2
+    return float(np.sqrt(np.mean(var)))
