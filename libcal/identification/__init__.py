@@ -7,6 +7,8 @@ from libcal.identification._identifiability import (
     analyse_identifiability,
 )
 from libcal.identification._identified import calibrate_identified, parameter_groups
+from libcal.identification._paper import calibrate_paper
+from libcal.identification._reference6 import calibrate_reference6
 from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
 from libcal.identification._result import CalibrationResult
 
@@ -17,6 +19,8 @@ __all__ = [
     "Observations",
     "analyse_identifiability",
     "calibrate_identified",
+    "calibrate_paper",
+    "calibrate_reference6",
     "initial_scanner_pose",
     "mean_centre_in_flange",
     "parameter_groups",

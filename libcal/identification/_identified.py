@@ -17,6 +17,7 @@ from libcal.identification._identifiability import (
 )
 from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
 from libcal.identification._result import CalibrationResult
+from libcal.identification._totals import model_delta
 from libcal.kinematics import forward_kinematics, sphere_centre_jacobian
 
 RobustLoss = Literal["none", "huber"]
@@ -155,7 +156,6 @@ def calibrate_identified(
             f"parameters; use at least {len(cols) // 3 + 10} poses"
         )
 
-    start = model
     total = np.zeros(len(names))
     lam = 1e-6
     weights = np.ones(3 * obs.n)
@@ -202,7 +202,7 @@ def calibrate_identified(
     std = np.full(len(names), np.nan)
     std[cols] = np.sqrt(np.diag(cov))
     corr = cov / np.outer(std[cols], std[cols])
-    delta = _delta(start, model, prior, total)
+    delta = model_delta(prior, model)
     rms = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
     message = (
         f"converged in {iterations} iterations" if converged
@@ -227,17 +227,3 @@ def calibrate_identified(
         converged=converged,
         message=message,
     )
-
-
-def _delta(start: CellModel, final: CellModel, prior: CellModel, steps: FloatArray) -> FloatArray:
-    """Calibrated minus prior, per parameter: DH and c_E by subtraction, ``T_S_B`` as a twist in {B}."""
-    from libcal.frames import invert, matrix_to_rotvec
-
-    k = 4 * prior.robot.n_joints
-    out = np.zeros(k + 9)
-    out[:k] = final.robot.dh_params - prior.robot.dh_params
-    rel = invert(prior.T_S_B) @ final.T_S_B
-    out[k : k + 3] = rel[:3, 3]
-    out[k + 3 : k + 6] = matrix_to_rotvec(rel[:3, :3])
-    out[k + 6 :] = final.c_E - prior.c_E
-    return out

@@ -35,10 +35,17 @@ def initial_scanner_pose(
     i, j = pairs[:, 0], pairs[:, 1]
     C = (M[i] - M[j]).reshape(-1, 12)
     D = (p_E_Bo[j] - p_E_Bo[i]).reshape(-1)
+    sv = np.linalg.svd(C, compute_uv=False)
+    if sv[-1] < 1e-9 * sv[0]:
+        raise ValueError(
+            "pairs: eq. (23) is rank-deficient — the two scans of a pair need different flange "
+            "orientations (with equal orientation the scanner position cancels out); pair poses "
+            "that differ in orientation by tens of degrees"
+        )
     X, *_ = np.linalg.lstsq(C, D, rcond=None)
     R_B_S = nearest_rotation(X[:9].reshape(3, 3, order="F"))
     T_B_S = make_transform(R_B_S, X[9:12])
-    return invert(T_B_S), np.linalg.svd(C, compute_uv=False)
+    return invert(T_B_S), sv
 
 
 def mean_centre_in_flange(T_S_E: FloatArray, centres_S: FloatArray) -> FloatArray:
