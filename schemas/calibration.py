@@ -1,0 +1,203 @@
+"""Calibration files: the dataset a run measured, and the result a method computed from it."""
+
+from __future__ import annotations
+
+from pathlib import PurePosixPath
+from typing import Annotated, Final, Literal
+
+from pydantic import (
+    AfterValidator,
+    AwareDatetime,
+    Field,
+    FiniteFloat,
+    JsonValue,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    model_validator,
+)
+
+from schemas._base import Document, StrictModel
+from schemas.cell import CellPose, CellSpec
+from schemas.geometry import Covariance3, Transform, Vector3
+from schemas.robot import RobotSpec
+
+DATASET_SCHEMA_ID: Final = "grindcell.calibration-dataset/1"
+RESULT_SCHEMA_ID: Final = "grindcell.calibration-result/1"
+
+CalibrationMethod = Literal["identified", "paper", "reference-6"]
+
+
+def _check_relative_path(value: str) -> str:
+    """Accept a relative POSIX path that stays below the dataset's directory."""
+    path = PurePosixPath(value)
+    if path.is_absolute() or ".." in path.parts or "\\" in value:
+        raise ValueError(
+            f"must be a relative POSIX path below the dataset's directory, got {value!r}"
+        )
+    return value
+
+
+RelativePath = Annotated[str, Field(min_length=1), AfterValidator(_check_relative_path)]
+
+
+class Observation(StrictModel):
+    """One pose of a calibration run: the joint readings and what the scanner saw."""
+
+    id: str = Field(min_length=1, description="Unique name of the observation within the dataset.")
+    q: tuple[FiniteFloat, ...] = Field(
+        min_length=1, description="Joint readings q_1..q_n the controller reported, rad."
+    )
+    T_B_E: Transform | None = Field(
+        default=None, description="The controller's nominal flange pose in {B} at q, mm (optional)."
+    )
+    centre_S: Vector3 | None = Field(  # noqa: N815
+        default=None, description="Measured sphere centre in the scanner frame {S}, mm."
+    )
+    centre_cov: Covariance3 | None = Field(
+        default=None, description="Covariance of centre_S, mm² (optional; all or none)."
+    )
+    cloud: RelativePath | None = Field(
+        default=None,
+        description="Point-cloud file of the sphere scan, relative to the dataset's directory.",
+    )
+
+    @model_validator(mode="after")
+    def _measured(self) -> Observation:
+        if self.centre_S is None and self.cloud is None:
+            raise ValueError("give centre_S (the measured centre) or cloud (the scan), or both")
+        if self.centre_cov is not None and self.centre_S is None:
+            raise ValueError("centre_cov needs centre_S")
+        return self
+
+
+def _first_index(flags: list[bool]) -> int:
+    """Index of the first True in ``flags`` (which has one)."""
+    return flags.index(True)
+
+
+class CalibrationDataset(Document):
+    """What a calibration run measured: the robot model, the sphere and one entry per pose."""
+
+    schema_id: Literal["grindcell.calibration-dataset/1"] = DATASET_SCHEMA_ID
+    robot: RobotSpec = Field(description="The nominal robot model the controller uses.")
+    sphere_diameter: PositiveFloat = Field(default=60.0, description="Criterion sphere, mm.")
+    observations: tuple[Observation, ...] = Field(min_length=1)
+    pairs: tuple[tuple[str, str], ...] | None = Field(
+        default=None,
+        description=(
+            "Observation-id pairs for the pair-differencing methods (paper: any pairs; "
+            "reference-6: equal flange orientation). Absent: consecutive observations."
+        ),
+    )
+    prior: CellPose | None = Field(
+        default=None, description="A guess of T_S_B and c_E; absent: computed in closed form."
+    )
+    metadata: dict[str, JsonValue] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CalibrationDataset:
+        n = len(self.robot.rows)
+        obs = self.observations
+        wrong = [len(o.q) != n for o in obs]
+        if any(wrong):
+            i = _first_index(wrong)
+            raise ValueError(
+                f"observations[{i}].q: the robot has {n} joints, got {len(obs[i].q)} readings"
+            )
+        ids = [o.id for o in obs]
+        repeated = [ids.index(x) != k for k, x in enumerate(ids)]
+        if any(repeated):
+            i = _first_index(repeated)
+            raise ValueError(f"observations[{i}].id: {ids[i]!r} is used twice")
+        with_cov = [o.centre_cov is not None for o in obs]
+        if any(with_cov) and not all(with_cov):
+            i = with_cov.index(False)
+            raise ValueError(
+                f"observations[{i}].centre_cov: missing; give it for every observation or none"
+            )
+        known = set(ids)
+        for k, (a, b) in enumerate(self.pairs or ()):
+            for j, x in enumerate((a, b)):
+                if x not in known:
+                    raise ValueError(f"pairs[{k}][{j}]: no observation has id {x!r}")
+            if a == b:
+                raise ValueError(f"pairs[{k}]: pairs an observation ({a!r}) with itself")
+        return self
+
+
+class ParameterEstimate(StrictModel):
+    """One model parameter: calibrated minus prior, and its one-σ uncertainty."""
+
+    name: str = Field(description="E.g. 'a1', 'alpha3', 'd2', 'theta6', 'dBx', 'deltaBz', 'cEy'.")
+    delta: FiniteFloat = Field(
+        description="Calibrated minus prior: DH mm/rad; T_S_B as a twist in {B} (mm, rad); c_E mm."
+    )
+    std: NonNegativeFloat | None = Field(
+        default=None, description="One-σ uncertainty of delta; null where not estimated."
+    )
+
+
+class FixedParameterSpec(StrictModel):
+    """A parameter held at its prior value, and why."""
+
+    name: str
+    reason: str
+
+
+class PoseResidual(StrictModel):
+    """Measured minus predicted sphere centre in {S} at one observation, mm."""
+
+    id: str
+    residual_S: Vector3  # noqa: N815
+
+
+class CalibrationResultDocument(Document):
+    """A calibrated cell and the figures that say how far to trust it."""
+
+    schema_id: Literal["grindcell.calibration-result/1"] = RESULT_SCHEMA_ID
+    method: CalibrationMethod
+    calibrated: CellSpec = Field(
+        description="Calibrated robot (full modified-DH table, robot-file layout), T_S_B and c_E."
+    )
+    prior: CellSpec = Field(description="The model the calibration started from.")
+    parameters: tuple[ParameterEstimate, ...] = Field(description="All 4n + 9 parameters.")
+    identified: tuple[str, ...] = Field(description="Names of the estimated parameters.")
+    fixed: tuple[FixedParameterSpec, ...] = Field(description="Parameters held at the prior.")
+    correlation: tuple[tuple[FiniteFloat, ...], ...] = Field(
+        description="Correlation matrix of the identified parameters, in their order (or empty)."
+    )
+    rank: NonNegativeInt = Field(description="Numerical rank of the column-scaled Jacobian.")
+    condition_number: PositiveFloat | None = Field(
+        description="Of the column-scaled Jacobian over the identified parameters; null: infinite."
+    )
+    residual_rms: NonNegativeFloat = Field(description="RMS of the residual lengths, mm.")
+    residuals: tuple[PoseResidual, ...]
+    iterations: NonNegativeInt
+    converged: bool
+    message: str
+    software_version: str = Field(description="libcal.__version__ of the run.")
+    dataset_sha256: str = Field(
+        pattern=r"^[0-9a-f]{64}$",
+        description="SHA-256 of the input dataset's canonical JSON (sorted keys, no whitespace).",
+    )
+    created: AwareDatetime = Field(description="When the result was computed (ISO 8601, zoned).")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CalibrationResultDocument:
+        names = [p.name for p in self.parameters]
+        fixed = [f.name for f in self.fixed]
+        for field, listed in (("identified", self.identified), ("fixed", fixed)):
+            for i, nm in enumerate(listed):
+                if nm not in names:
+                    raise ValueError(f"{field}[{i}]: {nm!r} is not one of the parameters")
+        k = len(self.correlation)
+        if k not in (0, len(self.identified)):
+            raise ValueError(
+                f"correlation: {k} rows for {len(self.identified)} identified parameters"
+            )
+        for i, row in enumerate(self.correlation):
+            if len(row) != k:
+                raise ValueError(f"correlation[{i}]: {len(row)} entries, the matrix is {k}×{k}")
+        return self
+

@@ -1,0 +1,53 @@
+"""Export the JSON Schema of every document to ``schemas/jsonschema/<name>.json``.
+
+Run ``python -m schemas.export`` after changing a model; a test fails while the committed files
+differ from what the models produce.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pydantic import BaseModel
+
+from schemas.calibration import CalibrationDataset, CalibrationResultDocument
+from schemas.robot import RobotSpec
+from schemas.truth import GroundTruth
+
+#: File stem → model, for every document with a committed JSON Schema.
+DOCUMENTS: dict[str, type[BaseModel]] = {
+    "calibration-dataset": CalibrationDataset,
+    "calibration-result": CalibrationResultDocument,
+    "ground-truth": GroundTruth,
+    "robot": RobotSpec,
+}
+
+SCHEMA_DIR = Path(__file__).resolve().parent / "jsonschema"
+
+
+def render_schema(model: type[BaseModel]) -> str:
+    """The JSON Schema of ``model`` as stable text: sorted keys, two-space indent, final newline."""
+    schema = model.model_json_schema()
+    return json.dumps(schema, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+
+
+def rendered_schemas() -> dict[str, str]:
+    """File name (``<name>.json``) → rendered schema text, for every entry of :data:`DOCUMENTS`."""
+    return {f"{name}.json": render_schema(model) for name, model in DOCUMENTS.items()}
+
+
+def main(directory: Path = SCHEMA_DIR) -> list[Path]:
+    """Write every schema file into ``directory``; returns the paths written."""
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in rendered_schemas().items():
+        path = directory / name
+        path.write_text(text, encoding="utf-8")
+        written.append(path)
+    return written
+
+
+if __name__ == "__main__":
+    for p in main():
+        print(p)
