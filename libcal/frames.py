@@ -42,7 +42,10 @@ def matrix_to_rotvec(R: FloatArray) -> FloatArray:
 
 
 def make_transform(R: FloatArray, t: FloatArray) -> FloatArray:
-    """Homogeneous transforms ``(..., 4, 4)`` from rotations ``(..., 3, 3)`` and translations ``(..., 3)`` mm."""
+    """Homogeneous transforms ``(..., 4, 4)`` from rotations ``(..., 3, 3)`` and translations ``(..., 3)``.
+
+    Translations in mm.
+    """
     R = np.asarray(R, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
     shape = np.broadcast_shapes(R.shape[:-2], t.shape[:-1])

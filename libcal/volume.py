@@ -30,7 +30,7 @@ class MeasurementVolume:
         if self.fov_near <= 0 or self.fov_far <= 0 or self.aspect <= 0:
             raise ValueError("fov_near, fov_far, aspect: must be positive")
 
-    def half_width(self, z: FloatArray) -> FloatArray:
+    def half_width(self, z: FloatArray | float) -> FloatArray:
         """Half field of view in x (mm) at depth ``z`` (mm)."""
         t = (np.asarray(z) - self.near) / (self.far - self.near)
         return 0.5 * (self.fov_near + t * (self.fov_far - self.fov_near))
@@ -52,7 +52,8 @@ class MeasurementVolume:
         hw_max = float(self.half_width(self.far))
         while sum(len(o) for o in out) < n:
             cand = rng.uniform(
-                [-hw_max, -hw_max * self.aspect, self.near], [hw_max, hw_max * self.aspect, self.far],
+                [-hw_max, -hw_max * self.aspect, self.near],
+                [hw_max, hw_max * self.aspect, self.far],
                 size=(2 * n + 8, 3),
             )
             out.append(cand[self.contains(cand, margin)])

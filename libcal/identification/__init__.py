@@ -6,10 +6,14 @@ from libcal.identification._identifiability import (
     Identifiability,
     analyse_identifiability,
 )
-from libcal.identification._identified import calibrate_identified, parameter_groups
+from libcal.identification._identified import (
+    calibrate_identified,
+    linear_initial_model,
+    parameter_groups,
+)
+from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
 from libcal.identification._paper import calibrate_paper
 from libcal.identification._reference6 import calibrate_reference6
-from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
 from libcal.identification._result import CalibrationResult
 
 __all__ = [
@@ -22,6 +26,7 @@ __all__ = [
     "calibrate_paper",
     "calibrate_reference6",
     "initial_scanner_pose",
+    "linear_initial_model",
     "mean_centre_in_flange",
     "parameter_groups",
 ]

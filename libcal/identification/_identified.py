@@ -49,14 +49,19 @@ def _whitened(
     pred, J = sphere_centre_jacobian(model.robot, obs.q, model.T_S_B, model.c_E)
     r = obs.centres_S - pred
     if chol_inv is not None:
-        return r, np.einsum("nij,nj->ni", chol_inv, r).reshape(-1), np.einsum(
-            "nij,njk->nik", chol_inv, J
-        ).reshape(-1, J.shape[2])
+        return (
+            r,
+            np.einsum("nij,nj->ni", chol_inv, r).reshape(-1),
+            np.einsum("nij,njk->nik", chol_inv, J).reshape(-1, J.shape[2]),
+        )
     return r, r.reshape(-1), J.reshape(-1, J.shape[2])
 
 
-def _fit_initial_pose(prior: CellModel, obs: Observations) -> CellModel:
-    """Prior robot, ``T_S_B`` from eq. (21–26) on the observation pairs, c_E from eq. (3)."""
+def linear_initial_model(prior: CellModel, obs: Observations) -> CellModel:
+    """The start of the iteration: the prior robot, ``T_S_B`` by eq. (21–26), ``c_E`` by eq. (3).
+
+    ``T_S_B`` comes from ``obs``' pairs (or consecutive observations); returns a :class:`CellModel`.
+    """
     T_B_E = forward_kinematics(prior.robot, obs.q)
     T_S_B, _ = initial_scanner_pose(T_B_E, obs.centres_S, obs.pair_indices())
     c_E = mean_centre_in_flange(T_S_B @ T_B_E, obs.centres_S)
@@ -124,7 +129,7 @@ def calibrate_identified(
             f"observations: {obs.n} poses are too few; at least 6 are needed for T_S_B and c_E "
             "alone, and about 20 or more to identify the DH errors"
         )
-    model = _fit_initial_pose(prior, obs) if initial == "linear" else prior
+    model = linear_initial_model(prior, obs) if initial == "linear" else prior
     chol_inv = None
     if obs.centre_cov is not None:
         chol_inv = np.linalg.inv(np.linalg.cholesky(obs.centre_cov))
@@ -150,10 +155,11 @@ def calibrate_identified(
             free.remove(nm)
             fixed.append(FixedParameter(nm, "held at the prior on request"))
     cols = np.array([names.index(nm) for nm in free], dtype=int)
-    if 3 * obs.n <= len(cols):
+    # Ten spare equations at least: fewer leave no residual to judge the fit or its σ by.
+    if 3 * obs.n < len(cols) + 10:
         raise ValueError(
             f"observations: {obs.n} poses give {3 * obs.n} equations for {len(cols)} identifiable "
-            f"parameters; use at least {len(cols) // 3 + 10} poses"
+            f"parameters; use at least {-(-(len(cols) + 10) // 3)} poses (80 or more recommended)"
         )
 
     total = np.zeros(len(names))
@@ -163,7 +169,8 @@ def calibrate_identified(
     scale = np.linalg.norm(Jw[:, cols], axis=0)
     converged = False
     iterations = 0
-    for iterations in range(1, max_iterations + 1):
+    while iterations < max_iterations:
+        iterations += 1
         if robust == "huber":
             per_obs = np.linalg.norm(rw.reshape(-1, 3), axis=1)
             s = 1.4826 * np.median(per_obs) / np.sqrt(3.0) + 1e-15
@@ -205,7 +212,8 @@ def calibrate_identified(
     delta = model_delta(prior, model)
     rms = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
     message = (
-        f"converged in {iterations} iterations" if converged
+        f"converged in {iterations} iterations"
+        if converged
         else f"stopped after {iterations} iterations without meeting the tolerance"
     )
     message += f"; {len(cols)} of {len(names)} parameters identified, reduced chi² {chi2 / dof:.3g}"

@@ -68,14 +68,12 @@ def calibrate_paper(obs: Observations, prior: CellModel) -> CalibrationResult:
     T_S_E = T_S_B0 @ T_B_E
     p_E = transform_points(invert(T_S_E), obs.centres_S)
     G = scanner_twist_jacobian(frames, T_S_B0)
-    minus_I_S = np.concatenate(
-        [np.broadcast_to(-np.eye(3), (obs.n, 3, 3)), skew(obs.centres_S)], axis=2
-    )
+    minus_I_S = np.concatenate([np.broadcast_to(-np.eye(3), (obs.n, 3, 3)), skew(obs.centres_S)], axis=2)
     K = np.swapaxes(T_S_E[:, :3, :3], 1, 2) @ minus_I_S @ G
     i, j = pairs[:, 0], pairs[:, 1]
     A = (K[i] - K[j]).reshape(-1, n_par)
     B = (p_E[j] - p_E[i]).reshape(-1)
-    dq, _, rank, sv = np.linalg.lstsq(A, B, rcond=None)
+    dq, _, rank, _ = np.linalg.lstsq(A, B, rcond=None)
 
     D_B = dq[4 * n :]
     delta_B = np.zeros((4, 4))

@@ -68,9 +68,7 @@ def calibrate_reference6(obs: Observations, prior: CellModel) -> CalibrationResu
         delta=model_delta(prior, model),
         std=np.full(len(names), np.nan),
         identified=tuple(names[k_dh:]),
-        fixed=tuple(
-            FixedParameter(nm, "reference-6 does not model joint errors") for nm in names[:k_dh]
-        ),
+        fixed=tuple(FixedParameter(nm, "reference-6 does not model joint errors") for nm in names[:k_dh]),
         correlation=np.zeros((0, 0)),
         rank=6 + 3,
         condition_number=float(sv[0] / sv[-1]),

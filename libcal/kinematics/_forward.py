@@ -8,9 +8,7 @@ from libcal._validation import FloatArray, as_batch
 from libcal.kinematics._robot import RobotModel
 
 
-def dh_link_transforms(
-    a: FloatArray, alpha: FloatArray, d: FloatArray, theta: FloatArray
-) -> FloatArray:
+def dh_link_transforms(a: FloatArray, alpha: FloatArray, d: FloatArray, theta: FloatArray) -> FloatArray:
     """``T_{i-1,i} = Trans(x,a) Rot(x,α) Trans(z,d) Rot(z,θ)`` (eq. 6), broadcast → ``(..., 4, 4)``."""
     a, alpha, d, theta = np.broadcast_arrays(a, alpha, d, theta)
     ca, sa = np.cos(alpha), np.sin(alpha)

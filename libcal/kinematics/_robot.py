@@ -61,7 +61,10 @@ class RobotModel:
 
     @property
     def dh_params(self) -> FloatArray:
-        """The DH table as a vector ``(4n,)``: ``[a_0..a_{n-1}, α_0.., d_1..d_n, θoff_1..]`` (paper eq. 5 order)."""
+        """The DH table as a vector ``(4n,)`` in the order of the paper's Δq (eq. 5).
+
+        ``[a_0..a_{n-1}, α_0..α_{n-1}, d_1..d_n, θoff_1..θoff_n]``, mm and rad.
+        """
         return np.concatenate([self.a, self.alpha, self.d, self.theta_offset])
 
     def with_dh_params(self, params: FloatArray) -> RobotModel:
@@ -122,9 +125,7 @@ class RobotModel:
     def from_dict(cls, data: Mapping[str, Any]) -> RobotModel:
         """Build a model from the robot-file layout; errors name the offending field."""
         if data.get("convention", "modified-dh") != "modified-dh":
-            raise ValueError(
-                f"convention: only 'modified-dh' is supported, got {data.get('convention')!r}"
-            )
+            raise ValueError(f"convention: only 'modified-dh' is supported, got {data.get('convention')!r}")
         rows = data.get("rows")
         if not isinstance(rows, Sequence) or len(rows) == 0:
             raise ValueError("rows: expected a non-empty list of DH rows")

@@ -10,16 +10,24 @@ from libcal.simulation._cells import (
     ur10_cell,
 )
 from libcal.simulation._measurements import measure_centres, repeatability_sigma
-from libcal.simulation._poses import equal_posture_pairs, physical_poses, uniform_joint_poses
+from libcal.simulation._poses import (
+    equal_posture_pairs,
+    equal_posture_partners,
+    physical_equal_posture_pairs,
+    physical_poses,
+    uniform_joint_poses,
+)
 
 __all__ = [
     "PAPER_C_E",
     "PAPER_TABLE_II",
     "PAPER_T_S_B",
     "equal_posture_pairs",
+    "equal_posture_partners",
     "measure_centres",
     "paper_cell",
     "paper_dh_errors",
+    "physical_equal_posture_pairs",
     "physical_poses",
     "random_dh_errors",
     "repeatability_sigma",

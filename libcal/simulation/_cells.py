@@ -24,7 +24,7 @@ PAPER_TABLE_II = np.array(
 
 #: Seed Section IV-A: the true ``T_S_B`` (X-Y-Z angles −91°, −8°, −1°; mm) and ``c_E`` (mm).
 PAPER_T_S_B = make_transform(
-    euler_xyz_deg_to_matrix([-91.0, -8.0, -1.0]), np.array([-1036.0, 1545.0, 1536.0])
+    euler_xyz_deg_to_matrix(np.array([-91.0, -8.0, -1.0])), np.array([-1036.0, 1545.0, 1536.0])
 )
 PAPER_C_E = np.array([-35.0, 17.0, 360.0])
 
@@ -43,7 +43,10 @@ def paper_cell() -> tuple[CellModel, CellModel]:
 
 
 def random_dh_errors(
-    robot: RobotModel, rng: np.random.Generator, length_sigma: float = 0.3, angle_sigma: float = 1e-3
+    robot: RobotModel,
+    rng: np.random.Generator,
+    length_sigma: float = 0.3,
+    angle_sigma: float = 1e-3,
 ) -> FloatArray:
     """Gaussian DH errors ``(4n,)``: lengths (a, d) σ ``length_sigma`` mm, angles σ rad."""
     n = robot.n_joints

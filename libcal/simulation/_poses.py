@@ -17,6 +17,25 @@ def uniform_joint_poses(robot: RobotModel, n: int, rng: np.random.Generator) -> 
     return np.asarray(rng.uniform(lo, hi, size=(n, robot.n_joints)))
 
 
+def equal_posture_partners(
+    robot: RobotModel,
+    q1: FloatArray,
+    rng: np.random.Generator,
+    shift_range: tuple[float, float],
+) -> tuple[FloatArray, np.ndarray]:
+    """Partner poses ``(N, n)`` rad with the nominal flange orientation of ``q1`` ``(N, n)`` kept and
+    the flange origin moved by a random vector of length in ``shift_range`` mm.
+
+    Returns the partners and a boolean ``(N,)`` telling which were reachable inside the limits.
+    """
+    T = forward_kinematics(robot, q1)
+    direction = rng.normal(size=(len(q1), 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    T[:, :3, 3] += direction * rng.uniform(*shift_range, size=(len(q1), 1))
+    sol = solve_ik(robot, T, q1)
+    return sol.q, sol.converged
+
+
 def equal_posture_pairs(
     robot: RobotModel,
     n_pairs: int,
@@ -27,22 +46,37 @@ def equal_posture_pairs(
     """Pairs of joint readings ``(n_pairs, 2, n_joints)`` rad: equal flange orientation, shifted origin.
 
     The first pose of each pair is uniform over the joint limits (as in the seed); the second keeps
-    its nominal flange orientation and moves the flange origin by a random vector of length in
-    ``shift_range`` mm — what the reference TCP-style method [6] needs. Pairs whose second pose is
-    unreachable inside the limits are redrawn.
+    its nominal flange orientation and moves the flange origin by ``shift_range`` mm — what the
+    reference TCP-style method [6] needs. Unreachable partners are redrawn.
     """
     out = np.zeros((0, 2, robot.n_joints))
     while len(out) < n_pairs:
-        m = 2 * (n_pairs - len(out)) + 4
-        q1 = uniform_joint_poses(robot, m, rng)
-        T1 = forward_kinematics(robot, q1)
-        direction = rng.normal(size=(m, 3))
-        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-        T2 = T1.copy()
-        T2[:, :3, 3] += direction * rng.uniform(*shift_range, size=(m, 1))
-        sol = solve_ik(robot, T2, q1)
-        good = sol.converged
-        out = np.concatenate([out, np.stack([q1[good], sol.q[good]], axis=1)])
+        q1 = uniform_joint_poses(robot, 2 * (n_pairs - len(out)) + 4, rng)
+        q2, ok = equal_posture_partners(robot, q1, rng, shift_range)
+        out = np.concatenate([out, np.stack([q1[ok], q2[ok]], axis=1)])
+    return out[:n_pairs]
+
+
+def physical_equal_posture_pairs(
+    nominal: CellModel,
+    volume: MeasurementVolume,
+    n_pairs: int,
+    rng: np.random.Generator,
+    *,
+    sphere_radius: float = 30.0,
+    shift_range: tuple[float, float] = (20.0, 60.0),
+) -> FloatArray:
+    """Equal-posture pairs ``(n_pairs, 2, n_joints)`` rad whose both poses the scanner can see.
+
+    The first pose comes from :func:`physical_poses`; the partner translates the flange by
+    ``shift_range`` mm and is kept only if its sphere (by ``nominal``) stays inside the volume.
+    """
+    out = np.zeros((0, 2, nominal.robot.n_joints))
+    while len(out) < n_pairs:
+        q1 = physical_poses(nominal, volume, 2 * (n_pairs - len(out)) + 4, rng, sphere_radius=sphere_radius)
+        q2, ok = equal_posture_partners(nominal.robot, q1, rng, shift_range)
+        ok &= volume.contains(nominal.predict_centres(q2), margin=sphere_radius)
+        out = np.concatenate([out, np.stack([q1[ok], q2[ok]], axis=1)])
     return out[:n_pairs]
 
 

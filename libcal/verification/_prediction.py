@@ -47,9 +47,7 @@ def prediction_figures(model: CellModel, q: FloatArray, centres_S: FloatArray) -
     return PredictionFigures.from_errors(np.linalg.norm(model.predict_centres(q) - ref, axis=1))
 
 
-def prediction_crb_rms(
-    true: CellModel, q_fit: FloatArray, sigma: float, q_eval: FloatArray
-) -> float:
+def prediction_crb_rms(true: CellModel, q_fit: FloatArray, sigma: float, q_eval: FloatArray) -> float:
     """Cramér–Rao bound on the held-out RMS prediction error, mm.
 
     For isotropic Gaussian centre noise of ``sigma`` mm per axis at the fitting poses ``q_fit``
@@ -58,10 +56,12 @@ def prediction_crb_rms(
     exact here: the unidentifiable directions are the same for every pose, so they do not move any
     prediction. Returns ``sqrt(mean_k trace(...))`` over the evaluation poses ``q_eval``.
     """
-    _, J = sphere_centre_jacobian(true.robot, as_batch(q_fit, (true.robot.n_joints,), "q_fit"),
-                                  true.T_S_B, true.c_E)
-    _, Jk = sphere_centre_jacobian(true.robot, as_batch(q_eval, (true.robot.n_joints,), "q_eval"),
-                                   true.T_S_B, true.c_E)
+    _, J = sphere_centre_jacobian(
+        true.robot, as_batch(q_fit, (true.robot.n_joints,), "q_fit"), true.T_S_B, true.c_E
+    )
+    _, Jk = sphere_centre_jacobian(
+        true.robot, as_batch(q_eval, (true.robot.n_joints,), "q_eval"), true.T_S_B, true.c_E
+    )
     A = J.reshape(-1, J.shape[2])
     norms = np.linalg.norm(A, axis=0)
     norms[norms == 0] = 1.0

@@ -1,0 +1,145 @@
+"""Forward kinematics against an independent product of elementary transforms; Jacobians vs FD."""
+
+import numpy as np
+import pytest
+
+from libcal import CellModel, forward_kinematics, load_robot
+from libcal.frames import twist_to_transform
+from libcal.kinematics import (
+    RobotModel,
+    flange_geometric_jacobian,
+    flange_twist_jacobian,
+    link_frames,
+    solve_ik,
+    sphere_centre_jacobian,
+)
+from libcal.simulation import uniform_joint_poses
+
+
+def elementary(kind: str, value: float) -> np.ndarray:
+    """One elementary 4×4 transform, written out by hand."""
+    T = np.eye(4)
+    c, s = np.cos(value), np.sin(value)
+    if kind == "tx":
+        T[0, 3] = value
+    elif kind == "tz":
+        T[2, 3] = value
+    elif kind == "rx":
+        T[1:3, 1:3] = [[c, -s], [s, c]]
+    elif kind == "rz":
+        T[0:2, 0:2] = [[c, -s], [s, c]]
+    return T
+
+
+def reference_fk(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    for i in range(robot.n_joints):
+        for kind, value in (
+            ("tx", robot.a[i]),
+            ("rx", robot.alpha[i]),
+            ("tz", robot.d[i]),
+            ("rz", q[i] + robot.theta_offset[i]),
+        ):
+            T = T @ elementary(kind, value)
+    return T
+
+
+@pytest.mark.parametrize("name", ["abb-irb6650s", "ur10"])
+def test_forward_kinematics_matches_independent_product(name: str) -> None:
+    robot = load_robot(name)
+    q = uniform_joint_poses(robot, 25, np.random.default_rng(1))
+    T = forward_kinematics(robot, q)
+    for k in range(len(q)):
+        np.testing.assert_allclose(T[k], reference_fk(robot, q[k]), atol=1e-9)
+
+
+def test_irb6650s_home_pose_is_the_datasheet_one() -> None:
+    T = forward_kinematics(load_robot("abb-irb6650s"), np.zeros(6))[0]
+    # Flange 600 + 200 + 1592 mm out, 630 + 1280 + 200 mm up, tool z along +x, x pointing down.
+    np.testing.assert_allclose(T[:3, 3], [2392.0, 0.0, 2110.0], atol=1e-9)
+    np.testing.assert_allclose(T[:3, 2], [1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(T[:3, 0], [0.0, 0.0, -1.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("cell_name", ["paper", "ur10"])
+def test_sphere_centre_jacobian_matches_finite_differences(cell_name: str, request) -> None:
+    true, _ = request.getfixturevalue(cell_name)
+    q = uniform_joint_poses(true.robot, 6, np.random.default_rng(2))
+    c, J = sphere_centre_jacobian(true.robot, q, true.T_S_B, true.c_E)
+    np.testing.assert_allclose(c, true.predict_centres(q), atol=1e-9)
+    h = 1e-6
+    for k in range(J.shape[2]):
+        step = np.zeros(J.shape[2])
+        step[k] = h
+        plus = true.updated(step).predict_centres(q)
+        minus = true.updated(-step).predict_centres(q)
+        np.testing.assert_allclose(
+            (plus - minus) / (2 * h),
+            J[:, :, k],
+            atol=1e-5,
+            rtol=1e-6,
+            err_msg=true.parameter_names()[k],
+        )
+
+
+def test_flange_twist_jacobian_moves_every_flange_point_as_fd(paper) -> None:
+    true, _ = paper
+    robot = true.robot
+    q = uniform_joint_poses(robot, 4, np.random.default_rng(3))
+    G = flange_twist_jacobian(link_frames(robot, q))
+    p_E = np.array([10.0, -20.0, 300.0])
+    h = 1e-6
+    for k in range(4 * robot.n_joints):
+        d = np.zeros(4 * robot.n_joints)
+        d[k] = h
+        T_p = forward_kinematics(robot.with_errors(d), q)
+        T_m = forward_kinematics(robot.with_errors(-d), q)
+        fd = ((T_p - T_m)[:, :3, :3] @ p_E + (T_p - T_m)[:, :3, 3]) / (2 * h)
+        p_B = forward_kinematics(robot, q)[:, :3, :3] @ p_E + forward_kinematics(robot, q)[:, :3, 3]
+        predicted = G[:, :3, k] + np.cross(G[:, 3:, k], p_B)
+        np.testing.assert_allclose(fd, predicted, atol=1e-5)
+
+
+def test_geometric_jacobian_matches_finite_differences(ur10) -> None:
+    robot = ur10[0].robot
+    q = uniform_joint_poses(robot, 3, np.random.default_rng(4))
+    J = flange_geometric_jacobian(link_frames(robot, q))
+    h = 1e-7
+    for i in range(robot.n_joints):
+        dq = np.zeros(robot.n_joints)
+        dq[i] = h
+        fd = (forward_kinematics(robot, q + dq)[:, :3, 3] - forward_kinematics(robot, q - dq)[:, :3, 3]) / (
+            2 * h
+        )
+        np.testing.assert_allclose(fd, J[:, :3, i], atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["abb-irb6650s", "ur10"])
+def test_inverse_kinematics_recovers_reachable_poses(name: str) -> None:
+    robot = load_robot(name)
+    rng = np.random.default_rng(6)
+    q = uniform_joint_poses(robot, 50, rng)
+    seeds = np.clip(q + rng.normal(0, 0.05, q.shape), robot.joint_limits[:, 0], robot.joint_limits[:, 1])
+    sol = solve_ik(robot, forward_kinematics(robot, q), seeds)
+    assert sol.converged.mean() > 0.8
+    T = forward_kinematics(robot, sol.q[sol.converged])
+    np.testing.assert_allclose(T, forward_kinematics(robot, q)[sol.converged], atol=1e-5)
+
+
+def test_updated_model_composes_base_twist_on_the_right(paper) -> None:
+    true, _ = paper
+    step = np.zeros(33)
+    step[24:30] = [1.0, -2.0, 0.5, 1e-3, 2e-3, -1e-3]
+    moved = true.updated(step)
+    np.testing.assert_allclose(moved.T_S_B, true.T_S_B @ twist_to_transform(step[24:30]), atol=1e-12)
+    assert isinstance(moved, CellModel)
+
+
+def test_robot_model_rejects_bad_rows_naming_the_field() -> None:
+    data = load_robot("ur10").to_dict()
+    assert RobotModel.from_dict(data).to_dict() == data
+    del data["rows"][2]["d_mm"]
+    with pytest.raises(ValueError, match=r"rows\[2\]\.d_mm"):
+        RobotModel.from_dict(data)
+    with pytest.raises(ValueError, match="convention"):
+        RobotModel.from_dict({"convention": "standard-dh", "rows": []})
