@@ -1,0 +1,344 @@
+"""The ``grindcell`` command: simulate, calibrate, evaluate and compare, files in and out.
+
+Progress goes to stderr, tables and ``--json`` output to stdout. A bad file or degenerate data ends
+the command with one line naming the file and field, and exit code 2.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+import libcal
+from libcal.identification import CalibrationResult
+from schemas.calibration import CalibrationMethod
+from schemas.truth import PoseSet
+from services.cli._failures import exit_on_bad_input
+from services.cli._report import (
+    FIGURE_HEADERS,
+    Steps,
+    calibration_summary,
+    figure_cells,
+    figures_json,
+    format_table,
+    mm,
+    note,
+)
+from services.io import (
+    about_file,
+    data_to_dataset,
+    load_dataset,
+    load_result,
+    load_truth,
+    result_to_document,
+    save_document,
+)
+from services.workflows import (
+    Evaluation,
+    SimulatedRun,
+    SimulationSettings,
+    calibrate,
+    compare_methods,
+    controller_mismatch,
+    evaluate,
+    simulate,
+)
+from services.workflows.calibrate import Robust
+from services.workflows.simulate import RobotName
+
+#: Controller flange positions further than this (mm) from the file's robot model are reported.
+CONTROLLER_MISMATCH_MM = 0.05
+
+app = typer.Typer(
+    name="grindcell",
+    help="Hand-eye and kinematic calibration of a scanner and a robot from sphere scans.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+RobotOpt = Annotated[RobotName, typer.Option("--robot", help="Built-in robot of the cell.")]
+SeedOpt = Annotated[int, typer.Option("--seed", min=0, help="Seed of the simulation.")]
+SigmaOpt = Annotated[
+    float, typer.Option("--centre-sigma", min=0.0, help="Scanner noise per axis, mm.")
+]
+RepOpt = Annotated[
+    float, typer.Option("--repeatability", min=0.0, help="Robot repeatability (ISO 9283), mm.")
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Machine-readable output on stdout.")]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"grindcell {libcal.__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version."),
+    ] = False,
+) -> None:
+    """Hand-eye and kinematic calibration of a scanner and a robot from sphere scans."""
+
+
+def _sibling(path: Path, kind: str) -> Path:
+    """``run.json`` → ``run.<kind>.json`` beside it."""
+    return path.with_name(f"{path.stem}.{kind}{path.suffix or '.json'}")
+
+
+@dataclass(frozen=True)
+class _Written:
+    """The files a simulation wrote."""
+
+    dataset: Path
+    truth: Path
+    holdout: Path | None
+
+
+def _save_run(run: SimulatedRun, dataset: Path, truth: Path, holdout: Path | None) -> _Written:
+    """Write the training dataset, the ground truth and (if any) the held-out dataset."""
+    save_document(dataset, data_to_dataset(run.train))
+    save_document(truth, run.truth_document())
+    if run.holdout is not None and holdout is not None:
+        save_document(holdout, data_to_dataset(run.holdout))
+        return _Written(dataset, truth, holdout)
+    return _Written(dataset, truth, None)
+
+
+@app.command("simulate")
+def simulate_command(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Dataset file to write.")],
+    truth: Annotated[
+        Path | None,
+        typer.Option("--truth", help="Ground-truth file [default: <output>.truth.json]."),
+    ] = None,
+    robot: RobotOpt = "abb-irb6650s",
+    poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
+    pose_set: Annotated[PoseSet, typer.Option("--pose-set", help="How poses are drawn.")] = (
+        "physical"
+    ),
+    centre_sigma: SigmaOpt = 0.015,
+    repeatability: RepOpt = 0.11,
+    seed: SeedOpt = 0,
+    holdout: Annotated[
+        int,
+        typer.Option("--holdout", min=0, help="Held-out poses, written to <output>.holdout.json."),
+    ] = 0,
+) -> None:
+    """Simulate a calibration run: a dataset, its ground truth, and optionally held-out poses."""
+    with exit_on_bad_input():
+        steps = Steps(2)
+        steps(f"simulating {poses} + {holdout} {pose_set} poses on {robot}, seed {seed}")
+        run = simulate(
+            SimulationSettings(robot, poses, pose_set, centre_sigma, repeatability, seed, holdout)
+        )
+        steps("writing files")
+        written = _save_run(
+            run, output, truth or _sibling(output, "truth"), _sibling(output, "holdout")
+        )
+    for path in (written.dataset, written.truth, written.holdout):
+        if path is not None:
+            typer.echo(f"wrote {path}")
+
+
+def _calibrate_file(
+    dataset: Path, output: Path, method: CalibrationMethod, robust: Robust, fix: list[str]
+) -> CalibrationResult:
+    """Load ``dataset``, calibrate it, write the result document to ``output``."""
+    data, digest = load_dataset(dataset)
+    mismatch = controller_mismatch(data)
+    if mismatch is not None and mismatch > CONTROLLER_MISMATCH_MM:
+        note(
+            f"warning: {dataset}: observations' T_B_E differ from the robot model by up to "
+            f"{mismatch:.3f} mm — is this the robot model the controller uses?"
+        )
+    with about_file(dataset):
+        result = calibrate(data, method, robust=robust, fix=fix)
+    save_document(output, result_to_document(result, data.ids, digest))
+    return result
+
+
+@app.command("calibrate")
+def calibrate_command(
+    dataset: Annotated[Path, typer.Argument(help="Calibration dataset file.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Result file to write.")],
+    method: Annotated[CalibrationMethod, typer.Option("--method")] = "identified",
+    robust: Annotated[
+        Robust, typer.Option("--robust", help="Robust loss (identified only).")
+    ] = "none",
+    fix: Annotated[
+        list[str] | None,
+        typer.Option("--fix", help="Hold this parameter at the prior (repeatable)."),
+    ] = None,
+) -> None:
+    """Calibrate a dataset and write the result file."""
+    with exit_on_bad_input():
+        steps = Steps(1)
+        steps(f"calibrating {dataset} with {method}")
+        result = _calibrate_file(dataset, output, method, robust, fix or [])
+    typer.echo(calibration_summary(result))
+    typer.echo(f"wrote {output}")
+
+
+def _evaluate_files(result_path: Path, dataset: Path, truth: Path | None) -> Evaluation:
+    """Figures of the result at the dataset's poses, against measured (or true) centres."""
+    result, doc = load_result(result_path)
+    data, digest = load_dataset(dataset)
+    if digest == doc.dataset_sha256:
+        note(
+            f"warning: {dataset} is the dataset {result_path} was fitted to: these are fit "
+            "residuals, not held-out figures"
+        )
+    q = data.observations.q
+    with about_file(dataset):
+        if truth is None:
+            return evaluate(result, q, data.observations.centres_S, "measured")
+        true, _ = load_truth(truth)
+        with about_file(truth):
+            return evaluate(result, q, true.predict_centres(q), "true")
+
+
+def _evaluation_table(evaluation: Evaluation) -> str:
+    rows = [
+        ["calibrated", *figure_cells(evaluation.calibrated)],
+        ["prior (nominal DH)", *figure_cells(evaluation.prior)],
+    ]
+    return format_table([f"vs {evaluation.reference} centres", *FIGURE_HEADERS], rows)
+
+
+@app.command("evaluate")
+def evaluate_command(
+    result: Annotated[Path, typer.Argument(help="Calibration result file.")],
+    dataset: Annotated[Path, typer.Argument(help="Dataset of poses not used in the fit.")],
+    truth: Annotated[
+        Path | None,
+        typer.Option("--truth", help="Compare with the true centres of a simulation instead."),
+    ] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Held-out figures (mean, RMS, p95, max, mm) of a result on a dataset's poses."""
+    with exit_on_bad_input():
+        Steps(1)(f"evaluating {result} on {dataset}")
+        evaluation = _evaluate_files(result, dataset, truth)
+    if as_json:
+        out = {
+            "result": str(result),
+            "dataset": str(dataset),
+            "reference": evaluation.reference,
+            "calibrated": figures_json(evaluation.calibrated),
+            "prior": figures_json(evaluation.prior),
+        }
+        typer.echo(json.dumps(out, indent=2))
+    else:
+        typer.echo(_evaluation_table(evaluation))
+
+
+@app.command("compare")
+def compare_command(
+    seed: SeedOpt = 0,
+    robot: RobotOpt = "abb-irb6650s",
+    poses: Annotated[
+        int, typer.Option("--poses", min=4, help="Training poses (equal-posture pairs).")
+    ] = 100,
+    holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 50,
+    centre_sigma: SigmaOpt = 0.015,
+    repeatability: RepOpt = 0.11,
+    as_json: JsonOpt = False,
+) -> None:
+    """The three methods side by side on one simulated cell, against held-out true centres."""
+    with exit_on_bad_input():
+        steps = Steps(4)
+        steps(f"simulating {poses} paper-pairs poses + {holdout} held out on {robot}, seed {seed}")
+        run = simulate(
+            SimulationSettings(
+                robot, poses, "paper-pairs", centre_sigma, repeatability, seed, holdout
+            )
+        )
+        rows = compare_methods(run, steps)
+    if as_json:
+        out = [
+            {
+                "method": r.method,
+                "identified": r.identified,
+                "parameters": r.parameters,
+                "fit_rms": r.fit_rms,
+                "heldout": figures_json(r.heldout),
+                "seconds": r.seconds,
+            }
+            for r in rows
+        ]
+        typer.echo(json.dumps(out, indent=2))
+        return
+    table = [
+        [
+            r.method,
+            f"{r.identified}/{r.parameters}",
+            mm(r.fit_rms),
+            *figure_cells(r.heldout)[1:],
+            f"{1e3 * r.seconds:.1f}",
+        ]
+        for r in rows
+    ]
+    headers = ["method", "params", "fit RMS mm", *FIGURE_HEADERS[1:], "ms"]
+    typer.echo(f"held-out error against the true centres at {holdout} poses:")
+    typer.echo(format_table(headers, table))
+
+
+@app.command("demo")
+def demo_command(
+    output_dir: Annotated[
+        Path, typer.Option("--output-dir", help="Where the files are written.")
+    ] = Path("out/demo"),
+    robot: RobotOpt = "abb-irb6650s",
+    poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
+    holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 40,
+    seed: SeedOpt = 0,
+) -> None:
+    """Simulate → calibrate → evaluate, end to end, on the seed paper's cell (noisy, physical)."""
+    with exit_on_bad_input():
+        steps = Steps(4)
+        steps(f"simulating {poses} + {holdout} physical poses on {robot}, seed {seed}")
+        run = simulate(SimulationSettings(robot, poses, "physical", seed=seed, holdout=holdout))
+        written = _save_run(
+            run,
+            output_dir / "dataset.json",
+            output_dir / "truth.json",
+            output_dir / "holdout.json",
+        )
+        held, result_path = output_dir / "holdout.json", output_dir / "result.json"
+        steps(f"calibrating {written.dataset} with identified")
+        result = _calibrate_file(written.dataset, result_path, "identified", "none", [])
+        steps(f"evaluating on {held}")
+        measured = _evaluate_files(result_path, held, None)
+        steps("evaluating against the true centres")
+        true = _evaluate_files(result_path, held, written.truth)
+    typer.echo(calibration_summary(result))
+    typer.echo("")
+    typer.echo(f"held-out prediction error of the sphere centre in {{S}} at {holdout} poses:")
+    typer.echo(_evaluation_table(measured))
+    typer.echo("")
+    typer.echo(_evaluation_table(true))
+    typer.echo("")
+    for label, path in (
+        ("dataset", written.dataset),
+        ("held-out", held),
+        ("truth", written.truth),
+        ("result", result_path),
+    ):
+        typer.echo(f"{label:<9} {path}")
+
+
+def main() -> None:
+    """Entry point of the ``grindcell`` console script."""
+    app(prog_name="grindcell")
+
+
+if __name__ == "__main__":
+    main()

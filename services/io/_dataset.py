@@ -1,0 +1,124 @@
+"""Calibration datasets: the document ↔ libcal's robot model and :class:`Observations`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import JsonValue
+
+from libcal import CellModel, RobotModel
+from libcal._validation import FloatArray
+from libcal.identification import Observations
+from schemas.calibration import CalibrationDataset
+from services.io._cell import cell_from_pose, pose_fields, robot_from_spec
+from services.io._documents import read_document
+from services.io._errors import about_file
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationData:
+    """A dataset as libcal objects.
+
+    Attributes
+    ----------
+    robot : the nominal robot model the controller uses.
+    observations : joint readings (N, n) rad, centres in {S} (N, 3) mm, covariances, pairs.
+    ids : N observation names, in order.
+    sphere_diameter : criterion sphere, mm.
+    T_B_E : (N, 4, 4) the controller's nominal flange poses in {B}, or None.
+    prior : a guess of the cell (the robot above, ``T_S_B``, ``c_E``), or None.
+    metadata : free-form, JSON values.
+    """
+
+    robot: RobotModel
+    observations: Observations
+    ids: tuple[str, ...]
+    sphere_diameter: float = 60.0
+    T_B_E: FloatArray | None = None
+    prior: CellModel | None = None
+    metadata: Mapping[str, JsonValue] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if len(self.ids) != self.observations.n:
+            raise ValueError(f"ids: {len(self.ids)} names for {self.observations.n} observations")
+
+
+def default_ids(prefix: str, n: int) -> tuple[str, ...]:
+    """``n`` observation names ``<prefix>000``, ``<prefix>001``, …."""
+    return tuple(f"{prefix}{i:03d}" for i in range(n))
+
+
+def dataset_to_data(doc: CalibrationDataset) -> CalibrationData:
+    """The libcal objects of a validated dataset.
+
+    Raises
+    ------
+    ValueError
+        An observation without a measured centre: this version takes centres, not point clouds.
+    """
+    obs = doc.observations
+    for i, o in enumerate(obs):
+        if o.centre_S is None:
+            raise ValueError(
+                f"observations[{i}].centre_S: missing; centres are not yet fitted from point "
+                f"clouds here (cloud {o.cloud!r}): fit the sphere and give centre_S"
+            )
+    index = {o.id: i for i, o in enumerate(obs)}
+    pairs = None
+    if doc.pairs is not None:
+        pairs = np.array([[index[a], index[b]] for a, b in doc.pairs], dtype=np.int64)
+    cov = None if obs[0].centre_cov is None else np.array([o.centre_cov for o in obs])
+    robot = robot_from_spec(doc.robot)
+    return CalibrationData(
+        robot=robot,
+        observations=Observations(
+            np.array([o.q for o in obs]), np.array([o.centre_S for o in obs]), cov, pairs
+        ),
+        ids=tuple(o.id for o in obs),
+        sphere_diameter=doc.sphere_diameter,
+        T_B_E=np.array([o.T_B_E for o in obs]) if all(o.T_B_E is not None for o in obs) else None,
+        prior=None if doc.prior is None else cell_from_pose(robot, doc.prior),
+        metadata=dict(doc.metadata),
+    )
+
+
+def data_to_dataset(data: CalibrationData) -> CalibrationDataset:
+    """The dataset document of ``data`` (pairs by observation id)."""
+    obs = data.observations
+    observations: list[dict[str, Any]] = []
+    for i in range(obs.n):
+        entry: dict[str, Any] = {"id": data.ids[i], "q": obs.q[i].tolist()}
+        if data.T_B_E is not None:
+            entry["T_B_E"] = data.T_B_E[i].tolist()
+        entry["centre_S"] = obs.centres_S[i].tolist()
+        if obs.centre_cov is not None:
+            entry["centre_cov"] = obs.centre_cov[i].tolist()
+        observations.append(entry)
+    document: dict[str, Any] = {
+        "robot": data.robot.to_dict(),
+        "sphere_diameter": data.sphere_diameter,
+        "observations": observations,
+        "metadata": dict(data.metadata),
+    }
+    if obs.pairs is not None:
+        document["pairs"] = [[data.ids[int(a)], data.ids[int(b)]] for a, b in obs.pairs]
+    if data.prior is not None:
+        document["prior"] = pose_fields(data.prior)
+    return CalibrationDataset.model_validate(document)
+
+
+def load_dataset(path: Path) -> tuple[CalibrationData, str]:
+    """Read the dataset file ``path``: its libcal objects and its canonical SHA-256.
+
+    Raises
+    ------
+    DocumentError
+        Naming the file, the field path and the problem.
+    """
+    doc, digest = read_document(path, CalibrationDataset)
+    with about_file(path):
+        return dataset_to_data(doc), digest

@@ -1,0 +1,51 @@
+"""Typed documents on disk: read, check the schema id, validate; save atomically."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TypeVar
+
+from pydantic import ValidationError
+
+from schemas._base import Document
+from services.io._errors import DocumentError, describe_validation_error
+from services.io._files import canonical_sha256, read_json, write_json
+
+D = TypeVar("D", bound=Document)
+
+
+def read_document(path: Path, cls: type[D]) -> tuple[D, str]:
+    """Load ``path`` as a ``cls`` document; returns it and the SHA-256 of its canonical JSON.
+
+    Raises
+    ------
+    DocumentError
+        Naming the file, the field path and the problem: no such file, bad JSON, a document of
+        another kind or version, or a field that fails validation.
+    """
+    data = read_json(path)
+    expected = cls.schema_id_value()
+    if not isinstance(data, dict):
+        raise DocumentError(path, f"expected a JSON object (a {expected} document)")
+    found = data.get("schema_id")
+    if found is None:
+        raise DocumentError(path, f"schema_id: missing; expected {expected!r}")
+    if found != expected:
+        raise DocumentError(path, f"schema_id: this is a {found!r} document; expected {expected!r}")
+    try:
+        document = cls.model_validate(data)
+    except ValidationError as exc:
+        raise DocumentError(path, describe_validation_error(exc)) from exc
+    return document, canonical_sha256(data)
+
+
+def load_document(path: Path, cls: type[D]) -> D:
+    """Load ``path`` as a ``cls`` document (see :func:`read_document`)."""
+    return read_document(path, cls)[0]
+
+
+def save_document(path: Path, document: Document) -> str:
+    """Write ``document`` to ``path`` atomically; returns the SHA-256 of its canonical JSON."""
+    data = document.model_dump(mode="json")
+    write_json(path, data)
+    return canonical_sha256(data)

@@ -1,0 +1,94 @@
+"""Calibration results: :class:`CalibrationResult` ↔ the result document."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+import libcal
+from libcal.identification import CalibrationResult, FixedParameter
+from schemas.calibration import CalibrationResultDocument
+from services.io._cell import cell_from_spec, cell_to_spec
+from services.io._documents import load_document
+from services.io._errors import about_file
+
+
+def result_to_document(
+    result: CalibrationResult,
+    ids: Sequence[str],
+    dataset_sha256: str,
+    created: datetime | None = None,
+) -> CalibrationResultDocument:
+    """The result document of ``result``, fitted to the observations named ``ids`` (N,).
+
+    ``std`` entries that are NaN (not estimated) become null, an infinite condition number null;
+    ``created`` defaults to now (UTC); the software version is ``libcal.__version__``.
+    """
+    if len(ids) != len(result.residuals):
+        raise ValueError(f"ids: {len(ids)} names for {len(result.residuals)} residuals")
+    cond = result.condition_number
+    return CalibrationResultDocument.model_validate(
+        {
+            "method": result.method,
+            "calibrated": cell_to_spec(result.model),
+            "prior": cell_to_spec(result.prior),
+            "parameters": [
+                {"name": nm, "delta": float(d), "std": None if math.isnan(s) else float(s)}
+                for nm, d, s in zip(result.parameter_names, result.delta, result.std, strict=True)
+            ],
+            "identified": list(result.identified),
+            "fixed": [{"name": f.name, "reason": f.reason} for f in result.fixed],
+            "correlation": np.asarray(result.correlation).tolist(),
+            "rank": result.rank,
+            "condition_number": cond if math.isfinite(cond) else None,
+            "residual_rms": result.rms,
+            "residuals": [
+                {"id": i, "residual_S": r.tolist()}
+                for i, r in zip(ids, result.residuals, strict=True)
+            ],
+            "iterations": result.iterations,
+            "converged": result.converged,
+            "message": result.message,
+            "software_version": libcal.__version__,
+            "dataset_sha256": dataset_sha256,
+            "created": created or datetime.now(UTC),
+        }
+    )
+
+
+def result_from_document(
+    doc: CalibrationResultDocument,
+) -> tuple[CalibrationResult, tuple[str, ...]]:
+    """The :class:`CalibrationResult` of a validated result document, and its observation ids."""
+    params = doc.parameters
+    k = len(doc.correlation)
+    result = CalibrationResult(
+        method=doc.method,
+        model=cell_from_spec(doc.calibrated),
+        prior=cell_from_spec(doc.prior),
+        parameter_names=tuple(p.name for p in params),
+        delta=np.array([p.delta for p in params]),
+        std=np.array([np.nan if p.std is None else p.std for p in params]),
+        identified=doc.identified,
+        fixed=tuple(FixedParameter(f.name, f.reason) for f in doc.fixed),
+        correlation=np.array(doc.correlation, dtype=np.float64).reshape(k, k),
+        rank=doc.rank,
+        condition_number=math.inf if doc.condition_number is None else doc.condition_number,
+        residuals=np.array([r.residual_S for r in doc.residuals]).reshape(-1, 3),
+        rms=doc.residual_rms,
+        iterations=doc.iterations,
+        converged=doc.converged,
+        message=doc.message,
+    )
+    return result, tuple(r.id for r in doc.residuals)
+
+
+def load_result(path: Path) -> tuple[CalibrationResult, CalibrationResultDocument]:
+    """Read the result file ``path``: the libcal result and the document (for its provenance)."""
+    doc = load_document(path, CalibrationResultDocument)
+    with about_file(path):
+        return result_from_document(doc)[0], doc

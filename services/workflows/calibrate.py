@@ -1,0 +1,98 @@
+"""Calibrating a dataset with one of the three methods."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Literal, get_args
+
+import numpy as np
+
+from libcal import CellModel
+from libcal.identification import (
+    CalibrationResult,
+    Observations,
+    calibrate_identified,
+    calibrate_paper,
+    calibrate_reference6,
+    initial_scanner_pose,
+    mean_centre_in_flange,
+)
+from libcal.kinematics import forward_kinematics
+from schemas.calibration import CalibrationMethod
+from services.io import CalibrationData
+
+Robust = Literal["none", "huber"]
+METHODS: tuple[CalibrationMethod, ...] = get_args(CalibrationMethod)
+
+_ONE_STEP: dict[str, Callable[[Observations, CellModel], CalibrationResult]] = {
+    "paper": calibrate_paper,
+    "reference-6": calibrate_reference6,
+}
+
+
+def halves_pairs(n: int) -> np.ndarray:
+    """Index pairs ``(⌊n/2⌋, 2)``: observation i with i + ⌊n/2⌋.
+
+    Pairs across the two halves of a run differ in flange orientation even when the run is made
+    of equal-posture pairs (which eq. 23 cannot use: the scanner position cancels out).
+    """
+    m = n // 2
+    return np.stack([np.arange(m), np.arange(m) + m], axis=1)
+
+
+def prior_model(data: CalibrationData) -> CellModel:
+    """The model a calibration starts from: the dataset's prior, or a closed-form guess.
+
+    Without a prior in the file, ``T_S_B`` comes from seed eq. (21–26) over :func:`halves_pairs`
+    and ``c_E`` from eq. (3), both on the nominal robot.
+    """
+    if data.prior is not None:
+        return data.prior
+    obs = data.observations
+    T_B_E = forward_kinematics(data.robot, obs.q)
+    T_S_B, _ = initial_scanner_pose(T_B_E, obs.centres_S, halves_pairs(obs.n))
+    return CellModel(data.robot, T_S_B, mean_centre_in_flange(T_S_B @ T_B_E, obs.centres_S))
+
+
+def calibrate(
+    data: CalibrationData,
+    method: CalibrationMethod = "identified",
+    *,
+    robust: Robust = "none",
+    fix: Sequence[str] = (),
+) -> CalibrationResult:
+    """Calibrate ``data`` with ``method``; ``robust`` and ``fix`` apply to ``identified`` only.
+
+    Every method starts from :func:`prior_model` and reports its deltas against it. ``paper``
+    differences the dataset's pairs (or consecutive observations), which must differ in flange
+    orientation; ``reference-6`` needs them of equal orientation.
+
+    Raises
+    ------
+    ValueError
+        Unknown method, options the method does not take, or what the method itself refuses
+        (too few poses, too little variety, missing equal-posture pairs, …).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method: unknown {method!r}; choose one of {list(METHODS)}")
+    prior = prior_model(data)
+    if method == "identified":
+        return calibrate_identified(
+            data.observations, prior, initial="prior", robust=robust, fix=fix
+        )
+    if robust != "none" or fix:
+        raise ValueError(f"method: --robust and --fix apply to 'identified' only, not {method!r}")
+    return _ONE_STEP[method](data.observations, prior)
+
+
+def controller_mismatch(data: CalibrationData) -> float | None:
+    """Largest distance (mm) between the controller's flange positions and the file's robot model.
+
+    ``data.T_B_E`` are the flange poses the controller reported; forward kinematics of
+    ``data.robot`` at the same readings should reproduce them. A large value means the dataset's
+    robot model is not the one the controller uses. None when the dataset has no ``T_B_E``.
+    """
+    if data.T_B_E is None:
+        return None
+    fk = forward_kinematics(data.robot, data.observations.q)
+    return float(np.max(np.linalg.norm(fk[:, :3, 3] - data.T_B_E[:, :3, 3], axis=1)))
