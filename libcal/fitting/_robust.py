@@ -93,13 +93,14 @@ def ransac_sphere(
     needed = float(max_hypotheses)
     drawn = 0
     while drawn < min(needed, max_hypotheses):
-        idx = rng.integers(0, len(p), size=(_BATCH, m))
+        batch = min(_BATCH, max_hypotheses - drawn)
+        idx = rng.integers(0, len(p), size=(batch, m))
         if fix_radius:
             centres = _centres_fixed(p[idx], radius)
             radii = np.full(len(centres), radius)
         else:
             centres, radii = _spheres_free(p[idx])
-        drawn += _BATCH
+        drawn += batch
         valid = np.isfinite(radii) & np.all(np.isfinite(centres), axis=1)
         if not np.any(valid):
             continue

@@ -1,0 +1,108 @@
+"""Geometric LM fit: recovery, covariance against Monte Carlo and the Cramér–Rao bound, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from libcal.fitting import centre_crb, refine_sphere
+
+CENTRE = np.array([3.0, -2.0, 250.0])
+
+
+@pytest.mark.parametrize("fix_radius", [True, False])
+def test_recovers_noise_free_sphere_from_a_perturbed_start(cap_cloud, fix_radius) -> None:
+    p = cap_cloud(2000, np.deg2rad(50), 0.0, np.random.default_rng(2))
+    fit = refine_sphere(p, CENTRE + np.array([1.5, -1.0, 2.0]), 30.0 if fix_radius else 28.0,
+                        fix_radius=fix_radius)
+    assert fit.converged
+    np.testing.assert_allclose(fit.centre, CENTRE, atol=1e-6)
+    assert fit.radius == pytest.approx(30.0, abs=1e-6)
+    assert fit.residual_rms < 1e-6
+    assert fit.radius_fixed is fix_radius
+
+
+@pytest.mark.parametrize("fix_radius", [True, False])
+def test_covariance_matches_monte_carlo_and_the_bound(cap_cloud, fix_radius) -> None:
+    """300 noisy clouds (2000 points, 45° cap, σ = 0.02 mm): the empirical std of each centre
+    coordinate is within ±25 % of the mean reported σ, which is within ±10 % of the CRB."""
+    n, phi, sigma = 2000, np.deg2rad(45), 0.02
+    centres, stds, radius_stds = [], [], []
+    for seed in range(300):
+        p = cap_cloud(n, phi, sigma, np.random.default_rng(seed))
+        fit = refine_sphere(p, CENTRE + 0.1, 30.0, fix_radius=fix_radius)
+        centres.append(fit.centre)
+        stds.append(np.sqrt(np.diag(fit.centre_cov)))
+        radius_stds.append(fit.radius_std)
+    empirical = np.std(centres, axis=0)
+    reported = np.mean(stds, axis=0)
+    np.testing.assert_allclose(empirical, reported, rtol=0.25)
+    bound = centre_crb(n, phi, sigma, fix_radius=fix_radius)
+    np.testing.assert_allclose(reported, [bound.lateral, bound.lateral, bound.axial], rtol=0.1)
+    if fix_radius:
+        assert np.all(np.asarray(radius_stds) == 0.0)
+    else:
+        assert np.mean(radius_stds) == pytest.approx(bound.radius, rel=0.1)
+
+
+def test_crb_formula_matches_the_numerical_fisher_information(cap_cloud) -> None:
+    """The closed forms against (σ²/N)·(E[J Jᵀ])⁻¹ over 400k points of a 60° cap."""
+    p = cap_cloud(400_000, np.deg2rad(60), 0.0, np.random.default_rng(0))
+    u = (p - CENTRE) / 30.0
+    info_fixed = u.T @ u / len(u)
+    J = np.column_stack([u, np.ones(len(u))])
+    info_free = J.T @ J / len(u)
+    n, sigma = 10_000, 0.02
+    var_fixed = sigma**2 / n * np.diag(np.linalg.inv(info_fixed))
+    var_free = sigma**2 / n * np.diag(np.linalg.inv(info_free))
+    fixed = centre_crb(n, np.deg2rad(60), sigma)
+    free = centre_crb(n, np.deg2rad(60), sigma, fix_radius=False)
+    np.testing.assert_allclose(np.sqrt(var_fixed), [fixed.lateral, fixed.lateral, fixed.axial],
+                               rtol=0.01)
+    np.testing.assert_allclose(np.sqrt(var_free), [free.lateral] * 2 + [free.axial, free.radius],
+                               rtol=0.01)
+    assert fixed.total == pytest.approx(np.sqrt(var_fixed.sum()), rel=0.01)
+
+
+def test_crb_rejects_out_of_range_arguments() -> None:
+    with pytest.raises(ValueError, match="n:"):
+        centre_crb(0, 1.0, 0.02)
+    with pytest.raises(ValueError, match="half_angle"):
+        centre_crb(10, 0.0, 0.02)
+    with pytest.raises(ValueError, match="sigma"):
+        centre_crb(10, 1.0, -1.0)
+
+
+def test_rejects_bad_start(cap_cloud) -> None:
+    p = cap_cloud(100, 1.0, 0.0, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"centre: expected shape \(3\), got \(2,\)"):
+        refine_sphere(p, [1.0, 2.0], 30.0)
+    with pytest.raises(ValueError, match="radius"):
+        refine_sphere(p, CENTRE, -30.0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    rotvec=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+    shift=st.lists(st.floats(-1000.0, 1000.0), min_size=3, max_size=3),
+    fix_radius=st.booleans(),
+)
+def test_rigid_equivariance(rotvec, shift, fix_radius) -> None:
+    rng = np.random.default_rng(5)
+    cos_t = rng.uniform(np.cos(0.7), 1.0, 400)
+    psi = rng.uniform(0, 2 * np.pi, 400)
+    s = np.sqrt(1 - cos_t**2)
+    p = CENTRE + (30.0 + rng.normal(0, 0.05, 400))[:, None] * np.column_stack(
+        [s * np.cos(psi), s * np.sin(psi), -cos_t]
+    )
+    R = Rotation.from_rotvec(rotvec).as_matrix()
+    t = np.asarray(shift)
+    start = CENTRE + np.array([0.5, 0.3, -0.4])
+    base = refine_sphere(p, start, 30.0, fix_radius=fix_radius)
+    moved = refine_sphere(p @ R.T + t, R @ start + t, 30.0, fix_radius=fix_radius)
+    np.testing.assert_allclose(moved.centre, R @ base.centre + t, atol=1e-6)
+    assert moved.radius == pytest.approx(base.radius, abs=1e-6)
+    np.testing.assert_allclose(moved.centre_cov, R @ base.centre_cov @ R.T, atol=1e-10)
