@@ -1,9 +1,11 @@
 """Modified-DH kinematics: the robot model, forward kinematics, Jacobians, inverse kinematics."""
 
+from libcal.kinematics._analytic import analytic_ik, has_spherical_wrist_layout
 from libcal.kinematics._forward import dh_link_transforms, forward_kinematics, link_frames
 from libcal.kinematics._inverse import (
     IKSolution,
     flange_geometric_jacobian,
+    inverse_kinematics,
     solve_ik,
     solve_ik_multistart,
 )
@@ -18,11 +20,14 @@ __all__ = [
     "DH_QUANTITIES",
     "IKSolution",
     "RobotModel",
+    "analytic_ik",
     "dh_link_transforms",
     "dh_point_jacobian",
     "flange_geometric_jacobian",
     "flange_twist_jacobian",
     "forward_kinematics",
+    "has_spherical_wrist_layout",
+    "inverse_kinematics",
     "link_frames",
     "solve_ik",
     "solve_ik_multistart",

@@ -51,8 +51,8 @@ def solve_ik(
     q_seed: FloatArray,
     *,
     max_iterations: int = 100,
-    position_tol: float = 1e-6,
-    rotation_tol: float = 1e-9,
+    position_tol: float = 1e-5,
+    rotation_tol: float = 1e-8,
     damping: float = 1e-3,
     length_scale: float = 1000.0,
 ) -> IKSolution:
@@ -73,28 +73,38 @@ def solve_ik(
     seeds = as_batch(q_seed, (n,), "q_seed")
     q = np.broadcast_to(seeds, (len(targets), n)).copy()
     W = np.array([1.0, 1.0, 1.0, length_scale, length_scale, length_scale])
+    lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
+    frames = _chain(robot, q)
+    err = _pose_error(frames[:, -1], targets)
+    lam = np.full(len(q), damping)
     active = np.ones(len(q), dtype=bool)
     for _ in range(max_iterations):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        frames = _chain(robot, q[idx])
-        err = _pose_error(frames[:, -1], targets[idx])
         done = (np.linalg.norm(err[:, :3], axis=1) < position_tol) & (
             np.linalg.norm(err[:, 3:], axis=1) < rotation_tol
         )
-        active[idx[done]] = False
-        keep = ~done
-        idx, frames, err = idx[keep], frames[keep], err[keep]
+        active &= ~done
+        idx = np.flatnonzero(active)
         if idx.size == 0:
             break
-        J = flange_geometric_jacobian(frames) * W[None, :, None]
-        e = err * W
+        J = flange_geometric_jacobian(frames[idx]) * W[None, :, None]
+        e = err[idx] * W
         JJt = J @ np.swapaxes(J, 1, 2)
-        lam = damping * (np.trace(JJt, axis1=1, axis2=2) / 6.0)[:, None, None]
-        step = np.swapaxes(J, 1, 2) @ np.linalg.solve(JJt + lam * np.eye(6), e[..., None])
+        scale = (np.trace(JJt, axis1=1, axis2=2) / 6.0)[:, None, None]
+        step = np.swapaxes(J, 1, 2) @ np.linalg.solve(
+            JJt + lam[idx, None, None] * scale * np.eye(6), e[..., None]
+        )
         # Projected step: a target reachable only outside the limits must not be reported reached.
-        q[idx] = np.clip(q[idx] + step[..., 0], robot.joint_limits[:, 0], robot.joint_limits[:, 1])
+        q_try = np.clip(q[idx] + step[..., 0], lo, hi)
+        f_try = _chain(robot, q_try)
+        e_try = _pose_error(f_try[:, -1], targets[idx])
+        # Adaptive damping (Levenberg–Marquardt): keep improving steps and trust them more, so
+        # convergence stays quadratic near the wrist singularity instead of crawling.
+        better = np.linalg.norm(e_try * W, axis=1) < np.linalg.norm(e, axis=1)
+        good = idx[better]
+        q[good], frames[good], err[good] = q_try[better], f_try[better], e_try[better]
+        lam[good] = np.maximum(lam[good] * 0.1, 1e-12)
+        lam[idx[~better]] *= 10.0
+        active[idx[~better & (lam[idx] > 1e6)]] = False
     frames = _chain(robot, q)
     err = _pose_error(frames[:, -1], targets)
     pos, rot = np.linalg.norm(err[:, :3], axis=1), np.linalg.norm(err[:, 3:], axis=1)
@@ -138,3 +148,54 @@ def solve_ik_multistart(
         best_pos[sel] = sol.position_error[better]
         best_rot[sel] = sol.rotation_error[better]
     return IKSolution(q=best_q, converged=best_ok, position_error=best_pos, rotation_error=best_rot)
+
+
+def inverse_kinematics(
+    robot: RobotModel,
+    T_B_E: FloatArray,
+    *,
+    nominal: RobotModel | None = None,
+    q_near: FloatArray | None = None,
+) -> IKSolution:
+    """Joint readings that put ``robot``'s flange at ``T_B_E`` ``(N, 4, 4)`` mm — e.g. on a calibrated model.
+
+    Seeds come from the closed-form solutions of ``nominal`` (default ``robot`` itself), which must
+    have the spherical-wrist layout (:func:`has_spherical_wrist_layout`); each is refined by
+    :func:`solve_ik` on ``robot``. Of the converged branches the one nearest ``q_near`` ``(N, n)``
+    or ``(n,)`` rad is returned (default: the first in branch order, shoulder front, elbow up,
+    wrist not flipped). Without a closed-form layout ``q_near`` is the only seed and is required.
+    """
+    from libcal.kinematics._analytic import analytic_ik, has_spherical_wrist_layout
+
+    targets = as_batch(T_B_E, (4, 4), "T_B_E")
+    N, n = len(targets), robot.n_joints
+    near = None if q_near is None else np.broadcast_to(as_batch(q_near, (n,), "q_near"), (N, n))
+    seed_model = nominal if nominal is not None else robot
+    if not has_spherical_wrist_layout(seed_model):
+        if near is None:
+            raise ValueError(
+                f"q_near: robot {seed_model.name!r} has no closed-form inverse kinematics; give a seed"
+            )
+        return solve_ik(robot, targets, near)
+    seeds, valid = analytic_ik(seed_model, targets)
+    B = seeds.shape[1]
+    if near is None:
+        cost = np.broadcast_to(np.arange(B, dtype=float), (N, B)).copy()
+    else:
+        cost = np.abs(seeds - near[:, None, :]).max(axis=2)
+    cost[~valid] += 1e6  # an out-of-reach branch is tried only after every valid one
+    order = np.argsort(cost, axis=1)
+    q = seeds[np.arange(N), order[:, 0]].copy()
+    ok = np.zeros(N, dtype=bool)
+    pos = np.full(N, np.inf)
+    rot = np.full(N, np.inf)
+    for rank in range(B):
+        todo = np.flatnonzero(~ok)
+        if todo.size == 0:
+            break
+        sol = solve_ik(robot, targets[todo], seeds[todo, order[todo, rank]])
+        better = sol.converged | (sol.position_error < pos[todo])
+        sel = todo[better]
+        q[sel], ok[sel] = sol.q[better], sol.converged[better]
+        pos[sel], rot[sel] = sol.position_error[better], sol.rotation_error[better]
+    return IKSolution(q=q, converged=ok, position_error=pos, rotation_error=rot)

@@ -143,3 +143,39 @@ def test_robot_model_rejects_bad_rows_naming_the_field() -> None:
         RobotModel.from_dict(data)
     with pytest.raises(ValueError, match="convention"):
         RobotModel.from_dict({"convention": "standard-dh", "rows": []})
+
+
+def test_analytic_ik_finds_every_branch_exactly() -> None:
+    from libcal.kinematics import analytic_ik
+
+    robot = load_robot("abb-irb6650s")
+    q = uniform_joint_poses(robot, 300, np.random.default_rng(8))
+    T = forward_kinematics(robot, q)
+    Q, valid = analytic_ik(robot, T)
+    for k in range(Q.shape[1]):
+        Tk = forward_kinematics(robot, Q[:, k])
+        np.testing.assert_allclose(Tk[valid[:, k]], T[valid[:, k]], atol=1e-7)
+    wrapped = np.angle(np.exp(1j * (Q - q[:, None, :])))
+    assert (np.abs(wrapped).max(axis=2).min(axis=1) < 1e-7).all()  # the original is among them
+
+
+def test_analytic_ik_refuses_other_layouts() -> None:
+    from libcal.kinematics import analytic_ik, has_spherical_wrist_layout
+
+    assert not has_spherical_wrist_layout(load_robot("ur10"))
+    with pytest.raises(ValueError, match="spherical-wrist"):
+        analytic_ik(load_robot("ur10"), np.eye(4))
+
+
+def test_inverse_kinematics_on_a_calibrated_model_corrects_targets(paper) -> None:
+    from libcal.kinematics import inverse_kinematics
+
+    true, nominal = paper
+    q = uniform_joint_poses(nominal.robot, 400, np.random.default_rng(9))
+    T = forward_kinematics(nominal.robot, q)
+    sol = inverse_kinematics(true.robot, T, nominal=nominal.robot, q_near=q)
+    assert sol.converged.mean() > 0.97
+    err = np.linalg.norm(forward_kinematics(true.robot, sol.q)[:, :3, 3] - T[:, :3, 3], axis=1)
+    assert err[sol.converged].max() < 1e-3
+    with pytest.raises(ValueError, match="q_near"):
+        inverse_kinematics(load_robot("ur10"), T[:2])
