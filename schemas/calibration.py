@@ -51,7 +51,7 @@ class Observation(StrictModel):
     T_B_E: Transform | None = Field(
         default=None, description="The controller's nominal flange pose in {B} at q, mm (optional)."
     )
-    centre_S: Vector3 | None = Field(  # noqa: N815
+    centre_S: Vector3 | None = Field(
         default=None, description="Measured sphere centre in the scanner frame {S}, mm."
     )
     centre_cov: Covariance3 | None = Field(
@@ -149,7 +149,7 @@ class PoseResidual(StrictModel):
     """Measured minus predicted sphere centre in {S} at one observation, mm."""
 
     id: str
-    residual_S: Vector3  # noqa: N815
+    residual_S: Vector3
 
 
 class CalibrationResultDocument(Document):

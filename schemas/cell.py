@@ -13,7 +13,7 @@ class CellPose(StrictModel):
     """Where the scanner and the sphere are: ``T_S_B`` and ``c_E`` (a guess, or estimated)."""
 
     T_S_B: Transform = Field(description="Robot base {B} into scanner {S}, mm.")
-    c_E: Vector3 = Field(description="Criterion-sphere centre in the flange frame {E}, mm.")  # noqa: N815
+    c_E: Vector3 = Field(description="Criterion-sphere centre in the flange frame {E}, mm.")
 
 
 class CellSpec(CellPose):

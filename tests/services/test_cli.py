@@ -1,0 +1,130 @@
+"""The ``grindcell`` command end to end on small inputs, with real files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import libcal
+from schemas import CalibrationDataset, CalibrationResultDocument, GroundTruth
+from services.cli.main import app
+from services.io import load_document
+
+runner = CliRunner()
+
+
+def _run(*args: str | Path) -> tuple[int, str, str]:
+    result = runner.invoke(app, [str(a) for a in args])
+    return result.exit_code, result.stdout, result.stderr
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 30-pose dataset with 8 held-out poses, written by ``grindcell simulate``."""
+    out = tmp_path_factory.mktemp("sim") / "run.json"
+    code, stdout, stderr = _run("simulate", "-o", out, "--poses", 30, "--holdout", 8, "--seed", 5)
+    assert code == 0, stderr
+    assert "[1/2] simulating 30 + 8 physical poses" in stderr
+    assert f"wrote {out}" in stdout
+    return out
+
+
+def test_simulate_writes_dataset_truth_and_holdout(simulated: Path) -> None:
+    dataset = load_document(simulated, CalibrationDataset)
+    holdout = load_document(simulated.with_name("run.holdout.json"), CalibrationDataset)
+    truth = load_document(simulated.with_name("run.truth.json"), GroundTruth)
+    assert len(dataset.observations) == 30 and len(holdout.observations) == 8
+    assert dataset.prior is None and dataset.observations[0].T_B_E is not None
+    assert (truth.seed, truth.noise.repeatability) == (5, 0.11)
+
+
+def test_calibrate_then_evaluate(simulated: Path, tmp_path: Path) -> None:
+    result_path = tmp_path / "result.json"
+    code, stdout, stderr = _run("calibrate", simulated, "-o", result_path)
+    assert code == 0, stderr
+    assert "identified   26 of 33 parameters" in stdout
+    doc = load_document(result_path, CalibrationResultDocument)
+    assert doc.method == "identified" and doc.converged
+    assert doc.software_version == libcal.__version__
+    assert len(doc.calibrated.robot.rows) == 6 and len(doc.residuals) == 30
+
+    holdout = simulated.with_name("run.holdout.json")
+    truth = simulated.with_name("run.truth.json")
+    code, stdout, stderr = _run("evaluate", result_path, holdout, "--json", "--truth", truth)
+    assert code == 0, stderr
+    figures = json.loads(stdout)
+    assert figures["reference"] == "true" and figures["calibrated"]["n"] == 8
+    assert figures["calibrated"]["rms"] < 0.1 < figures["prior"]["rms"]
+
+    code, stdout, stderr = _run("evaluate", result_path, simulated)
+    assert code == 0
+    assert "fit residuals, not held-out figures" in stderr
+    assert stdout.splitlines()[0].startswith("vs measured centres")
+
+
+def test_calibrate_with_options(simulated: Path, tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    code, _, stderr = _run("calibrate", simulated, "-o", out, "--robust", "huber", "--fix", "a2")
+    assert code == 0, stderr
+    doc = load_document(out, CalibrationResultDocument)
+    assert "a2" not in doc.identified
+    assert any(f.name == "a2" and "on request" in f.reason for f in doc.fixed)
+    code, _, stderr = _run("calibrate", simulated, "-o", out, "--method", "paper")
+    assert code == 0, stderr
+    assert load_document(out, CalibrationResultDocument).method == "paper"
+
+
+def test_compare_three_methods() -> None:
+    code, stdout, stderr = _run("compare", "--poses", 40, "--holdout", 10, "--json", "--seed", 2)
+    assert code == 0, stderr
+    rows = {r["method"]: r for r in json.loads(stdout)}
+    assert set(rows) == {"identified", "paper", "reference-6"}
+    assert rows["identified"]["heldout"]["rms"] < rows["reference-6"]["heldout"]["rms"]
+    assert "[4/4] calibrating with reference-6" in stderr
+
+
+def test_demo_end_to_end(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    code, stdout, stderr = _run("demo", "--output-dir", out, "--poses", 30, "--holdout", 8)
+    assert code == 0, stderr
+    for name in ("dataset", "holdout", "truth", "result"):
+        assert (out / f"{name}.json").is_file()
+        assert str(out / f"{name}.json") in stdout
+    assert "vs true centres" in stdout and "[4/4]" in stderr
+
+
+def test_bad_file_exits_2_with_one_line(simulated: Path, tmp_path: Path) -> None:
+    data = json.loads(simulated.read_text(encoding="utf-8"))
+    data["observations"][1]["q"] = "x"
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data), encoding="utf-8")
+    code, stdout, stderr = _run("calibrate", bad, "-o", tmp_path / "r.json")
+    assert code == 2 and stdout == ""
+    errors = [line for line in stderr.splitlines() if line.startswith("grindcell: error:")]
+    assert errors == [f"grindcell: error: {bad}: observations[1].q: Input should be a valid tuple"]
+    assert "Traceback" not in stderr and not (tmp_path / "r.json").exists()
+
+
+def test_degenerate_data_exits_2(simulated: Path, tmp_path: Path) -> None:
+    code, _, stderr = _run("calibrate", simulated, "-o", tmp_path / "r.json", "--method", "x")
+    assert code == 2 and "is not one of" in stderr
+    code, _, stderr = _run(
+        "calibrate", simulated, "-o", tmp_path / "r.json", "--method", "reference-6"
+    )
+    assert code == 2
+    assert f"grindcell: error: {simulated}: pairs: reference-6 needs equal flange" in stderr
+
+
+def test_version_and_module_entry_point() -> None:
+    code, stdout, _ = _run("--version")
+    assert code == 0 and stdout.strip() == f"grindcell {libcal.__version__}"
+    proc = subprocess.run(
+        [sys.executable, "-m", "services.cli.main", "--version"],
+        capture_output=True, text=True, check=True,
+    )
+    assert proc.stdout.strip() == f"grindcell {libcal.__version__}"
