@@ -45,7 +45,14 @@ def load_document(path: Path, cls: type[D]) -> D:
 
 
 def save_document(path: Path, document: Document) -> str:
-    """Write ``document`` to ``path`` atomically; returns the SHA-256 of its canonical JSON."""
-    data = document.model_dump(mode="json")
+    """Write ``document`` to ``path`` atomically; returns the SHA-256 of its canonical JSON.
+
+    ``schema_id`` comes first; optional fields that were never given are left out rather than
+    written as null (a field given as None, such as a parameter's ``std``, stays null).
+    """
+    data = {
+        "schema_id": document.schema_id_value(),
+        **document.model_dump(mode="json", exclude_unset=True),
+    }
     write_json(path, data)
     return canonical_sha256(data)
