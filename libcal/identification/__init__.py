@@ -8,6 +8,7 @@ from libcal.identification._identifiability import (
 )
 from libcal.identification._identified import (
     calibrate_identified,
+    halves_pairs,
     linear_initial_model,
     parameter_groups,
 )
@@ -25,6 +26,7 @@ __all__ = [
     "calibrate_identified",
     "calibrate_paper",
     "calibrate_reference6",
+    "halves_pairs",
     "initial_scanner_pose",
     "linear_initial_model",
     "mean_centre_in_flange",

@@ -57,13 +57,24 @@ def _whitened(
     return r, r.reshape(-1), J.reshape(-1, J.shape[2])
 
 
+def halves_pairs(n: int) -> np.ndarray:
+    """Index pairs ``(⌊n/2⌋, 2)``: observation i with i + ⌊n/2⌋.
+
+    Pairs across the two halves of a run differ in flange orientation even when the run is made
+    of equal-posture pairs (which eq. 23 cannot use: the scanner position cancels out).
+    """
+    m = n // 2
+    return np.stack([np.arange(m), np.arange(m) + m], axis=1)
+
+
 def linear_initial_model(prior: CellModel, obs: Observations) -> CellModel:
     """The start of the iteration: the prior robot, ``T_S_B`` by eq. (21–26), ``c_E`` by eq. (3).
 
-    ``T_S_B`` comes from ``obs``' pairs (or consecutive observations); returns a :class:`CellModel`.
+    ``T_S_B`` uses :func:`halves_pairs`, not ``obs.pairs``: the pairs of a run made for the
+    reference method have equal orientation, which eq. (23) cannot use. Returns a :class:`CellModel`.
     """
     T_B_E = forward_kinematics(prior.robot, obs.q)
-    T_S_B, _ = initial_scanner_pose(T_B_E, obs.centres_S, obs.pair_indices())
+    T_S_B, _ = initial_scanner_pose(T_B_E, obs.centres_S, halves_pairs(obs.n))
     c_E = mean_centre_in_flange(T_S_B @ T_B_E, obs.centres_S)
     return CellModel(prior.robot, T_S_B, c_E)
 

@@ -8,7 +8,6 @@ from services.workflows.calibrate import (
     METHODS,
     calibrate,
     controller_mismatch,
-    halves_pairs,
     prior_model,
 )
 from services.workflows.compare import MethodFigures, compare_methods
@@ -33,7 +32,6 @@ __all__ = [
     "compare_methods",
     "controller_mismatch",
     "evaluate",
-    "halves_pairs",
     "prior_model",
     "simulate",
 ]

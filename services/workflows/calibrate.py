@@ -14,8 +14,7 @@ from libcal.identification import (
     calibrate_identified,
     calibrate_paper,
     calibrate_reference6,
-    initial_scanner_pose,
-    mean_centre_in_flange,
+    linear_initial_model,
 )
 from libcal.kinematics import forward_kinematics
 from schemas.calibration import CalibrationMethod
@@ -30,28 +29,15 @@ _ONE_STEP: dict[str, Callable[[Observations, CellModel], CalibrationResult]] = {
 }
 
 
-def halves_pairs(n: int) -> np.ndarray:
-    """Index pairs ``(⌊n/2⌋, 2)``: observation i with i + ⌊n/2⌋.
-
-    Pairs across the two halves of a run differ in flange orientation even when the run is made
-    of equal-posture pairs (which eq. 23 cannot use: the scanner position cancels out).
-    """
-    m = n // 2
-    return np.stack([np.arange(m), np.arange(m) + m], axis=1)
-
-
 def prior_model(data: CalibrationData) -> CellModel:
     """The model a calibration starts from: the dataset's prior, or a closed-form guess.
 
-    Without a prior in the file, ``T_S_B`` comes from seed eq. (21–26) over :func:`halves_pairs`
-    and ``c_E`` from eq. (3), both on the nominal robot.
+    Without a prior in the file, ``T_S_B`` comes from seed eq. (21–26) and ``c_E`` from eq. (3),
+    both on the nominal robot (:func:`libcal.identification.linear_initial_model`).
     """
     if data.prior is not None:
         return data.prior
-    obs = data.observations
-    T_B_E = forward_kinematics(data.robot, obs.q)
-    T_S_B, _ = initial_scanner_pose(T_B_E, obs.centres_S, halves_pairs(obs.n))
-    return CellModel(data.robot, T_S_B, mean_centre_in_flange(T_S_B @ T_B_E, obs.centres_S))
+    return linear_initial_model(CellModel(data.robot, np.eye(4), np.zeros(3)), data.observations)
 
 
 def calibrate(
@@ -77,9 +63,7 @@ def calibrate(
         raise ValueError(f"method: unknown {method!r}; choose one of {list(METHODS)}")
     prior = prior_model(data)
     if method == "identified":
-        return calibrate_identified(
-            data.observations, prior, initial="prior", robust=robust, fix=fix
-        )
+        return calibrate_identified(data.observations, prior, initial="prior", robust=robust, fix=fix)
     if robust != "none" or fix:
         raise ValueError(f"method: --robust and --fix apply to 'identified' only, not {method!r}")
     return _ONE_STEP[method](data.observations, prior)

@@ -6,9 +6,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from libcal.identification import Observations
+from libcal.identification import Observations, halves_pairs
 from libcal.verification import PredictionFigures, prediction_figures
-from services.workflows.calibrate import METHODS, calibrate, halves_pairs
+from services.workflows.calibrate import METHODS, calibrate
 from services.workflows.simulate import SimulatedRun
 
 
@@ -30,7 +30,7 @@ def compare_methods(
     """Calibrate ``run.train`` with every method and evaluate each on ``run.holdout``'s poses.
 
     reference-6 differences the equal-posture pairs; the paper's method, which needs pairs of
-    different orientation, differences :func:`~services.workflows.calibrate.halves_pairs` of the
+    different orientation, differences :func:`~libcal.identification.halves_pairs` of the
     same observations. The reference is the true sphere centre (``run.true``) at each held-out
     pose, so the figures are the ambiguity-free accuracy of each method. ``run`` needs
     equal-posture pairs in its training set (``pose_set="paper-pairs"``) and a held-out set.
@@ -41,9 +41,7 @@ def compare_methods(
     truth = run.true.predict_centres(q_h)
     obs = run.train.observations
     pairs = halves_pairs(obs.n)
-    across = replace(
-        run.train, observations=Observations(obs.q, obs.centres_S, obs.centre_cov, pairs)
-    )
+    across = replace(run.train, observations=Observations(obs.q, obs.centres_S, obs.centre_cov, pairs))
     rows = []
     for method in METHODS:
         progress(f"calibrating with {method}")

@@ -22,9 +22,7 @@ class Evaluation:
     prior: PredictionFigures
 
 
-def evaluate(
-    result: CalibrationResult, q: FloatArray, centres_S: FloatArray, reference: str
-) -> Evaluation:
+def evaluate(result: CalibrationResult, q: FloatArray, centres_S: FloatArray, reference: str) -> Evaluation:
     """Figures of ``result``'s model and prior at joint readings ``q`` ``(N, n)`` rad.
 
     ``centres_S`` ``(N, 3)`` mm are the reference centres in {S}, of kind ``reference``.
@@ -37,4 +35,3 @@ def evaluate(
         calibrated=prediction_figures(result.model, q, centres_S),
         prior=prediction_figures(result.prior, q, centres_S),
     )
-

@@ -56,9 +56,7 @@ class SimulationSettings:
         if self.robot not in ROBOTS:
             raise ValueError(f"robot: unknown {self.robot!r}; choose one of {list(ROBOTS)}")
         if self.pose_set not in POSE_SETS:
-            raise ValueError(
-                f"pose_set: unknown {self.pose_set!r}; choose one of {list(POSE_SETS)}"
-            )
+            raise ValueError(f"pose_set: unknown {self.pose_set!r}; choose one of {list(POSE_SETS)}")
         if self.poses < 1 or self.holdout < 0:
             raise ValueError(
                 f"poses, holdout: need poses ≥ 1 and holdout ≥ 0, got {self.poses}, {self.holdout}"
@@ -100,9 +98,7 @@ def _cells(robot: RobotName, rng: np.random.Generator) -> tuple[CellModel, CellM
     return paper_cell() if robot == "abb-irb6650s" else ur10_cell(rng)
 
 
-def _poses(
-    nominal: CellModel, pose_set: PoseSet, n: int, rng: np.random.Generator
-) -> FloatArray:
+def _poses(nominal: CellModel, pose_set: PoseSet, n: int, rng: np.random.Generator) -> FloatArray:
     """``n`` joint readings ``(n, 6)`` rad of ``pose_set``; pairs are consecutive rows."""
     if pose_set == "physical":
         return physical_poses(nominal, MeasurementVolume(), n, rng)
@@ -122,9 +118,7 @@ def _measured(
     pairs: np.ndarray | None,
 ) -> CalibrationData:
     """Noisy centres at ``q`` as :class:`CalibrationData` with the controller's ``T_B_E``."""
-    centres = measure_centres(
-        true, q, rng, centre_sigma=run.centre_sigma, repeatability=run.repeatability
-    )
+    centres = measure_centres(true, q, rng, centre_sigma=run.centre_sigma, repeatability=run.repeatability)
     return CalibrationData(
         robot=nominal.robot,
         observations=Observations(q, centres, pairs=pairs),
