@@ -10,6 +10,13 @@ import numpy as np
 from libcal._validation import FloatArray, as_array
 from libcal.fitting._cloud import check_cloud
 
+#: Above this many points the LM first runs on a strided sample of about ``_COARSE_SIZE``.
+_COARSE_ABOVE = 100_000
+_COARSE_SIZE = 20_000
+#: From this many points the (N, 3) products go to BLAS, which is twice as fast as einsum there;
+#: below it, BLAS's thread start-up costs more than it saves and stalls on a busy machine.
+_BLAS_ABOVE = 100_000
+
 
 @dataclass(frozen=True)
 class _Solution:
@@ -25,22 +32,25 @@ class _Solution:
 
 
 def _normal_equations(
-    p: FloatArray, centre: FloatArray, radius: float, fix_radius: bool
+    p: FloatArray, centre: FloatArray, radius: float, fix_radius: bool, work: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Residuals ``(N,)``, ``JᵀJ`` and ``Jᵀr`` (3 or 4 parameters) at ``(centre, radius)``."""
-    d = p - centre
-    dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-    u = d / np.maximum(dist, 1e-300)[:, None]
+    """Residuals ``(N,)``, ``JᵀJ`` and ``Jᵀr`` (3 or 4 parameters) at ``(centre, radius)``.
+
+    ``work`` is an ``(N, 3)`` scratch buffer (it ends up holding the unit directions ``u``).
+    """
+    u = np.subtract(p, centre, out=work)
+    dist = np.sqrt(np.einsum("ij,ij->i", u, u))
     r = dist - radius
-    # einsum, not BLAS: tall-skinny products gain nothing from (and stall on) BLAS threads.
-    uu = np.einsum("ij,ik->jk", u, u)
-    ur = np.einsum("ij,i->j", u, r)
+    u /= np.maximum(dist, 1e-300)[:, None]
+    if len(p) >= _BLAS_ABOVE:
+        uu, ur = u.T @ u, u.T @ r
+    else:
+        uu, ur = np.einsum("ij,ik->jk", u, u), np.einsum("ij,i->j", u, r)
     if fix_radius:
         return r, uu, -ur
-    su = u.sum(axis=0)
     JtJ = np.empty((4, 4))
     JtJ[:3, :3] = uu
-    JtJ[:3, 3] = JtJ[3, :3] = su
+    JtJ[:3, 3] = JtJ[3, :3] = u.sum(axis=0)
     JtJ[3, 3] = len(p)
     g = np.empty(4)
     g[:3] = -ur
@@ -61,23 +71,33 @@ def solve_lm(
 
     Stops when the next step would move the parameters by less than ``tolerance`` mm (the
     returned parameters are those the residuals and ``JᵀJ`` were evaluated at); each iteration
-    costs one pass over the points.
+    costs one pass over the points. Clouds of more than ``_COARSE_ABOVE`` points are first solved
+    on an evenly strided sample of about ``_COARSE_SIZE``, so that the full cloud needs only the
+    last, quadratically converging, steps; the result is the full cloud's least-squares optimum.
     """
+    done = 0
+    if len(p) > _COARSE_ABOVE:
+        coarse = solve_lm(
+            p[:: len(p) // _COARSE_SIZE], centre, radius, fix_radius=fix_radius,
+            max_iterations=max_iterations, tolerance=tolerance,
+        )
+        centre, radius, done = coarse.centre, coarse.radius, coarse.iterations
     x = np.append(np.asarray(centre, dtype=np.float64), radius)
     k = 3 if fix_radius else 4
-    r, JtJ, g = _normal_equations(p, x[:3], x[3], fix_radius)
+    work = np.empty_like(p)
+    r, JtJ, g = _normal_equations(p, x[:3], x[3], fix_radius, work)
     cost = float(r @ r)
     lam = 1e-6
     for it in range(1, max_iterations + 1):
         try:
             step = np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ)), -g)
         except np.linalg.LinAlgError:
-            return _Solution(x[:3], float(x[3]), JtJ, r, it, False, "singular normal equations")
+            return _Solution(x[:3], float(x[3]), JtJ, r, done + it, False, "singular normal equations")
         if np.linalg.norm(step) < tolerance:
-            return _Solution(x[:3], float(x[3]), JtJ, r, it, True, "step below tolerance")
+            return _Solution(x[:3], float(x[3]), JtJ, r, done + it, True, "step below tolerance")
         trial = x.copy()
         trial[:k] += step
-        r_t, JtJ_t, g_t = _normal_equations(p, trial[:3], trial[3], fix_radius)
+        r_t, JtJ_t, g_t = _normal_equations(p, trial[:3], trial[3], fix_radius, work)
         cost_t = float(r_t @ r_t)
         if cost_t <= cost:
             x, r, JtJ, g, cost = trial, r_t, JtJ_t, g_t, cost_t
@@ -86,9 +106,11 @@ def solve_lm(
             lam *= 10.0
             if lam > 1e8:
                 return _Solution(
-                    x[:3], float(x[3]), JtJ, r, it, True, "no further decrease of the cost"
+                    x[:3], float(x[3]), JtJ, r, done + it, True, "no further decrease of the cost"
                 )
-    return _Solution(x[:3], float(x[3]), JtJ, r, max_iterations, False, "iteration limit")
+    return _Solution(
+        x[:3], float(x[3]), JtJ, r, done + max_iterations, False, "iteration limit"
+    )
 
 
 def covariance(solution: _Solution, fix_radius: bool) -> tuple[FloatArray, float, float]:

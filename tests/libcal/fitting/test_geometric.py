@@ -106,3 +106,26 @@ def test_rigid_equivariance(rotvec, shift, fix_radius) -> None:
     np.testing.assert_allclose(moved.centre, R @ base.centre + t, atol=1e-6)
     assert moved.radius == pytest.approx(base.radius, abs=1e-6)
     np.testing.assert_allclose(moved.centre_cov, R @ base.centre_cov @ R.T, atol=1e-10)
+
+
+def test_large_cloud_reaches_the_full_least_squares_optimum(cap_cloud) -> None:
+    """Above 100k points the LM starts on a strided sample; the result must still zero the full
+    cloud's gradient Jᵀr."""
+    p = cap_cloud(150_000, np.deg2rad(40), 0.02, np.random.default_rng(4))
+    for fix_radius in (True, False):
+        fit = refine_sphere(p, CENTRE + np.array([0.4, -0.3, 0.5]), 30.0, fix_radius=fix_radius)
+        d = p - fit.centre
+        dist = np.linalg.norm(d, axis=1)
+        u, r = d / dist[:, None], dist - fit.radius
+        assert np.abs(u.T @ r).max() < 1e-6 * len(p) * fit.residual_rms
+        if not fix_radius:
+            assert abs(r.sum()) < 1e-6 * len(p) * fit.residual_rms
+
+
+def test_large_clouds_are_checked_in_full_when_the_sample_looks_flat() -> None:
+    rng = np.random.default_rng(0)
+    flat = np.column_stack([rng.uniform(-50, 50, (200_000, 2)), np.zeros(200_000)])
+    with pytest.raises(ValueError, match="points: the 200000 points are coplanar"):
+        refine_sphere(flat, CENTRE, 30.0)
+    flat[1, 2] = 5.0  # off the strided sample, so only the full check sees it
+    assert refine_sphere(flat, [0.0, 0.0, 1000.0], 30.0).residual_rms > 0
