@@ -1,0 +1,170 @@
+"""Sphere-fit benchmark (issue 3): centre error against the Cramér–Rao bound, and speed, beside peers.
+
+Run: ``python bench/sphere_fit.py [--seeds 20]``. For 20k points uniform over caps of 30°, 45° and
+60° (R = 30 mm, σ = 0.02 mm along the normal, 2 % outliers displaced by up to ±5 mm), every
+estimator sees the same clouds in this run:
+
+- ours: ``libcal.fitting.fit_sphere`` (RANSAC with a 3-point fixed-radius sample, MAD-trimmed
+  geometric LM refit), radius fixed at 30 mm, and the same with the radius free;
+- plain Kåsa: the linear algebraic fit on all points (what many scripts do);
+- pyransac3d ``Sphere.fit`` (the real package, if installed; thresh 0.2 mm, 1000 iterations, its
+  defaults), which keeps its best 4-point sample and never refits;
+- a vectorised emulation of that same algorithm (best 4-point sample by inlier count, no refit),
+  labelled as an emulation;
+- Open3D: it has no sphere fitter (only planes, via ``segment_plane``), so it has no entry.
+
+The error is the RMS over seeds of the centre error's length, against the CRB of the same
+quantity (``√(2σ_lat² + σ_ax²)``, radius fixed or free, for the 98 % inliers); over 20 seeds an
+RMS has a statistical spread of about ±16 %, and the caps share their seeds. Last, the
+throughput of the fixed-radius geometric fit on 1M clean points. Timings are medians (best of 5
+for the throughput) on whatever else the machine is running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import time
+from collections.abc import Callable
+from importlib import metadata
+
+import numpy as np
+
+from libcal.fitting import centre_crb, fit_sphere, refine_sphere
+
+N_POINTS = 20_000
+SIGMA = 0.02
+OUTLIERS = 0.02
+RADIUS = 30.0
+CENTRE = np.array([3.0, -2.0, 250.0])
+CAPS_DEG = (30, 45, 60)
+
+Fitter = Callable[[np.ndarray, int], np.ndarray]
+
+
+def cap_cloud(n: int, half_angle: float, rng: np.random.Generator, outliers: float) -> np.ndarray:
+    """(n, 3) mm uniform by area over the cap facing −z, σ along the normal, some outliers."""
+    cos_t = rng.uniform(np.cos(half_angle), 1.0, n)
+    sin_t = np.sqrt(1.0 - cos_t**2)
+    psi = rng.uniform(0.0, 2.0 * np.pi, n)
+    u = np.column_stack([sin_t * np.cos(psi), sin_t * np.sin(psi), -cos_t])
+    p = CENTRE + (RADIUS + rng.normal(0.0, SIGMA, n))[:, None] * u
+    k = round(outliers * n)
+    idx = rng.choice(n, k, replace=False)
+    p[idx] += rng.uniform(-5.0, 5.0, (k, 3))
+    return p
+
+
+def ours_fixed(p: np.ndarray, seed: int) -> np.ndarray:
+    return fit_sphere(p, np.random.default_rng(seed)).centre
+
+
+def ours_free(p: np.ndarray, seed: int) -> np.ndarray:
+    return fit_sphere(p, np.random.default_rng(seed), fix_radius=False).centre
+
+
+def kasa(p: np.ndarray, seed: int) -> np.ndarray:
+    A = np.column_stack([2.0 * p, np.ones(len(p))])
+    return np.linalg.lstsq(A, np.einsum("ij,ij->i", p, p), rcond=None)[0][:3]
+
+
+def best_four_point_sample(p: np.ndarray, seed: int) -> np.ndarray:
+    """Peer emulation of pyransac3d's sphere RANSAC: 1000 4-point samples, keep the one with the
+    most points within 0.2 mm of its surface, no refit. Vectorised, so faster than the original."""
+    rng = np.random.default_rng(seed)
+    best, best_count = np.zeros(3), -1
+    for _ in range(1000 // 25):
+        s = p[rng.integers(0, len(p), size=(25, 4))]
+        D = s[:, 1:] - s[:, :1]
+        rhs = 0.5 * np.einsum("kij,kij->ki", D, D)
+        ok = np.abs(np.linalg.det(D)) > 1e-12
+        off = np.linalg.solve(D[ok], rhs[ok][..., None])[..., 0]
+        centres, radii = s[ok, 0] + off, np.linalg.norm(off, axis=1)
+        diff = p[None, :, :] - centres[:, None, :]
+        dist = np.sqrt(np.einsum("hij,hij->hi", diff, diff))
+        counts = np.count_nonzero(np.abs(dist - radii[:, None]) <= 0.2, axis=1)
+        k = int(np.argmax(counts))
+        if counts[k] > best_count:
+            best, best_count = centres[k], int(counts[k])
+    return best
+
+
+def pyransac3d_fit() -> Fitter | None:
+    try:
+        import pyransac3d
+    except ImportError:
+        return None
+
+    def fit(p: np.ndarray, seed: int) -> np.ndarray:
+        random.seed(seed)
+        centre, _, _ = pyransac3d.Sphere().fit(p, thresh=0.2, maxIteration=1000)
+        return np.asarray(centre, dtype=np.float64)
+
+    return fit
+
+
+def run(fitter: Fitter, clouds: list[np.ndarray]) -> tuple[float, float, float]:
+    """RMS centre error (µm), mean error length (µm), median time per fit (ms)."""
+    errors, times = [], []
+    for seed, p in enumerate(clouds):
+        t0 = time.perf_counter()
+        c = fitter(p, 1000 + seed)
+        times.append(time.perf_counter() - t0)
+        errors.append(np.linalg.norm(c - CENTRE))
+    e = np.asarray(errors) * 1e3
+    return float(np.sqrt(np.mean(e**2))), float(np.mean(e)), float(np.median(times) * 1e3)
+
+
+def throughput(n: int = 1_000_000, repeats: int = 5) -> tuple[float, float]:
+    """Fixed-radius geometric fit on ``n`` clean points of a 60° cap: (ms, M points/s)."""
+    p = cap_cloud(n, np.deg2rad(60), np.random.default_rng(0), 0.0)
+    start = CENTRE + np.array([0.05, -0.05, 0.1])
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        refine_sphere(p, start, RADIUS)
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e3, n / best / 1e6
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    args = ap.parse_args()
+
+    real = pyransac3d_fit()
+    peers: list[tuple[str, Fitter]] = [
+        ("ours, radius fixed", ours_fixed),
+        ("ours, radius free", ours_free),
+        ("plain Kåsa (peer)", kasa),
+    ]
+    if real is not None:
+        peers.append((f"pyransac3d {metadata.version('pyransac3d')} (real, peer)", real))
+    peers.append(("best 4-pt sample, no refit (pyransac3d emulation)", best_four_point_sample))
+
+    print(f"Sphere fit: N = {N_POINTS}, σ = {SIGMA} mm, {OUTLIERS:.0%} outliers, R = {RADIUS} mm, "
+          f"{args.seeds} seeds; error = RMS over seeds of |c − c_true|")
+    if real is None:
+        print("pyransac3d is not installed: only its emulation is run")
+    print("Open3D: no sphere fitter (segment_plane fits planes only) — no entry")
+    for cap in CAPS_DEG:
+        phi = np.deg2rad(cap)
+        clouds = [cap_cloud(N_POINTS, phi, np.random.default_rng(s), OUTLIERS)
+                  for s in range(args.seeds)]
+        n_in = round(N_POINTS * (1 - OUTLIERS))
+        fixed, free = centre_crb(n_in, phi, SIGMA), centre_crb(n_in, phi, SIGMA, fix_radius=False)
+        print(f"\ncap half-angle {cap}°: CRB {fixed.total * 1e3:.3f} µm (radius fixed), "
+              f"{free.total * 1e3:.3f} µm (radius free)")
+        print(f"  {'estimator':52s} {'RMS err µm':>10s} {'mean µm':>9s} {'×CRB':>7s} "
+              f"{'ms/fit':>8s}")
+        for name, fitter in peers:
+            rms, mean, ms = run(fitter, clouds)
+            bound = free.total if "free" in name else fixed.total
+            print(f"  {name:52s} {rms:10.3f} {mean:9.3f} {rms / (bound * 1e3):7.2f} {ms:8.2f}")
+    ms, mps = throughput()
+    print(f"\nfixed-radius geometric fit (refine_sphere), 1M points: {ms:.1f} ms, "
+          f"{mps:.1f} M points/s (best of 5)")
+
+
+if __name__ == "__main__":
+    main()
