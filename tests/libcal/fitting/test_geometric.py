@@ -129,3 +129,25 @@ def test_large_clouds_are_checked_in_full_when_the_sample_looks_flat() -> None:
         refine_sphere(flat, CENTRE, 30.0)
     flat[1, 2] = 5.0  # off the strided sample, so only the full check sees it
     assert refine_sphere(flat, [0.0, 0.0, 1000.0], 30.0).residual_rms > 0
+
+
+@pytest.mark.parametrize("fix_radius", [True, False])
+def test_normal_equations_match_finite_differences(cap_cloud, fix_radius) -> None:
+    from libcal.fitting._geometric import _normal_equations
+
+    p = cap_cloud(200, 1.0, 0.05, np.random.default_rng(6))
+    x = np.array([3.2, -1.9, 250.3, 29.8])
+    k = 3 if fix_radius else 4
+
+    def residuals(y: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(p - y[:3], axis=1) - y[3]
+
+    J = np.empty((len(p), k))
+    for j in range(k):
+        h = np.zeros(4)
+        h[j] = 1e-6
+        J[:, j] = (residuals(x + h) - residuals(x - h)) / 2e-6
+    r, JtJ, g = _normal_equations(p, x[:3], x[3], fix_radius, np.empty_like(p))
+    np.testing.assert_allclose(r, residuals(x), atol=1e-12)
+    np.testing.assert_allclose(JtJ, J.T @ J, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(g, J.T @ r, rtol=1e-6, atol=1e-8)
