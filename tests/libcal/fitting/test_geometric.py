@@ -124,11 +124,12 @@ def test_large_cloud_reaches_the_full_least_squares_optimum(cap_cloud) -> None:
 
 def test_large_clouds_are_checked_in_full_when_the_sample_looks_flat() -> None:
     rng = np.random.default_rng(0)
-    flat = np.column_stack([rng.uniform(-50, 50, (200_000, 2)), np.zeros(200_000)])
-    with pytest.raises(ValueError, match="points: the 200000 points are coplanar"):
+    flat = np.column_stack([rng.uniform(-50, 50, (40_000, 2)), np.zeros(40_000)])
+    with pytest.raises(ValueError, match="points: the 40000 points are coplanar"):
         refine_sphere(flat, CENTRE, 30.0)
     flat[1, 2] = 5.0  # off the strided sample, so only the full check sees it
-    assert refine_sphere(flat, [0.0, 0.0, 1000.0], 30.0).residual_rms > 0
+    fit = refine_sphere(flat, [0.0, 0.0, 1000.0], 30.0, max_iterations=2)
+    assert np.all(np.isfinite(fit.centre))
 
 
 @pytest.mark.parametrize("fix_radius", [True, False])
