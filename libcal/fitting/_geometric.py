@@ -14,7 +14,8 @@ from libcal.fitting._cloud import check_cloud
 _COARSE_ABOVE = 100_000
 _COARSE_SIZE = 20_000
 #: From this many points the (N, 3) products go to BLAS, which is twice as fast as einsum there;
-#: below it, BLAS's thread start-up costs more than it saves and stalls on a busy machine.
+#: below it, BLAS's threads cost more than they save and stall on a busy machine (so the N-long
+#: dot products use einsum too).
 _BLAS_ABOVE = 100_000
 
 
@@ -86,7 +87,7 @@ def solve_lm(
     k = 3 if fix_radius else 4
     work = np.empty_like(p)
     r, JtJ, g = _normal_equations(p, x[:3], x[3], fix_radius, work)
-    cost = float(r @ r)
+    cost = float(np.einsum("i,i->", r, r))
     lam = 1e-6
     for it in range(1, max_iterations + 1):
         try:
@@ -98,7 +99,7 @@ def solve_lm(
         trial = x.copy()
         trial[:k] += step
         r_t, JtJ_t, g_t = _normal_equations(p, trial[:3], trial[3], fix_radius, work)
-        cost_t = float(r_t @ r_t)
+        cost_t = float(np.einsum("i,i->", r_t, r_t))
         if cost_t <= cost:
             x, r, JtJ, g, cost = trial, r_t, JtJ_t, g_t, cost_t
             lam = max(lam / 10.0, 1e-12)
@@ -116,7 +117,8 @@ def solve_lm(
 def covariance(solution: _Solution, fix_radius: bool) -> tuple[FloatArray, float, float]:
     """``σ̂²(JᵀJ)⁻¹``: centre covariance (3, 3) mm², radius σ mm (0 if fixed), and σ̂ mm."""
     dof = len(solution.residuals) - (3 if fix_radius else 4)
-    sigma2 = float(solution.residuals @ solution.residuals) / max(dof, 1)
+    r = solution.residuals
+    sigma2 = float(np.einsum("i,i->", r, r)) / max(dof, 1)
     cov = sigma2 * np.linalg.pinv(solution.JtJ)
     radius_std = 0.0 if fix_radius else float(np.sqrt(cov[3, 3]))
     return np.asarray(cov[:3, :3], dtype=np.float64), radius_std, float(np.sqrt(sigma2))

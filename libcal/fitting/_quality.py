@@ -91,7 +91,7 @@ def cap_half_angle(points: FloatArray, centre: FloatArray) -> float:
     norm = float(np.linalg.norm(m))
     if norm == 0.0:
         return float(np.pi)
-    cos = np.clip(u @ (m / norm), -1.0, 1.0)
+    cos = np.clip(np.einsum("ij,j->i", u, m / norm), -1.0, 1.0)
     return float(np.arccos(np.quantile(cos, 1.0 - CAP_QUANTILE)))
 
 

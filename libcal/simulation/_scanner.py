@@ -162,7 +162,7 @@ def _hit_cylinder(
     The cylinder runs from ``base`` along the unit ``axis`` for ``length``; rays start outside it.
     """
     w = o - base
-    da, wa = d @ axis, w @ axis
+    da, wa = np.einsum("ij,j->i", d, axis), np.einsum("ij,j->i", w, axis)
     dp, wp = d - da[:, None] * axis, w - wa[:, None] * axis
     A, B, C = _dot(dp, dp), _dot(dp, wp), _dot(wp, wp) - radius**2
     disc = B * B - A * C
