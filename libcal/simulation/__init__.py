@@ -17,11 +17,23 @@ from libcal.simulation._poses import (
     physical_poses,
     uniform_joint_poses,
 )
+from libcal.simulation._scanner import (
+    LaserScanner,
+    ScanCloud,
+    ScanLabel,
+    SphereTarget,
+    scan_area,
+    scan_sweep,
+)
 
 __all__ = [
     "PAPER_C_E",
     "PAPER_TABLE_II",
     "PAPER_T_S_B",
+    "LaserScanner",
+    "ScanCloud",
+    "ScanLabel",
+    "SphereTarget",
     "equal_posture_pairs",
     "equal_posture_partners",
     "measure_centres",
@@ -31,6 +43,8 @@ __all__ = [
     "physical_poses",
     "random_dh_errors",
     "repeatability_sigma",
+    "scan_area",
+    "scan_sweep",
     "uniform_joint_poses",
     "ur10_cell",
 ]

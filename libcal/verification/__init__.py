@@ -1,9 +1,34 @@
-"""Verification of a calibration: held-out prediction figures and their information limit."""
+"""Verification of a calibration: held-out figures, cross-validation, acceptance, re-check, comparison."""
 
+from libcal.verification._acceptance import (
+    AcceptanceThresholds,
+    AcceptanceVerdict,
+    Check,
+    evaluate_acceptance,
+)
+from libcal.verification._compare import CalibrationComparison, compare_calibrations
+from libcal.verification._crossval import CrossValidation, cross_validate, holdout_split
 from libcal.verification._prediction import (
     PredictionFigures,
     prediction_crb_rms,
     prediction_figures,
 )
+from libcal.verification._recheck import Recheck, noise_sigma, recheck
 
-__all__ = ["PredictionFigures", "prediction_crb_rms", "prediction_figures"]
+__all__ = [
+    "AcceptanceThresholds",
+    "AcceptanceVerdict",
+    "CalibrationComparison",
+    "Check",
+    "CrossValidation",
+    "PredictionFigures",
+    "Recheck",
+    "compare_calibrations",
+    "cross_validate",
+    "evaluate_acceptance",
+    "holdout_split",
+    "noise_sigma",
+    "prediction_crb_rms",
+    "prediction_figures",
+    "recheck",
+]
