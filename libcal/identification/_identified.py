@@ -17,10 +17,31 @@ from libcal.identification._identifiability import (
 )
 from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
 from libcal.identification._result import CalibrationResult
+from libcal.identification._solver import (
+    NormalEquations,
+    System,
+    covariance_figures,
+    levenberg_marquardt,
+)
 from libcal.identification._totals import model_delta
 from libcal.kinematics import forward_kinematics, sphere_centre_jacobian
 
 RobustLoss = Literal["none", "huber"]
+
+#: Re-weighting rounds of the Huber loss (each a full Levenberg–Marquardt solve).
+IRLS_ROUNDS = 5
+
+
+def _huber_weights(rw: FloatArray, threshold: float) -> FloatArray:
+    """Per-row Huber weights (3N,) from whitened residuals (3N,), by observation.
+
+    An observation whose residual length exceeds ``threshold`` robust σ (from the median) gets
+    weight ``threshold·σ / length``; the rest weight 1.
+    """
+    per_obs = np.linalg.norm(rw.reshape(-1, 3), axis=1)
+    s = 1.4826 * np.median(per_obs) / np.sqrt(3.0) + 1e-15
+    w_obs = np.minimum(1.0, threshold * s * np.sqrt(3.0) / np.maximum(per_obs, 1e-300))
+    return np.asarray(np.repeat(w_obs, 3))
 
 
 def parameter_groups(model: CellModel) -> dict[str, str]:
@@ -173,53 +194,32 @@ def calibrate_identified(
             f"parameters; use at least {-(-(len(cols) + 10) // 3)} poses (80 or more recommended)"
         )
 
-    total = np.zeros(len(names))
-    lam = 1e-6
-    weights = np.ones(3 * obs.n)
-    r, rw, Jw = _whitened(model, obs, chol_inv)
-    scale = np.linalg.norm(Jw[:, cols], axis=0)
-    converged = False
-    iterations = 0
-    while iterations < max_iterations:
-        iterations += 1
-        if robust == "huber":
-            per_obs = np.linalg.norm(rw.reshape(-1, 3), axis=1)
-            s = 1.4826 * np.median(per_obs) / np.sqrt(3.0) + 1e-15
-            w_obs = np.minimum(1.0, huber_threshold * s * np.sqrt(3.0) / np.maximum(per_obs, 1e-300))
-            weights = np.repeat(w_obs, 3)
-        sw = np.sqrt(weights)
-        A = Jw[:, cols] / scale * sw[:, None]
-        b = rw * sw
-        cost = b @ b
-        H = A.T @ A
-        g = A.T @ b
-        while True:
-            step_scaled = np.linalg.solve(H + lam * np.diag(np.diag(H)), g)
-            step = np.zeros(len(names))
-            step[cols] = step_scaled / scale
-            trial = model.updated(step)
-            r_t, rw_t, Jw_t = _whitened(trial, obs, chol_inv)
-            b_t = rw_t * sw
-            if b_t @ b_t <= cost * (1 + 1e-12) or lam > 1e8:
-                break
-            lam *= 10.0
-        model, r, rw, Jw = trial, r_t, rw_t, Jw_t
-        total += step
-        lam = max(lam / 10.0, 1e-12)
-        if np.linalg.norm(step_scaled) < tolerance * (1 + np.linalg.norm(total[cols] * scale)):
-            converged = True
-            break
+    sigma_known = obs.centre_cov is not None
 
-    A = Jw[:, cols] * np.sqrt(weights)[:, None]
+    def centre_system(weights: FloatArray) -> System:
+        def system(m: CellModel) -> NormalEquations:
+            _, rw, Jw = _whitened(m, obs, chol_inv)
+            A = Jw[:, cols] * weights[:, None]
+            return NormalEquations(float(rw @ (weights * rw)), A.T @ Jw[:, cols], A.T @ rw)
+
+        return system
+
+    weights = np.ones(3 * obs.n)
+    iterations = 0
+    for _ in range(IRLS_ROUNDS if robust == "huber" else 1):
+        if robust == "huber":
+            weights = _huber_weights(_whitened(model, obs, chol_inv)[1], huber_threshold)
+        sol = levenberg_marquardt(
+            model, centre_system(weights), cols, max_iterations=max_iterations, tolerance=tolerance
+        )
+        model, iterations = sol.model, iterations + sol.iterations
+    converged = sol.converged
+    r = obs.centres_S - model.predict_centres(obs.q)
     dof = max(3 * obs.n - len(cols), 1)
-    chi2 = float(rw @ (weights * rw))
-    s2 = chi2 / dof if obs.centre_cov is None else 1.0
-    As = A / np.linalg.norm(A, axis=0)
-    sv = np.linalg.svd(As, compute_uv=False)
-    cov = s2 * np.linalg.inv(A.T @ A)
+    chi2 = sol.equations.cost
+    std_k, corr, condition = covariance_figures(sol.equations.H, 1.0 if sigma_known else chi2 / dof)
     std = np.full(len(names), np.nan)
-    std[cols] = np.sqrt(np.diag(cov))
-    corr = cov / np.outer(std[cols], std[cols])
+    std[cols] = std_k
     delta = model_delta(prior, model)
     rms = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
     message = (
@@ -239,7 +239,7 @@ def calibrate_identified(
         fixed=tuple(fixed),
         correlation=corr,
         rank=ident.rank,
-        condition_number=float(sv[0] / sv[-1]),
+        condition_number=condition,
         residuals=r,
         rms=rms,
         iterations=iterations,
