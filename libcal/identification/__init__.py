@@ -1,5 +1,6 @@
 """Calibration methods: the seed paper's one step, the TCP-style reference [6], and ``identified``."""
 
+from libcal.identification._choice import choose_parameters, parameter_groups, preference_order
 from libcal.identification._data import Observations
 from libcal.identification._identifiability import (
     FixedParameter,
@@ -10,7 +11,6 @@ from libcal.identification._identified import (
     calibrate_identified,
     halves_pairs,
     linear_initial_model,
-    parameter_groups,
 )
 from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
 from libcal.identification._paper import calibrate_paper
@@ -26,9 +26,11 @@ __all__ = [
     "calibrate_identified",
     "calibrate_paper",
     "calibrate_reference6",
+    "choose_parameters",
     "halves_pairs",
     "initial_scanner_pose",
     "linear_initial_model",
     "mean_centre_in_flange",
     "parameter_groups",
+    "preference_order",
 ]

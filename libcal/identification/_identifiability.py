@@ -83,7 +83,7 @@ def analyse_identifiability(
     """
     if J.shape[0] > J.shape[1]:
         # R of J = QR has the same column lengths and angles, and is only P × P.
-        J = np.linalg.qr(J, mode="r")
+        J = np.asarray(np.linalg.qr(J, mode="r"))
     norms = np.linalg.norm(J, axis=0)
     scaled = J / np.where(norms > 0, norms, 1.0)
     order = list(range(J.shape[1])) if preference is None else preference

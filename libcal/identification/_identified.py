@@ -9,21 +9,15 @@ import numpy as np
 
 from libcal._validation import FloatArray
 from libcal.cell import CellModel
+from libcal.identification._choice import choose_parameters
 from libcal.identification._data import Observations
-from libcal.identification._identifiability import (
-    FixedParameter,
-    Identifiability,
-    analyse_identifiability,
-)
 from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
-from libcal.identification._result import CalibrationResult
+from libcal.identification._result import CalibrationResult, assemble_result
 from libcal.identification._solver import (
     NormalEquations,
     System,
-    covariance_figures,
     levenberg_marquardt,
 )
-from libcal.identification._totals import model_delta
 from libcal.kinematics import forward_kinematics, sphere_centre_jacobian
 
 RobustLoss = Literal["none", "huber"]
@@ -42,25 +36,6 @@ def _huber_weights(rw: FloatArray, threshold: float) -> FloatArray:
     s = 1.4826 * np.median(per_obs) / np.sqrt(3.0) + 1e-15
     w_obs = np.minimum(1.0, threshold * s * np.sqrt(3.0) / np.maximum(per_obs, 1e-300))
     return np.asarray(np.repeat(w_obs, 3))
-
-
-def parameter_groups(model: CellModel) -> dict[str, str]:
-    """Each parameter name → ``"dh"``, ``"base"`` (the 6 of ``T_S_B``) or ``"sphere"`` (c_E)."""
-    k = 4 * model.robot.n_joints
-    names = model.parameter_names()
-    return {nm: ("dh" if i < k else "base" if i < k + 6 else "sphere") for i, nm in enumerate(names)}
-
-
-def preference_order(model: CellModel) -> list[int]:
-    """Pivot order for the identifiability analysis: T_S_B, c_E, then the DH rows from the base.
-
-    Within a row: a_{i-1}, α_{i-1}, d_i, θ_i. So a DH parameter that duplicates the scanner pose
-    or c_E is the one fixed, and of two parallel-axis offsets the one nearer the base is kept.
-    """
-    n = model.robot.n_joints
-    k = 4 * n
-    rows = [q * n + i for i in range(n) for q in range(4)]
-    return [*range(k, k + 9), *rows]
 
 
 def _whitened(
@@ -98,16 +73,6 @@ def linear_initial_model(prior: CellModel, obs: Observations) -> CellModel:
     T_S_B, _ = initial_scanner_pose(T_B_E, obs.centres_S, halves_pairs(obs.n))
     c_E = mean_centre_in_flange(T_S_B @ T_B_E, obs.centres_S)
     return CellModel(prior.robot, T_S_B, c_E)
-
-
-def _check_variety(ident: Identifiability, names: list[str], groups: dict[str, str]) -> None:
-    missing = [f.name for f in ident.fixed if groups[f.name] != "dh"]
-    if missing:
-        raise ValueError(
-            "poses: too little variety — the scanner pose and the sphere centre on the flange "
-            f"cannot be separated ({', '.join(missing)} unobservable). Use poses whose flange "
-            "orientations differ by tens of degrees about at least two axes."
-        )
 
 
 def calibrate_identified(
@@ -151,11 +116,6 @@ def calibrate_identified(
     n = prior.robot.n_joints
     if obs.q.shape[1] != n:
         raise ValueError(f"q: robot {prior.robot.name!r} has {n} joints, observations have {obs.q.shape[1]}")
-    names = prior.parameter_names()
-    groups = parameter_groups(prior)
-    unknown = [nm for nm in [*fix, *(estimate or [])] if nm not in groups]
-    if unknown:
-        raise ValueError(f"fix/estimate: unknown parameter names {unknown}; valid: {names}")
     if obs.n < 6:
         raise ValueError(
             f"observations: {obs.n} poses are too few; at least 6 are needed for T_S_B and c_E "
@@ -166,27 +126,8 @@ def calibrate_identified(
     if obs.centre_cov is not None:
         chol_inv = np.linalg.inv(np.linalg.cholesky(obs.centre_cov))
     _, _, J = _whitened(model, obs, chol_inv)
-    ident = analyse_identifiability(J, names, groups, preference=preference_order(prior), rank_tol=rank_tol)
-    _check_variety(ident, names, groups)
-    free = [names[i] for i in ident.identified]
-    if estimate is not None:
-        refused = [nm for nm in estimate if nm not in free]
-        if refused:
-            reasons = "; ".join(f"{f.name}: {f.reason}" for f in ident.fixed if f.name in refused)
-            raise ValueError(
-                f"estimate: the poses cannot identify {refused} (rank {ident.rank} of {len(names)}). "
-                f"{reasons}. Fix them, or add poses that move them."
-            )
-        free = [nm for nm in free if nm in estimate or groups[nm] != "dh"]
-    fixed = list(ident.fixed)
-    for nm in names:
-        if nm not in free and all(f.name != nm for f in fixed):
-            fixed.append(FixedParameter(nm, "held at the prior on request"))
-    for nm in fix:
-        if nm in free:
-            free.remove(nm)
-            fixed.append(FixedParameter(nm, "held at the prior on request"))
-    cols = np.array([names.index(nm) for nm in free], dtype=int)
+    choice = choose_parameters(J, prior, fix=fix, estimate=estimate, rank_tol=rank_tol)
+    cols = choice.cols
     # Ten spare equations at least: fewer leave no residual to judge the fit or its σ by.
     if 3 * obs.n < len(cols) + 10:
         raise ValueError(
@@ -204,7 +145,7 @@ def calibrate_identified(
 
         return system
 
-    weights = np.ones(3 * obs.n)
+    weights: FloatArray = np.ones(3 * obs.n)
     iterations = 0
     for _ in range(IRLS_ROUNDS if robust == "huber" else 1):
         if robust == "huber":
@@ -213,36 +154,15 @@ def calibrate_identified(
             model, centre_system(weights), cols, max_iterations=max_iterations, tolerance=tolerance
         )
         model, iterations = sol.model, iterations + sol.iterations
-    converged = sol.converged
-    r = obs.centres_S - model.predict_centres(obs.q)
     dof = max(3 * obs.n - len(cols), 1)
-    chi2 = sol.equations.cost
-    std_k, corr, condition = covariance_figures(sol.equations.H, 1.0 if sigma_known else chi2 / dof)
-    std = np.full(len(names), np.nan)
-    std[cols] = std_k
-    delta = model_delta(prior, model)
-    rms = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
-    message = (
-        f"converged in {iterations} iterations"
-        if converged
-        else f"stopped after {iterations} iterations without meeting the tolerance"
-    )
-    message += f"; {len(cols)} of {len(names)} parameters identified, reduced chi² {chi2 / dof:.3g}"
-    return CalibrationResult(
-        method="identified",
-        model=model,
-        prior=prior,
-        parameter_names=tuple(names),
-        delta=delta,
-        std=std,
-        identified=tuple(free),
-        fixed=tuple(fixed),
-        correlation=corr,
-        rank=ident.rank,
-        condition_number=condition,
-        residuals=r,
-        rms=rms,
-        iterations=iterations,
-        converged=converged,
-        message=message,
+    s2 = 1.0 if sigma_known else sol.equations.cost / dof
+    return assemble_result(
+        "identified",
+        prior,
+        choice,
+        sol,
+        obs.centres_S - sol.model.predict_centres(obs.q),
+        s2,
+        dof,
+        iterations,
     )

@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from libcal._validation import FloatArray
 from libcal.cell import CellModel
 from libcal.identification._identifiability import FixedParameter
+
+if TYPE_CHECKING:
+    from libcal.identification._choice import ParameterChoice
+    from libcal.identification._solver import Solution
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,3 +61,54 @@ class CalibrationResult:
     def residual_norms(self) -> FloatArray:
         """Per-observation residual lengths ``(N,)`` mm."""
         return np.asarray(np.linalg.norm(self.residuals, axis=1))
+
+
+def assemble_result(
+    method: str,
+    prior: CellModel,
+    choice: ParameterChoice,
+    solution: Solution,
+    residuals: FloatArray,
+    s2: float,
+    dof: int,
+    iterations: int,
+) -> CalibrationResult:
+    """The result of an iterated method from its solution: σ from ``s2·H⁻¹``, deltas, figures.
+
+    ``residuals`` are the per-observation centre residuals (N, 3) mm to report; ``s2`` the
+    variance factor of the covariance (1 when the measurement covariance was known).
+    """
+    from libcal.identification._solver import covariance_figures
+    from libcal.identification._totals import model_delta
+
+    names = prior.parameter_names()
+    std_k, corr, condition = covariance_figures(solution.equations.H, s2)
+    std = np.full(len(names), np.nan)
+    std[choice.cols] = std_k
+    message = (
+        f"converged in {iterations} iterations"
+        if solution.converged
+        else f"stopped after {iterations} iterations without meeting the tolerance"
+    )
+    message += (
+        f"; {len(choice.cols)} of {len(names)} parameters identified, "
+        f"reduced chi² {solution.equations.cost / dof:.3g}"
+    )
+    return CalibrationResult(
+        method=method,
+        model=solution.model,
+        prior=prior,
+        parameter_names=tuple(names),
+        delta=model_delta(prior, solution.model),
+        std=std,
+        identified=choice.free,
+        fixed=choice.fixed,
+        correlation=corr,
+        rank=choice.identifiability.rank,
+        condition_number=condition,
+        residuals=residuals,
+        rms=float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))),
+        iterations=iterations,
+        converged=solution.converged,
+        message=message,
+    )

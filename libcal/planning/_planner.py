@@ -9,8 +9,7 @@ import numpy as np
 
 from libcal._validation import FloatArray
 from libcal.cell import CellModel
-from libcal.identification import analyse_identifiability, parameter_groups
-from libcal.identification._identified import preference_order
+from libcal.identification import analyse_identifiability, parameter_groups, preference_order
 from libcal.kinematics import sphere_centre_jacobian
 from libcal.planning._collision import Box, in_collision
 from libcal.planning._design import Criterion, criterion_value, select_design, travel_order

@@ -1,0 +1,97 @@
+"""Which parameters a calibration estimates: the identifiable ones, as asked."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from libcal._validation import FloatArray
+from libcal.cell import CellModel
+from libcal.identification._identifiability import (
+    FixedParameter,
+    Identifiability,
+    analyse_identifiability,
+)
+
+
+def parameter_groups(model: CellModel) -> dict[str, str]:
+    """Each parameter name → ``"dh"``, ``"base"`` (the 6 of ``T_S_B``) or ``"sphere"`` (c_E)."""
+    k = 4 * model.robot.n_joints
+    names = model.parameter_names()
+    return {nm: ("dh" if i < k else "base" if i < k + 6 else "sphere") for i, nm in enumerate(names)}
+
+
+def preference_order(model: CellModel) -> list[int]:
+    """Pivot order for the identifiability analysis: T_S_B, c_E, then the DH rows from the base.
+
+    Within a row: a_{i-1}, α_{i-1}, d_i, θ_i. So a DH parameter that duplicates the scanner pose
+    or c_E is the one fixed, and of two parallel-axis offsets the one nearer the base is kept.
+    """
+    n = model.robot.n_joints
+    k = 4 * n
+    rows = [q * n + i for i in range(n) for q in range(4)]
+    return [*range(k, k + 9), *rows]
+
+
+@dataclass(frozen=True)
+class ParameterChoice:
+    """The estimated parameters (``free`` names, Jacobian ``cols``) and the fixed ones, with why."""
+
+    identifiability: Identifiability
+    free: tuple[str, ...]
+    fixed: tuple[FixedParameter, ...]
+    cols: np.ndarray
+
+
+def choose_parameters(
+    J: FloatArray,
+    prior: CellModel,
+    *,
+    fix: Sequence[str] = (),
+    estimate: Sequence[str] | None = None,
+    rank_tol: float = 1e-7,
+) -> ParameterChoice:
+    """The identifiable parameters of Jacobian ``J`` (m, 4n + 9), less ``fix``, within ``estimate``.
+
+    Raises
+    ------
+    ValueError
+        Unknown names; poses too alike to separate ``T_S_B`` from ``c_E``; or an ``estimate``
+        name the poses cannot identify (the message gives the reason).
+    """
+    names = prior.parameter_names()
+    groups = parameter_groups(prior)
+    unknown = [nm for nm in [*fix, *(estimate or [])] if nm not in groups]
+    if unknown:
+        raise ValueError(f"fix/estimate: unknown parameter names {unknown}; valid: {names}")
+    ident = analyse_identifiability(J, names, groups, preference=preference_order(prior), rank_tol=rank_tol)
+    missing = [f.name for f in ident.fixed if groups[f.name] != "dh"]
+    if missing:
+        raise ValueError(
+            "poses: too little variety — the scanner pose and the sphere centre on the flange "
+            f"cannot be separated ({', '.join(missing)} unobservable). Use poses whose flange "
+            "orientations differ by tens of degrees about at least two axes."
+        )
+    free = [names[i] for i in ident.identified]
+    if estimate is not None:
+        refused = [nm for nm in estimate if nm not in free]
+        if refused:
+            reasons = "; ".join(f"{f.name}: {f.reason}" for f in ident.fixed if f.name in refused)
+            raise ValueError(
+                f"estimate: the poses cannot identify {refused} (rank {ident.rank} of {len(names)}). "
+                f"{reasons}. Fix them, or add poses that move them."
+            )
+        free = [nm for nm in free if nm in estimate or groups[nm] != "dh"]
+    fixed = list(ident.fixed)
+    on_request = FixedParameter
+    for nm in names:
+        if nm not in free and all(f.name != nm for f in fixed):
+            fixed.append(on_request(nm, "held at the prior on request"))
+    for nm in fix:
+        if nm in free:
+            free.remove(nm)
+            fixed.append(on_request(nm, "held at the prior on request"))
+    cols = np.array([names.index(nm) for nm in free], dtype=int)
+    return ParameterChoice(ident, tuple(free), tuple(fixed), cols)
