@@ -13,20 +13,49 @@ from schemas.calibration import (
     PoseResidual,
 )
 from schemas.cell import CellPose, CellSpec
+from schemas.planning import BoxSpec, PlannedPose, PosePlan, VolumeSpec
 from schemas.robot import DHRow, RobotSpec
+from schemas.store import Activation
 from schemas.truth import GroundTruth, NoiseSettings
+from schemas.verification import (
+    AcceptanceCheck,
+    AcceptanceRecord,
+    AcceptanceThresholds,
+    AcceptanceThresholdsFile,
+    CalibrationRef,
+    ComparisonReport,
+    Figures,
+    HoldoutRecord,
+    ParameterChange,
+    RecheckReport,
+)
 
 __all__ = [
+    "AcceptanceCheck",
+    "AcceptanceRecord",
+    "AcceptanceThresholds",
+    "AcceptanceThresholdsFile",
+    "Activation",
+    "BoxSpec",
     "CalibrationDataset",
+    "CalibrationRef",
     "CalibrationResultDocument",
     "CellPose",
     "CellSpec",
+    "ComparisonReport",
     "DHRow",
+    "Figures",
     "FixedParameterSpec",
     "GroundTruth",
+    "HoldoutRecord",
     "NoiseSettings",
     "Observation",
+    "ParameterChange",
     "ParameterEstimate",
+    "PlannedPose",
+    "PosePlan",
     "PoseResidual",
+    "RecheckReport",
     "RobotSpec",
+    "VolumeSpec",
 ]

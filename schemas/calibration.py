@@ -14,6 +14,7 @@ from pydantic import (
     NonNegativeFloat,
     NonNegativeInt,
     PositiveFloat,
+    PositiveInt,
     model_validator,
 )
 
@@ -21,6 +22,8 @@ from schemas._base import Document, StrictModel
 from schemas.cell import CellPose, CellSpec
 from schemas.geometry import Covariance3, Transform, Vector3
 from schemas.robot import RobotSpec
+from schemas.store import CELL_ID_PATTERN
+from schemas.verification import AcceptanceRecord, HoldoutRecord
 
 DATASET_SCHEMA_ID: Final = "grindcell.calibration-dataset/1"
 RESULT_SCHEMA_ID: Final = "grindcell.calibration-result/1"
@@ -182,6 +185,18 @@ class CalibrationResultDocument(Document):
         description="SHA-256 of the input dataset's canonical JSON (sorted keys, no whitespace).",
     )
     created: AwareDatetime = Field(description="When the result was computed (ISO 8601, zoned).")
+    acceptance: AcceptanceRecord | None = Field(
+        default=None, description="The go/no-go verdict (grindcell verify); null: not verified."
+    )
+    holdout: HoldoutRecord | None = Field(
+        default=None, description="Held-out figures the verdict was made on."
+    )
+    cell_id: str | None = Field(
+        default=None, pattern=CELL_ID_PATTERN, description="The cell it is stored under."
+    )
+    version: PositiveInt | None = Field(
+        default=None, description="Its version within the cell's store; null: not stored."
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> CalibrationResultDocument:

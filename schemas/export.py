@@ -12,14 +12,22 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from schemas.calibration import CalibrationDataset, CalibrationResultDocument
+from schemas.planning import PosePlan
 from schemas.robot import RobotSpec
+from schemas.store import Activation
 from schemas.truth import GroundTruth
+from schemas.verification import AcceptanceThresholdsFile, ComparisonReport, RecheckReport
 
 #: File stem → model, for every document with a committed JSON Schema.
 DOCUMENTS: dict[str, type[BaseModel]] = {
+    "acceptance-thresholds": AcceptanceThresholdsFile,
+    "activation": Activation,
+    "calibration-comparison": ComparisonReport,
     "calibration-dataset": CalibrationDataset,
     "calibration-result": CalibrationResultDocument,
     "ground-truth": GroundTruth,
+    "pose-plan": PosePlan,
+    "recheck-report": RecheckReport,
     "robot": RobotSpec,
 }
 

@@ -11,7 +11,7 @@ from schemas.cell import CellSpec
 
 TRUTH_SCHEMA_ID: Final = "grindcell.ground-truth/1"
 
-PoseSet = Literal["physical", "uniform", "paper-pairs"]
+PoseSet = Literal["physical", "uniform", "paper-pairs", "planned"]
 
 
 class NoiseSettings(StrictModel):
