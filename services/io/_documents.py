@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from pydantic import ValidationError
 
 from schemas._base import Document
 from services.io._errors import DocumentError, describe_validation_error
-from services.io._files import canonical_sha256, read_json, write_json
+from services.io._files import canonical_sha256, create_json, read_json, write_json
 
 D = TypeVar("D", bound=Document)
 
@@ -44,15 +44,34 @@ def load_document(path: Path, cls: type[D]) -> D:
     return read_document(path, cls)[0]
 
 
-def save_document(path: Path, document: Document) -> str:
-    """Write ``document`` to ``path`` atomically; returns the SHA-256 of its canonical JSON.
+def document_data(document: Document) -> dict[str, Any]:
+    """``document`` as the JSON data its file holds.
 
     ``schema_id`` comes first; optional fields that were never given are left out rather than
     written as null (a field given as None, such as a parameter's ``std``, stays null).
     """
-    data = {
+    return {
         "schema_id": document.schema_id_value(),
         **document.model_dump(mode="json", exclude_unset=True),
     }
+
+
+def save_document(path: Path, document: Document) -> str:
+    """Write ``document`` (:func:`document_data`) to ``path`` atomically; returns the SHA-256 of its
+    canonical JSON."""
+    data = document_data(document)
     write_json(path, data)
+    return canonical_sha256(data)
+
+
+def create_document(path: Path, document: Document) -> str:
+    """Write ``document`` to a new file ``path`` atomically; returns its canonical SHA-256.
+
+    Raises
+    ------
+    FileExistsError
+        ``path`` exists; nothing was changed.
+    """
+    data = document_data(document)
+    create_json(path, data)
     return canonical_sha256(data)

@@ -48,29 +48,69 @@ def _is_number(x: Any) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool)
 
 
-def write_json(path: Path, data: Any) -> None:
-    """Write ``data`` as JSON (:func:`format_json`) to ``path`` atomically.
+def _write_temp(path: Path, text: str) -> str:
+    """Write ``text`` to a synced temporary file beside ``path``; returns the temporary's name.
 
-    A temporary file in the same directory is written, synced and moved over ``path`` with
-    ``os.replace``: readers see the old file or the complete new one, never a partial write.
     Parent directories are created; the file gets the usual permissions (0666 minus the umask).
     """
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = format_json(data) + "\n"
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return tmp
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically.
+
+    A temporary file in the same directory is written, synced and moved over ``path`` with
+    ``os.replace``: readers see the old file or the complete new one, never a partial write.
+    """
+    tmp = _write_temp(path, text)
+    try:
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def create_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically, refusing to replace an existing file.
+
+    The synced temporary file is hard-linked to ``path`` (which fails if ``path`` exists, even
+    when another process creates it at the same moment), then removed.
+
+    Raises
+    ------
+    FileExistsError
+        ``path`` exists; nothing was changed.
+    """
+    tmp = _write_temp(path, text)
+    try:
+        os.link(tmp, path)
+    finally:
+        os.unlink(tmp)
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write ``data`` as JSON (:func:`format_json`) to ``path`` atomically (:func:`write_text`)."""
+    write_text(path, format_json(data) + "\n")
+
+
+def create_json(path: Path, data: Any) -> None:
+    """Write ``data`` as JSON to a new file ``path`` atomically (:func:`create_text`)."""
+    create_text(path, format_json(data) + "\n")
 
 
 def canonical_sha256(data: Any) -> str:
