@@ -20,12 +20,19 @@ from services.io._files import (
     canonical_sha256,
     create_json,
     create_text,
+    format_json,
     read_json,
     write_json,
     write_text,
 )
 from services.io._plan import PlanData, load_plan, plan_from_document, plan_to_document
-from services.io._result import load_result, result_from_document, result_to_document
+from services.io._result import (
+    load_result,
+    result_content_sha256,
+    result_from_document,
+    result_to_document,
+    result_with,
+)
 from services.io._targets import (
     TargetPoses,
     corrected_csv,
@@ -66,6 +73,7 @@ __all__ = [
     "describe_validation_error",
     "document_data",
     "figures_to_spec",
+    "format_json",
     "load_dataset",
     "load_document",
     "load_plan",
@@ -80,8 +88,10 @@ __all__ = [
     "read_json",
     "read_targets",
     "recheck_report",
+    "result_content_sha256",
     "result_from_document",
     "result_to_document",
+    "result_with",
     "robot_from_spec",
     "robot_to_spec",
     "save_document",

@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -13,8 +14,9 @@ import libcal
 from libcal.identification import CalibrationResult, FixedParameter
 from schemas.calibration import CalibrationResultDocument
 from services.io._cell import cell_from_spec, cell_to_spec
-from services.io._documents import load_document
+from services.io._documents import document_data, load_document
 from services.io._errors import about_file
+from services.io._files import canonical_sha256
 
 
 def result_to_document(
@@ -92,3 +94,22 @@ def load_result(path: Path) -> tuple[CalibrationResult, CalibrationResultDocumen
     doc = load_document(path, CalibrationResultDocument)
     with about_file(path):
         return result_from_document(doc)[0], doc
+
+
+#: Fields the store sets on a result; they are not part of its content.
+STORE_FIELDS: frozenset[str] = frozenset({"cell_id", "version"})
+
+
+def result_content_sha256(doc: CalibrationResultDocument) -> str:
+    """SHA-256 of the result's canonical JSON without the store's ``cell_id`` and ``version``.
+
+    The same calibration has the same digest before and after it is stored, and in any store.
+    """
+    data = {k: v for k, v in document_data(doc).items() if k not in STORE_FIELDS}
+    return canonical_sha256(data)
+
+
+def result_with(doc: CalibrationResultDocument, **fields: Any) -> CalibrationResultDocument:
+    """A validated copy of ``doc`` with ``fields`` replaced (given as JSON data or contracts)."""
+    data = {**doc.model_dump(mode="json", exclude_unset=True), **fields}
+    return CalibrationResultDocument.model_validate(data)

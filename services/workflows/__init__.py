@@ -1,4 +1,5 @@
-"""What the cell does with files, as plain functions over libcal: simulate, calibrate, evaluate.
+"""What the cell does with files, as plain functions over libcal: simulate, plan, calibrate,
+evaluate, verify, re-check, compare, export.
 
 The ``grindcell`` command and, later, the services call these; they print nothing and read no
 files themselves.
@@ -12,6 +13,9 @@ from services.workflows.calibrate import (
 )
 from services.workflows.compare import MethodFigures, compare_methods
 from services.workflows.evaluate import Evaluation, evaluate
+from services.workflows.export import EXPORT_FORMATS, ExportFormat, correct, export_text
+from services.workflows.lifecycle import compare_results, recheck_data, workspace_poses
+from services.workflows.plan import DEFAULT_PLAN_SIGMA, PlannedCell, PlanSettings, plan_cell, seed_cell
 from services.workflows.simulate import (
     POSE_SETS,
     ROBOTS,
@@ -19,19 +23,34 @@ from services.workflows.simulate import (
     SimulationSettings,
     simulate,
 )
+from services.workflows.verify import Verification, verify
 
 __all__ = [
+    "DEFAULT_PLAN_SIGMA",
+    "EXPORT_FORMATS",
     "METHODS",
     "POSE_SETS",
     "ROBOTS",
     "Evaluation",
+    "ExportFormat",
     "MethodFigures",
+    "PlanSettings",
+    "PlannedCell",
     "SimulatedRun",
     "SimulationSettings",
+    "Verification",
     "calibrate",
     "compare_methods",
+    "compare_results",
     "controller_mismatch",
+    "correct",
     "evaluate",
+    "export_text",
+    "plan_cell",
     "prior_model",
+    "recheck_data",
+    "seed_cell",
     "simulate",
+    "verify",
+    "workspace_poses",
 ]

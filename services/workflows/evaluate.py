@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from libcal._validation import FloatArray
 from libcal.identification import CalibrationResult
 from libcal.verification import PredictionFigures, prediction_figures
+from services.workflows._checks import require_same_robot
 
 
 @dataclass(frozen=True)
@@ -27,9 +28,7 @@ def evaluate(result: CalibrationResult, q: FloatArray, centres_S: FloatArray, re
 
     ``centres_S`` ``(N, 3)`` mm are the reference centres in {S}, of kind ``reference``.
     """
-    n = result.model.robot.n_joints
-    if q.shape[1] != n:
-        raise ValueError(f"q: the result's robot has {n} joints, the poses have {q.shape[1]}")
+    require_same_robot(result, q, "q")
     return Evaluation(
         reference=reference,
         calibrated=prediction_figures(result.model, q, centres_S),

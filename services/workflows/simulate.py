@@ -37,11 +37,14 @@ class SimulationSettings:
         ``T_S_B`` and ``c_E``), ``ur10`` a UR10 with random DH errors drawn from ``seed``.
     poses : training poses N (even for ``paper-pairs``).
     pose_set : ``physical`` (sphere inside the scanner volume, by IK), ``uniform`` (seed §IV:
-        uniform joint readings) or ``paper-pairs`` (equal-posture pairs, as reference-6 needs).
+        uniform joint readings), ``paper-pairs`` (equal-posture pairs, as reference-6 needs) or
+        ``planned`` (the joint targets ``planned``, e.g. of a pose plan).
     centre_sigma : scanner noise per axis of the sphere centre, mm.
     repeatability : robot repeatability, ISO 9283 RP, mm.
     seed : seed of the one ``numpy.random.Generator`` behind everything.
-    holdout : extra poses K from the same generator, measured the same way, not for fitting.
+    holdout : extra poses K from the same generator, measured the same way, not for fitting
+        (physical poses when ``pose_set`` is ``planned``).
+    planned : (N, n) joint targets, rad, for ``pose_set="planned"`` (then ``poses`` = N).
     """
 
     robot: RobotName = "abb-irb6650s"
@@ -51,6 +54,7 @@ class SimulationSettings:
     repeatability: float = 0.11
     seed: int = 0
     holdout: int = 0
+    planned: tuple[tuple[float, ...], ...] | None = None
 
     def __post_init__(self) -> None:
         if self.robot not in ROBOTS:
@@ -65,6 +69,10 @@ class SimulationSettings:
             raise ValueError(f"poses: paper-pairs needs an even number of poses, got {self.poses}")
         if self.centre_sigma < 0 or self.repeatability < 0:
             raise ValueError("centre_sigma, repeatability: must not be negative")
+        if (self.pose_set == "planned") != (self.planned is not None):
+            raise ValueError("pose_set: 'planned' goes with planned joint targets (--plan), and only it")
+        if self.planned is not None and len(self.planned) != self.poses:
+            raise ValueError(f"poses: {self.poses} for {len(self.planned)} planned targets")
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,12 +108,21 @@ def _cells(robot: RobotName, rng: np.random.Generator) -> tuple[CellModel, CellM
 
 def _poses(nominal: CellModel, pose_set: PoseSet, n: int, rng: np.random.Generator) -> FloatArray:
     """``n`` joint readings ``(n, 6)`` rad of ``pose_set``; pairs are consecutive rows."""
-    if pose_set == "physical":
+    if pose_set in ("physical", "planned"):
         return physical_poses(nominal, MeasurementVolume(), n, rng)
     if pose_set == "uniform":
         return uniform_joint_poses(nominal.robot, n, rng)
     pairs = equal_posture_pairs(nominal.robot, (n + 1) // 2, rng)
     return np.asarray(pairs.reshape(-1, nominal.robot.n_joints)[:n])
+
+
+def _planned(nominal: CellModel, planned: tuple[tuple[float, ...], ...]) -> FloatArray:
+    """Planned joint targets ``(N, n)`` rad, checked against the robot's joints and limits."""
+    robot = nominal.robot
+    q = np.array(planned, dtype=np.float64)
+    if q.ndim != 2 or q.shape[1] != robot.n_joints or not robot.within_limits(q).all():
+        raise ValueError(f"planned: targets must have {robot.n_joints} joints inside {robot.name}'s limits")
+    return q
 
 
 def _measured(
@@ -132,7 +149,11 @@ def simulate(settings: SimulationSettings) -> SimulatedRun:
     """Simulate a calibration run; everything random comes from ``default_rng(settings.seed)``."""
     rng = np.random.default_rng(settings.seed)
     true, nominal = _cells(settings.robot, rng)
-    q = _poses(nominal, settings.pose_set, settings.poses, rng)
+    q = (
+        _planned(nominal, settings.planned)
+        if settings.planned is not None
+        else _poses(nominal, settings.pose_set, settings.poses, rng)
+    )
     pairs = None
     if settings.pose_set == "paper-pairs":
         pairs = np.arange(settings.poses).reshape(-1, 2)

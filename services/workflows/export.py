@@ -1,0 +1,53 @@
+"""Exports of a calibration for the robot and other tools, and target correction."""
+
+from __future__ import annotations
+
+from typing import Literal, get_args
+
+from libcal.export import CorrectedTargets, cell_urdf, correct_targets, dh_table_csv
+from libcal.identification import CalibrationResult
+from schemas.calibration import CalibrationResultDocument
+from services.io import TargetPoses, format_json, robot_to_spec
+from services.workflows._checks import require_same_robot
+
+ExportFormat = Literal["dh", "urdf", "json"]
+EXPORT_FORMATS: tuple[ExportFormat, ...] = get_args(ExportFormat)
+
+
+def _provenance(doc: CalibrationResultDocument) -> dict[str, str | int | None]:
+    """Where a calibrated model came from, for the exported robot file's metadata."""
+    return {
+        "calibration_method": doc.method,
+        "dataset_sha256": doc.dataset_sha256,
+        "software_version": doc.software_version,
+        "calibrated": doc.created.isoformat(),
+        "cell_id": doc.cell_id,
+        "version": doc.version,
+    }
+
+
+def export_text(result: CalibrationResult, doc: CalibrationResultDocument, fmt: ExportFormat) -> str:
+    """The calibrated model of ``result`` (from ``doc``) as text of format ``fmt``.
+
+    ``dh``: CSV of every modified-DH entry, nominal beside calibrated (mm, rad). ``urdf``: the cell
+    (scanner → base → six links → sphere centre) in metres and radians. ``json``: the calibrated
+    robot in the robot-file layout of ``libcal/robots`` (mm, rad) with the calibration's provenance
+    in ``metadata``.
+    """
+    if fmt == "dh":
+        return dh_table_csv(result.model.robot, result.prior.robot)
+    if fmt == "urdf":
+        return cell_urdf(result.model)
+    if fmt == "json":
+        robot = robot_to_spec(result.model.robot).model_dump(mode="json")
+        robot["metadata"] = {**robot["metadata"], **_provenance(doc)}
+        return format_json(robot) + "\n"
+    raise ValueError(f"format: unknown {fmt!r}; choose one of {list(EXPORT_FORMATS)}")
+
+
+def correct(result: CalibrationResult, targets: TargetPoses) -> CorrectedTargets:
+    """Joint targets that put ``result``'s calibrated flange on ``targets``, and the Cartesian
+    command the controller's nominal model (``result.prior.robot``) needs for them."""
+    if targets.q_near is not None:
+        require_same_robot(result, targets.q_near, "q_near")
+    return correct_targets(result.model.robot, result.prior.robot, targets.T_B_E, q_near=targets.q_near)
