@@ -16,17 +16,29 @@ from libcal.identification._initial import initial_scanner_pose, mean_centre_in_
 from libcal.identification._paper import calibrate_paper
 from libcal.identification._reference6 import calibrate_reference6
 from libcal.identification._result import CalibrationResult
+from libcal.identification._scans import (
+    ScanCalibration,
+    ScanFits,
+    ScanRejection,
+    calibrate_from_scans,
+    fit_scans,
+)
 
 __all__ = [
     "CalibrationResult",
     "FixedParameter",
     "Identifiability",
     "Observations",
+    "ScanCalibration",
+    "ScanFits",
+    "ScanRejection",
     "analyse_identifiability",
+    "calibrate_from_scans",
     "calibrate_identified",
     "calibrate_paper",
     "calibrate_reference6",
     "choose_parameters",
+    "fit_scans",
     "halves_pairs",
     "initial_scanner_pose",
     "linear_initial_model",

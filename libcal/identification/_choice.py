@@ -9,11 +9,8 @@ import numpy as np
 
 from libcal._validation import FloatArray
 from libcal.cell import CellModel
-from libcal.identification._identifiability import (
-    FixedParameter,
-    Identifiability,
-    analyse_identifiability,
-)
+from libcal.identification._identifiability import FixedParameter, analyse_identifiability
+from libcal.identification._result import CalibrationResult
 
 
 def parameter_groups(model: CellModel) -> dict[str, str]:
@@ -37,12 +34,21 @@ def preference_order(model: CellModel) -> list[int]:
 
 @dataclass(frozen=True)
 class ParameterChoice:
-    """The estimated parameters (``free`` names, Jacobian ``cols``) and the fixed ones, with why."""
+    """The estimated parameters (``free`` names, Jacobian ``cols``) and the fixed ones, with why.
 
-    identifiability: Identifiability
+    ``rank`` is the numerical rank of the column-scaled Jacobian over all parameters.
+    """
+
     free: tuple[str, ...]
     fixed: tuple[FixedParameter, ...]
     cols: np.ndarray
+    rank: int
+
+    @classmethod
+    def of_result(cls, result: CalibrationResult) -> ParameterChoice:
+        """The choice a previous calibration made (to refine it on other data)."""
+        cols = np.array([result.parameter_names.index(n) for n in result.identified], dtype=int)
+        return cls(result.identified, result.fixed, cols, result.rank)
 
 
 def choose_parameters(
@@ -94,4 +100,4 @@ def choose_parameters(
             free.remove(nm)
             fixed.append(on_request(nm, "held at the prior on request"))
     cols = np.array([names.index(nm) for nm in free], dtype=int)
-    return ParameterChoice(ident, tuple(free), tuple(fixed), cols)
+    return ParameterChoice(tuple(free), tuple(fixed), cols, ident.rank)

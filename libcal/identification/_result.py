@@ -104,7 +104,7 @@ def assemble_result(
         identified=choice.free,
         fixed=choice.fixed,
         correlation=corr,
-        rank=choice.identifiability.rank,
+        rank=choice.rank,
         condition_number=condition,
         residuals=residuals,
         rms=float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))),

@@ -1,5 +1,6 @@
 """Simulation of a calibration cell: true cells, pose sets, measurements."""
 
+from libcal.noise import repeatability_sigma
 from libcal.simulation._cells import (
     PAPER_C_E,
     PAPER_T_S_B,
@@ -9,7 +10,7 @@ from libcal.simulation._cells import (
     random_dh_errors,
     ur10_cell,
 )
-from libcal.simulation._measurements import measure_centres, repeatability_sigma
+from libcal.simulation._measurements import measure_centres
 from libcal.simulation._poses import (
     equal_posture_pairs,
     equal_posture_partners,

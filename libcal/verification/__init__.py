@@ -8,6 +8,7 @@ from libcal.verification._acceptance import (
 )
 from libcal.verification._compare import CalibrationComparison, compare_calibrations
 from libcal.verification._crossval import CrossValidation, cross_validate, holdout_split
+from libcal.verification._paper_metrics import PaperMetrics, paper_metrics
 from libcal.verification._prediction import (
     PredictionFigures,
     prediction_crb_rms,
@@ -21,6 +22,7 @@ __all__ = [
     "CalibrationComparison",
     "Check",
     "CrossValidation",
+    "PaperMetrics",
     "PredictionFigures",
     "Recheck",
     "compare_calibrations",
@@ -28,6 +30,7 @@ __all__ = [
     "evaluate_acceptance",
     "holdout_split",
     "noise_sigma",
+    "paper_metrics",
     "prediction_crb_rms",
     "prediction_figures",
     "recheck",
