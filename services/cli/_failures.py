@@ -11,6 +11,8 @@ from services.io import DocumentError
 
 #: Exit code of every refused input (as click uses for usage errors).
 EXIT_BAD_INPUT = 2
+#: Exit code of a command that ran and answers "no": a rejected verdict, drift, unreachable targets.
+EXIT_NEGATIVE = 1
 
 
 @contextmanager

@@ -1,7 +1,10 @@
-"""The ``grindcell`` command: simulate, calibrate, evaluate and compare, files in and out.
+"""The ``grindcell`` command: simulate, plan, calibrate, evaluate, verify, store, re-check,
+export and correct — files in and out.
 
-Progress goes to stderr, tables and ``--json`` output to stdout. A bad file or degenerate data ends
-the command with one line naming the file and field, and exit code 2.
+Progress goes to stderr, tables and ``--json`` output to stdout. Exit codes: 0 done (and the answer
+is yes); 1 the command ran and the answer is no (``verify``: rejected, ``recheck``: drift,
+``correct``: unreachable targets, ``store active``: none active); 2 a bad file or degenerate data,
+reported in one line naming the file and field.
 """
 
 from __future__ import annotations
@@ -9,7 +12,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, cast
 
 import typer
 
@@ -17,7 +20,10 @@ import libcal
 from libcal.identification import CalibrationResult
 from schemas.calibration import CalibrationMethod
 from schemas.truth import PoseSet
+from services.cli._export import correct_command, export_command
 from services.cli._failures import exit_on_bad_input
+from services.cli._options import JsonOpt, RepOpt, RobotOpt, SeedOpt, SigmaOpt
+from services.cli._planning import plan_command
 from services.cli._report import (
     FIGURE_HEADERS,
     Steps,
@@ -28,16 +34,21 @@ from services.cli._report import (
     mm,
     note,
 )
+from services.cli._store import store_app
+from services.cli._verification import recheck_command, verify_command
 from services.io import (
+    DocumentError,
     about_file,
     data_to_dataset,
     load_dataset,
+    load_plan,
     load_result,
     load_truth,
     result_to_document,
     save_document,
 )
 from services.workflows import (
+    ROBOTS,
     Evaluation,
     SimulatedRun,
     SimulationSettings,
@@ -60,16 +71,6 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-
-RobotOpt = Annotated[RobotName, typer.Option("--robot", help="Built-in robot of the cell.")]
-SeedOpt = Annotated[int, typer.Option("--seed", min=0, help="Seed of the simulation.")]
-SigmaOpt = Annotated[
-    float, typer.Option("--centre-sigma", min=0.0, help="Scanner noise per axis, mm.")
-]
-RepOpt = Annotated[
-    float, typer.Option("--repeatability", min=0.0, help="Robot repeatability (ISO 9283), mm.")
-]
-JsonOpt = Annotated[bool, typer.Option("--json", help="Machine-readable output on stdout.")]
 
 
 def _version(value: bool) -> None:
@@ -112,6 +113,28 @@ def _save_run(run: SimulatedRun, dataset: Path, truth: Path, holdout: Path | Non
     return _Written(dataset, truth, None)
 
 
+def _planned_settings(
+    plan: Path, centre_sigma: float, repeatability: float, seed: int, holdout: int
+) -> SimulationSettings:
+    """Simulation settings that measure at the targets of the pose-plan file ``plan``."""
+    data, doc = load_plan(plan)
+    if doc.robot.name not in ROBOTS:
+        raise DocumentError(
+            plan, f"robot.name: {doc.robot.name!r} is not a built-in cell; simulate knows {list(ROBOTS)}"
+        )
+    with about_file(plan):
+        return SimulationSettings(
+            cast(RobotName, doc.robot.name),
+            len(data.q),
+            "planned",
+            centre_sigma,
+            repeatability,
+            seed,
+            holdout,
+            planned=tuple(tuple(float(v) for v in q) for q in data.q),
+        )
+
+
 @app.command("simulate")
 def simulate_command(
     output: Annotated[Path, typer.Option("-o", "--output", help="Dataset file to write.")],
@@ -131,14 +154,27 @@ def simulate_command(
         int,
         typer.Option("--holdout", min=0, help="Held-out poses, written to <output>.holdout.json."),
     ] = 0,
+    plan: Annotated[
+        Path | None,
+        typer.Option(
+            "--plan",
+            help="Measure at the targets of this pose plan (grindcell plan); its robot and pose "
+            "count replace --robot and --poses.",
+        ),
+    ] = None,
 ) -> None:
     """Simulate a calibration run: a dataset, its ground truth, and optionally held-out poses."""
     with exit_on_bad_input():
         steps = Steps(2)
-        steps(f"simulating {poses} + {holdout} {pose_set} poses on {robot}, seed {seed}")
-        run = simulate(
-            SimulationSettings(robot, poses, pose_set, centre_sigma, repeatability, seed, holdout)
-        )
+        if plan is None:
+            settings = SimulationSettings(
+                robot, poses, pose_set, centre_sigma, repeatability, seed, holdout
+            )
+        else:
+            settings = _planned_settings(plan, centre_sigma, repeatability, seed, holdout)
+        s = settings
+        steps(f"simulating {s.poses} + {holdout} {s.pose_set} poses on {s.robot}, seed {seed}")
+        run = simulate(settings)
         steps("writing files")
         written = _save_run(
             run, output, truth or _sibling(output, "truth"), _sibling(output, "holdout")
@@ -333,6 +369,14 @@ def demo_command(
         ("result", result_path),
     ):
         typer.echo(f"{label:<9} {path}")
+
+
+app.command("plan")(plan_command)
+app.command("verify")(verify_command)
+app.command("recheck")(recheck_command)
+app.command("export")(export_command)
+app.command("correct")(correct_command)
+app.add_typer(store_app, name="store")
 
 
 def main() -> None:

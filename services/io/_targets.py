@@ -34,11 +34,13 @@ class TargetPoses:
     Attributes
     ----------
     ids : N row names (the ``id`` column, or ``t000``, ``t001``, …).
+    lines : N line numbers of the rows in the file (the header is line 1).
     T_B_E : (N, 4, 4) desired flange poses in {B}, mm.
     q_near : (N, n) seed joint readings, rad, or None.
     """
 
     ids: tuple[str, ...]
+    lines: tuple[int, ...]
     T_B_E: FloatArray
     q_near: FloatArray | None
 
@@ -94,26 +96,28 @@ def read_targets(path: Path, n_joints: int) -> TargetPoses:
     if given and len(given) != n_joints:
         raise DocumentError(path, f"line 1: seed joint columns must be all of {', '.join(seed_cols)} or none")
     ids: list[str] = []
+    lines: list[int] = []
     poses: list[list[float]] = []
     seeds: list[list[float]] = []
     for k, row in enumerate(reader):
-        line = k + 2
+        line = reader.line_num
         values = [_number(path, line, c, row.get(c)) for c in POSE_COLUMNS]
         norm = float(np.linalg.norm(values[3:]))
         if abs(norm - 1.0) > QUATERNION_NORM_TOL:
             raise DocumentError(
                 path,
-                f"line {line}, columns qx..qw: quaternion norm {norm:.6g} is not 1 "
-                f"(±{QUATERNION_NORM_TOL})",
+                f"line {line}, columns qx..qw: quaternion norm {norm:.6g} is not 1 (±{QUATERNION_NORM_TOL})",
             )
         poses.append(values)
         seeds.append([_number(path, line, c, row.get(c)) for c in given])
         ids.append((row.get("id") or "").strip() or f"t{k:03d}")
+        lines.append(line)
     if not poses:
         raise DocumentError(path, "no target rows")
     arr = np.array(poses)
     return TargetPoses(
         ids=tuple(ids),
+        lines=tuple(lines),
         T_B_E=poses_from_xyz_quat(arr[:, :3], arr[:, 3:] / np.linalg.norm(arr[:, 3:], axis=1, keepdims=True)),
         q_near=np.array(seeds) if given else None,
     )

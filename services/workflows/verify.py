@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
@@ -20,7 +20,7 @@ from libcal.verification import (
     prediction_figures,
 )
 from schemas.calibration import CalibrationMethod
-from services.io import CalibrationData
+from services.io import CalibrationData, default_ids
 from services.workflows._checks import require_same_robot
 from services.workflows.calibrate import METHODS, calibrate
 
@@ -58,7 +58,8 @@ def _refit(
     fix = [f.name for f in result.fixed] if method == "identified" else []
 
     def refit(obs: Observations, prior: CellModel) -> CalibrationResult:
-        return calibrate(replace(data, observations=obs, prior=prior), method, fix=fix)
+        fold = CalibrationData(data.robot, obs, default_ids("f", obs.n), data.sphere_diameter, prior=prior)
+        return calibrate(fold, method, fix=fix)
 
     return refit
 
