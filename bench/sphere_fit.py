@@ -127,6 +127,40 @@ def throughput(n: int = 1_000_000, repeats: int = 5) -> tuple[float, float]:
     return best * 1e3, n / best / 1e6
 
 
+def bound_grid(seeds: int) -> None:
+    """Ours against the CRB over caps 30–180° and N 1k–100k, clean and with 20 % clutter."""
+    print("\nCentre error / CRB, radius fixed (goal ≤ 1.05 clean, ≤ 1.2 with 20 % clutter+outliers)")
+    print(f"  {'cap':>5s} {'N':>7s} {'CRB µm':>8s} {'clean ×CRB':>11s} {'20 % ×CRB':>10s}")
+    for cap in (30, 60, 90, 180):
+        phi = np.deg2rad(cap)
+        for n in (1_000, 10_000, 100_000):
+            row = []
+            for frac in (0.0, 0.2):
+                n_in = round(n * (1 - frac))
+                clouds = [cap_cloud(n, phi, np.random.default_rng(10_000 + s), frac) for s in range(seeds)]
+                rms, _, _ = run(ours_fixed, clouds)
+                row.append(rms / (centre_crb(n_in, phi, SIGMA).total * 1e3))
+            crb = centre_crb(n, phi, SIGMA).total * 1e3
+            print(f"  {cap:4d}° {n:7d} {crb:8.3f} {row[0]:11.2f} {row[1]:10.2f}")
+
+
+def axial_bias(seeds: int) -> None:
+    """Mean axial error on a 30° cap, 20k clean points: ours against plain Kåsa."""
+    phi = np.deg2rad(30)
+    clouds = [cap_cloud(N_POINTS, phi, np.random.default_rng(20_000 + s), 0.0) for s in range(seeds)]
+    for name, fitter in (
+        ("ours, radius fixed", ours_fixed),
+        ("ours, radius free", ours_free),
+        ("plain Kåsa (peer)", kasa),
+    ):
+        axial = [float((fitter(p, s) - CENTRE)[2]) for s, p in enumerate(clouds)]
+        mean, sem = np.mean(axial) * 1e3, np.std(axial, ddof=1) / np.sqrt(len(axial)) * 1e3
+        print(
+            f"  axial bias, 30° cap, 20k points, {name:20s}: {mean:+.3f} ± {sem:.3f} µm "
+            "(goal |bias| < 0.2 µm)"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=20)
@@ -142,28 +176,35 @@ def main() -> None:
         peers.append((f"pyransac3d {metadata.version('pyransac3d')} (real, peer)", real))
     peers.append(("best 4-pt sample, no refit (pyransac3d emulation)", best_four_point_sample))
 
-    print(f"Sphere fit: N = {N_POINTS}, σ = {SIGMA} mm, {OUTLIERS:.0%} outliers, R = {RADIUS} mm, "
-          f"{args.seeds} seeds; error = RMS over seeds of |c − c_true|")
+    print(
+        f"Sphere fit: N = {N_POINTS}, σ = {SIGMA} mm, {OUTLIERS:.0%} outliers, R = {RADIUS} mm, "
+        f"{args.seeds} seeds; error = RMS over seeds of |c − c_true|"
+    )
     if real is None:
         print("pyransac3d is not installed: only its emulation is run")
     print("Open3D: no sphere fitter (segment_plane fits planes only) — no entry")
     for cap in CAPS_DEG:
         phi = np.deg2rad(cap)
-        clouds = [cap_cloud(N_POINTS, phi, np.random.default_rng(s), OUTLIERS)
-                  for s in range(args.seeds)]
+        clouds = [cap_cloud(N_POINTS, phi, np.random.default_rng(s), OUTLIERS) for s in range(args.seeds)]
         n_in = round(N_POINTS * (1 - OUTLIERS))
         fixed, free = centre_crb(n_in, phi, SIGMA), centre_crb(n_in, phi, SIGMA, fix_radius=False)
-        print(f"\ncap half-angle {cap}°: CRB {fixed.total * 1e3:.3f} µm (radius fixed), "
-              f"{free.total * 1e3:.3f} µm (radius free)")
-        print(f"  {'estimator':52s} {'RMS err µm':>10s} {'mean µm':>9s} {'×CRB':>7s} "
-              f"{'ms/fit':>8s}")
+        print(
+            f"\ncap half-angle {cap}°: CRB {fixed.total * 1e3:.3f} µm (radius fixed), "
+            f"{free.total * 1e3:.3f} µm (radius free)"
+        )
+        print(f"  {'estimator':52s} {'RMS err µm':>10s} {'mean µm':>9s} {'×CRB':>7s} {'ms/fit':>8s}")
         for name, fitter in peers:
             rms, mean, ms = run(fitter, clouds)
             bound = free.total if "free" in name else fixed.total
             print(f"  {name:52s} {rms:10.3f} {mean:9.3f} {rms / (bound * 1e3):7.2f} {ms:8.2f}")
     ms, mps = throughput()
-    print(f"\nfixed-radius geometric fit (refine_sphere), 1M points: {ms:.1f} ms, "
-          f"{mps:.1f} M points/s (best of 5)")
+    print(
+        f"\nfixed-radius geometric fit (refine_sphere), 1M points: {ms:.1f} ms, "
+        f"{mps:.1f} M points/s (best of 5; goal ≥ 10 M points/s)"
+    )
+    bound_grid(args.seeds)
+    print()
+    axial_bias(max(args.seeds, 100))
 
 
 if __name__ == "__main__":
