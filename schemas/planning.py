@@ -99,6 +99,3 @@ class PosePlan(Document):
             if ids.index(x) != i:
                 raise ValueError(f"targets[{i}].id: {x!r} is used twice")
         return self
-
-
-

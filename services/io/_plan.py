@@ -74,8 +74,7 @@ def plan_to_document(
             "n_candidates": plan.n_candidates,
             "identified": list(plan.identified),
             "targets": [
-                {"id": i, "q": q.tolist()}
-                for i, q in zip(default_ids("p", len(plan.q)), plan.q, strict=True)
+                {"id": i, "q": q.tolist()} for i, q in zip(default_ids("p", len(plan.q)), plan.q, strict=True)
             ],
             "seed": seed,
             "software_version": libcal.__version__,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -109,7 +109,10 @@ def result_content_sha256(doc: CalibrationResultDocument) -> str:
     return canonical_sha256(data)
 
 
-def result_with(doc: CalibrationResultDocument, **fields: Any) -> CalibrationResultDocument:
-    """A validated copy of ``doc`` with ``fields`` replaced (given as JSON data or contracts)."""
-    data = {**doc.model_dump(mode="json", exclude_unset=True), **fields}
-    return CalibrationResultDocument.model_validate(data)
+def result_with(
+    doc: CalibrationResultDocument, without: Collection[str] = (), **fields: Any
+) -> CalibrationResultDocument:
+    """A validated copy of ``doc`` with ``fields`` replaced (JSON data or contracts) and the
+    optional fields ``without`` left out."""
+    kept = {k: v for k, v in doc.model_dump(mode="json", exclude_unset=True).items() if k not in without}
+    return CalibrationResultDocument.model_validate({**kept, **fields})

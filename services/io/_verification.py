@@ -11,6 +11,7 @@ from libcal.verification import (
     AcceptanceThresholds,
     AcceptanceVerdict,
     CalibrationComparison,
+    CrossValidation,
     PredictionFigures,
     Recheck,
 )
@@ -20,6 +21,7 @@ from schemas.verification import (
     CalibrationRef,
     ComparisonReport,
     Figures,
+    HoldoutRecord,
     RecheckReport,
 )
 from schemas.verification import AcceptanceThresholds as ThresholdsSpec
@@ -100,3 +102,24 @@ def comparison_report(
             "workspace": workspace,
         }
     )
+
+
+def holdout_record(
+    kfold: CrossValidation | None,
+    *,
+    kfold_seed: int | None = None,
+    holdout: PredictionFigures | None = None,
+    holdout_dataset_sha256: str | None = None,
+) -> HoldoutRecord:
+    """The held-out figures a verdict was made on, as recorded in a result document."""
+    data: dict[str, object] = {}
+    if kfold is not None:
+        data |= {
+            "kfold_k": kfold.k,
+            "kfold_seed": kfold_seed,
+            "kfold": figures_to_spec(kfold.pooled),
+            "kfold_folds": [figures_to_spec(f) for f in kfold.folds],
+        }
+    if holdout is not None:
+        data |= {"holdout": figures_to_spec(holdout), "holdout_dataset_sha256": holdout_dataset_sha256}
+    return HoldoutRecord.model_validate(data)
