@@ -9,8 +9,7 @@ from libcal.cell import CellModel
 from libcal.frames import invert, make_transform, nearest_rotation, skew, transform_points
 from libcal.identification._data import Observations
 from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
-from libcal.identification._result import CalibrationResult
-from libcal.identification._totals import model_delta
+from libcal.identification._result import CalibrationResult, one_step_result
 from libcal.kinematics import flange_twist_jacobian, link_frames
 
 
@@ -84,25 +83,17 @@ def calibrate_paper(obs: Observations, prior: CellModel) -> CalibrationResult:
     robot = prior.robot.with_errors(dq[: 4 * n])
     c_E = mean_centre_in_flange(T_S_B @ link_frames(robot, obs.q)[:, -1], obs.centres_S)
     model = CellModel(robot, T_S_B, c_E)
-    residuals = obs.centres_S - model.predict_centres(obs.q)
-    names = prior.parameter_names()
+    names = tuple(prior.parameter_names())
     sv_scaled = np.linalg.svd(A / np.maximum(np.linalg.norm(A, axis=0), 1e-300), compute_uv=False)
-    return CalibrationResult(
-        method="paper",
-        model=model,
-        prior=prior,
-        parameter_names=tuple(names),
-        delta=model_delta(prior, model),
-        std=np.full(len(names), np.nan),
-        identified=tuple(names),
+    return one_step_result(
+        "paper",
+        prior,
+        model,
+        obs,
+        identified=names,
         fixed=(),
-        correlation=np.zeros((0, 0)),
         rank=int(np.sum(sv_scaled > 1e-7 * sv_scaled[0])),
         condition_number=float(sv_scaled[0] / max(sv_scaled[-1], np.finfo(float).tiny)),
-        residuals=residuals,
-        rms=float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))),
-        iterations=1,
-        converged=True,
         message=(
             f"one linearised step over {n_par} parameters from {len(pairs)} pairs; AᵀA has "
             f"numerical rank {int(rank)} of {n_par} (singular: the minimum-norm solution was used); "

@@ -8,8 +8,7 @@ from libcal.cell import CellModel
 from libcal.frames import invert, make_transform, matrix_to_rotvec, nearest_rotation
 from libcal.identification._data import Observations
 from libcal.identification._identifiability import FixedParameter
-from libcal.identification._result import CalibrationResult
-from libcal.identification._totals import model_delta
+from libcal.identification._result import CalibrationResult, one_step_result
 from libcal.kinematics import forward_kinematics
 
 #: Largest orientation difference (rad) accepted within an "equal posture" pair.
@@ -57,24 +56,16 @@ def calibrate_reference6(obs: Observations, prior: CellModel) -> CalibrationResu
         )
     T_S_B = invert(make_transform(R_B_S, x[3:]))
     model = CellModel(prior.robot, T_S_B, x[:3])
-    residuals = obs.centres_S - model.predict_centres(obs.q)
     names = prior.parameter_names()
     k_dh = 4 * prior.robot.n_joints
-    return CalibrationResult(
-        method="reference-6",
-        model=model,
-        prior=prior,
-        parameter_names=tuple(names),
-        delta=model_delta(prior, model),
-        std=np.full(len(names), np.nan),
+    return one_step_result(
+        "reference-6",
+        prior,
+        model,
+        obs,
         identified=tuple(names[k_dh:]),
         fixed=tuple(FixedParameter(nm, "reference-6 does not model joint errors") for nm in names[:k_dh]),
-        correlation=np.zeros((0, 0)),
         rank=6 + 3,
         condition_number=float(sv[0] / sv[-1]),
-        residuals=residuals,
-        rms=float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))),
-        iterations=1,
-        converged=True,
         message=f"closed form from {len(pairs)} equal-posture pairs; nominal robot kept",
     )

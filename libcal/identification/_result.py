@@ -13,6 +13,7 @@ from libcal.identification._identifiability import FixedParameter
 
 if TYPE_CHECKING:
     from libcal.identification._choice import ParameterChoice
+    from libcal.identification._data import Observations
     from libcal.identification._solver import Solution
 
 
@@ -110,5 +111,42 @@ def assemble_result(
         rms=float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))),
         iterations=iterations,
         converged=solution.converged,
+        message=message,
+    )
+
+
+def one_step_result(
+    method: str,
+    prior: CellModel,
+    model: CellModel,
+    obs: Observations,
+    *,
+    identified: tuple[str, ...],
+    fixed: tuple[FixedParameter, ...],
+    rank: int,
+    condition_number: float,
+    message: str,
+) -> CalibrationResult:
+    """The result of a closed-form or one-step method: no covariance, residuals on ``obs``."""
+    from libcal.identification._totals import model_delta
+
+    names = prior.parameter_names()
+    residuals = obs.centres_S - model.predict_centres(obs.q)
+    return CalibrationResult(
+        method=method,
+        model=model,
+        prior=prior,
+        parameter_names=tuple(names),
+        delta=model_delta(prior, model),
+        std=np.full(len(names), np.nan),
+        identified=identified,
+        fixed=fixed,
+        correlation=np.zeros((0, 0)),
+        rank=rank,
+        condition_number=condition_number,
+        residuals=residuals,
+        rms=float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))),
+        iterations=1,
+        converged=True,
         message=message,
     )

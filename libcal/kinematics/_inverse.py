@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,6 +113,33 @@ def solve_ik(
     return IKSolution(q=q, converged=ok, position_error=pos, rotation_error=rot)
 
 
+def _first_converged(
+    robot: RobotModel,
+    targets: FloatArray,
+    seeds_for: Callable[[int, np.ndarray], FloatArray],
+    tries: int,
+) -> IKSolution:
+    """:func:`solve_ik` from successive seeds until each target converges; keep the best tried.
+
+    ``seeds_for(k, todo)`` gives the k-th seeds ``(len(todo), n)`` for the targets still open.
+    """
+    N, n = len(targets), robot.n_joints
+    q = np.zeros((N, n))
+    ok = np.zeros(N, dtype=bool)
+    pos = np.full(N, np.inf)
+    rot = np.full(N, np.inf)
+    for k in range(tries):
+        todo = np.flatnonzero(~ok)
+        if todo.size == 0:
+            break
+        sol = solve_ik(robot, targets[todo], seeds_for(k, todo))
+        better = sol.converged | (sol.position_error < pos[todo])
+        sel = todo[better]
+        q[sel], ok[sel] = sol.q[better], sol.converged[better]
+        pos[sel], rot[sel] = sol.position_error[better], sol.rotation_error[better]
+    return IKSolution(q=q, converged=ok, position_error=pos, rotation_error=rot)
+
+
 def solve_ik_multistart(
     robot: RobotModel,
     T_B_E: FloatArray,
@@ -128,26 +156,14 @@ def solve_ik_multistart(
     targets = as_batch(T_B_E, (4, 4), "T_B_E")
     N, n = len(targets), robot.n_joints
     lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
-    best_q = np.zeros((N, n))
-    best_ok = np.zeros(N, dtype=bool)
-    best_pos = np.full(N, np.inf)
-    best_rot = np.full(N, np.inf)
-    for k in range(n_starts):
-        todo = np.flatnonzero(~best_ok)
-        if todo.size == 0:
-            break
-        if k == 0 and q_seed is not None:
-            seeds = np.broadcast_to(as_batch(q_seed, (n,), "q_seed"), (N, n))[todo]
-        else:
-            seeds = rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), size=(todo.size, n))
-        sol = solve_ik(robot, targets[todo], seeds)
-        better = sol.converged | (sol.position_error < best_pos[todo])
-        sel = todo[better]
-        best_q[sel] = sol.q[better]
-        best_ok[sel] = sol.converged[better]
-        best_pos[sel] = sol.position_error[better]
-        best_rot[sel] = sol.rotation_error[better]
-    return IKSolution(q=best_q, converged=best_ok, position_error=best_pos, rotation_error=best_rot)
+    given = None if q_seed is None else np.broadcast_to(as_batch(q_seed, (n,), "q_seed"), (N, n))
+
+    def seeds_for(k: int, todo: np.ndarray) -> FloatArray:
+        if k == 0 and given is not None:
+            return np.asarray(given[todo])
+        return np.asarray(rng.uniform(np.maximum(lo, -np.pi), np.minimum(hi, np.pi), size=(todo.size, n)))
+
+    return _first_converged(robot, targets, seeds_for, n_starts)
 
 
 def inverse_kinematics(
@@ -185,17 +201,6 @@ def inverse_kinematics(
         cost = np.abs(seeds - near[:, None, :]).max(axis=2)
     cost[~valid] += 1e6  # an out-of-reach branch is tried only after every valid one
     order = np.argsort(cost, axis=1)
-    q = seeds[np.arange(N), order[:, 0]].copy()
-    ok = np.zeros(N, dtype=bool)
-    pos = np.full(N, np.inf)
-    rot = np.full(N, np.inf)
-    for rank in range(B):
-        todo = np.flatnonzero(~ok)
-        if todo.size == 0:
-            break
-        sol = solve_ik(robot, targets[todo], seeds[todo, order[todo, rank]])
-        better = sol.converged | (sol.position_error < pos[todo])
-        sel = todo[better]
-        q[sel], ok[sel] = sol.q[better], sol.converged[better]
-        pos[sel], rot[sel] = sol.position_error[better], sol.rotation_error[better]
-    return IKSolution(q=q, converged=ok, position_error=pos, rotation_error=rot)
+    return _first_converged(
+        robot, targets, lambda k, todo: np.asarray(seeds[todo, order[todo, k]]), seeds.shape[1]
+    )
