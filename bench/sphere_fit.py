@@ -202,7 +202,7 @@ def main() -> None:
         f"\nfixed-radius geometric fit (refine_sphere), 1M points: {ms:.1f} ms, "
         f"{mps:.1f} M points/s (best of 5; goal ≥ 10 M points/s)"
     )
-    bound_grid(args.seeds)
+    bound_grid(max(args.seeds, 60))
     print()
     axial_bias(max(args.seeds, 100))
 
