@@ -11,9 +11,14 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
+from schemas.bus import ErrorReply
 from schemas.calibration import CalibrationDataset, CalibrationResultDocument
+from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, ResultEvent, StartCalibration
+from schemas.motion import MoveReply, MoveRequest, RobotState
+from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.planning import PosePlan
 from schemas.robot import RobotSpec
+from schemas.scan import ScanReply, ScanRequest
 from schemas.store import Activation
 from schemas.truth import GroundTruth
 from schemas.verification import AcceptanceThresholdsFile, ComparisonReport, RecheckReport
@@ -31,6 +36,24 @@ DOCUMENTS: dict[str, type[BaseModel]] = {
     "robot": RobotSpec,
 }
 
+#: File stem → model, for every bus message (readers ignore unknown fields, so no
+#: ``additionalProperties: false`` here).
+MESSAGES: dict[str, type[BaseModel]] = {
+    "bus-error": ErrorReply,
+    "bus-calibration-cancel": CancelCalibration,
+    "bus-calibration-start": StartCalibration,
+    "bus-job-ack": JobAck,
+    "bus-job-progress": ProgressEvent,
+    "bus-job-result": ResultEvent,
+    "bus-move-reply": MoveReply,
+    "bus-move-request": MoveRequest,
+    "bus-path-transform-reply": PathTransformReply,
+    "bus-path-transform-request": PathTransformRequest,
+    "bus-robot-state": RobotState,
+    "bus-scan-reply": ScanReply,
+    "bus-scan-request": ScanRequest,
+}
+
 SCHEMA_DIR = Path(__file__).resolve().parent / "jsonschema"
 
 
@@ -41,8 +64,8 @@ def render_schema(model: type[BaseModel]) -> str:
 
 
 def rendered_schemas() -> dict[str, str]:
-    """File name (``<name>.json``) → rendered schema text, for every entry of :data:`DOCUMENTS`."""
-    return {f"{name}.json": render_schema(model) for name, model in DOCUMENTS.items()}
+    """File name (``<name>.json``) → rendered schema text, for every document and message."""
+    return {f"{name}.json": render_schema(model) for name, model in (DOCUMENTS | MESSAGES).items()}
 
 
 def main(directory: Path = SCHEMA_DIR) -> list[Path]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from schemas.export import DOCUMENTS, SCHEMA_DIR, main, rendered_schemas
+from schemas.export import DOCUMENTS, MESSAGES, SCHEMA_DIR, main, rendered_schemas
 
 
 def test_committed_schema_files_are_up_to_date() -> None:
@@ -22,10 +22,10 @@ def test_committed_schema_files_are_up_to_date() -> None:
 
 def test_export_writes_every_document(tmp_path) -> None:
     written = main(tmp_path)
-    assert sorted(p.name for p in written) == sorted(f"{n}.json" for n in DOCUMENTS)
+    assert sorted(p.name for p in written) == sorted(f"{n}.json" for n in DOCUMENTS | MESSAGES)
     for path in written:
         schema = json.loads(path.read_text(encoding="utf-8"))
-        assert schema["additionalProperties"] is False
+        assert schema.get("additionalProperties") is (False if path.stem in DOCUMENTS else None)
 
 
 def test_documents_require_their_schema_id() -> None:

@@ -1,0 +1,44 @@
+"""Robot-adapter messages: the robot's state, and joint-target moves."""
+
+from __future__ import annotations
+
+from typing import Final, Literal
+
+from pydantic import AwareDatetime, Field, FiniteFloat, NonNegativeFloat, PositiveFloat
+
+from schemas.bus import BusMessage
+from schemas.geometry import Transform
+
+ROBOT_STATE_SCHEMA_ID: Final = "grindcell.robot-state/1"
+MOVE_REQUEST_SCHEMA_ID: Final = "grindcell.move-request/1"
+MOVE_REPLY_SCHEMA_ID: Final = "grindcell.move-reply/1"
+
+
+class RobotState(BusMessage):
+    """What the controller reports: joint readings and its nominal flange pose at them."""
+
+    schema_id: Literal["grindcell.robot-state/1"] = ROBOT_STATE_SCHEMA_ID
+    q: tuple[FiniteFloat, ...] = Field(min_length=1, description="Joint readings q_1..q_n, rad.")
+    T_B_E: Transform = Field(description="The controller's nominal flange pose in {B} at q, mm.")
+    moving: bool = Field(default=False, description="True while a move is under way.")
+    stamp: AwareDatetime = Field(description="When the readings were taken.")
+
+
+class MoveRequest(BusMessage):
+    """Move to joint targets; the reply comes when the robot has settled there."""
+
+    schema_id: Literal["grindcell.move-request/1"] = MOVE_REQUEST_SCHEMA_ID
+    request_id: str = Field(min_length=1)
+    q: tuple[FiniteFloat, ...] = Field(min_length=1, description="Joint targets, rad.")
+    speed: PositiveFloat | None = Field(
+        default=None, description="Joint speed, rad/s; absent: the adapter's default."
+    )
+
+
+class MoveReply(BusMessage):
+    """A finished move: where the robot reports it is, and how long the move took."""
+
+    schema_id: Literal["grindcell.move-reply/1"] = MOVE_REPLY_SCHEMA_ID
+    request_id: str
+    state: RobotState
+    duration_s: NonNegativeFloat
