@@ -1,0 +1,141 @@
+"""The wire format of bus messages: JSON, or a binary frame when the message carries arrays.
+
+A frame is ``MAGIC`` (4 bytes) · header length (uint32, little-endian) · header (UTF-8 JSON:
+frame version, the message, one :class:`~schemas.bus.ArrayHeader` per array) · zero padding to a
+multiple of 8 · the arrays' raw C-order bytes, back to back. Point clouds travel as (M, 3)
+little-endian float32, never as JSON lists; every array's SHA-256 is checked on decode.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import struct
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Final, Generic, TypeVar
+
+import numpy as np
+from pydantic import ValidationError
+
+from schemas.bus import ArrayHeader, BusMessage
+from services.bus.errors import CodecError
+
+MAGIC: Final = b"GCF1"
+FRAME_VERSION: Final = "grindcell.frame/1"
+_PREFIX = struct.Struct("<4sI")
+_ALIGN = 8
+
+M = TypeVar("M", bound=BusMessage)
+
+
+@dataclass(frozen=True, eq=False)
+class Frame(Generic[M]):
+    """A decoded message and its arrays (read-only views of the payload)."""
+
+    message: M
+    arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+
+def _checked_array(name: str, array: np.ndarray) -> np.ndarray:
+    a = np.asarray(array)
+    if a.dtype.kind != "f" or a.dtype.itemsize not in (4, 8):
+        raise ValueError(f"arrays[{name!r}]: expected float32 or float64, got {a.dtype}")
+    return np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<"))
+
+
+def encode(message: BusMessage, arrays: Mapping[str, np.ndarray] | None = None) -> bytes:
+    """The payload of ``message``: its JSON, or a binary frame when ``arrays`` are given.
+
+    ``arrays`` maps names to float32/float64 arrays of any shape (a cloud: (M, 3) float32, mm).
+    """
+    if not arrays:
+        return message.model_dump_json().encode()
+    data = {name: _checked_array(name, a) for name, a in arrays.items()}
+    heads = [
+        ArrayHeader(name=name, dtype=a.dtype.str, shape=a.shape, sha256=hashlib.sha256(a).hexdigest())  # type: ignore[arg-type]
+        for name, a in data.items()
+    ]
+    header = json.dumps(
+        {
+            "frame": FRAME_VERSION,
+            "message": message.model_dump(mode="json"),
+            "arrays": [h.model_dump(mode="json") for h in heads],
+        },
+        separators=(",", ":"),
+    ).encode()
+    pad = -(_PREFIX.size + len(header)) % _ALIGN
+    parts: list[Any] = [_PREFIX.pack(MAGIC, len(header)), header, b"\0" * pad]
+    parts.extend(a.data.cast("B") for a in data.values())
+    return b"".join(parts)
+
+
+def _message(raw: Any, expected: Sequence[type[M]]) -> M:
+    """Validate ``raw`` as whichever of ``expected`` its ``schema_id`` names."""
+    ids = {cls.schema_id_value(): cls for cls in expected}
+    sid = raw.get("schema_id") if isinstance(raw, dict) else None
+    cls = ids.get(sid) if isinstance(sid, str) else None
+    if cls is None:
+        raise CodecError(f"schema_id: expected one of {sorted(ids)}, got {sid!r}")
+    try:
+        return cls.model_validate(raw)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"]) or "message"
+        raise CodecError(f"{sid}: {where}: {first['msg']}") from None
+
+
+def _arrays(body: memoryview, heads: list[ArrayHeader]) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    offset = 0
+    for h in heads:
+        dtype = np.dtype(h.dtype)
+        count = int(np.prod(h.shape, dtype=np.int64))
+        end = offset + count * dtype.itemsize
+        if end > len(body):
+            raise CodecError(f"arrays[{h.name!r}]: frame ends {end - len(body)} bytes early")
+        chunk = body[offset:end]
+        if hashlib.sha256(chunk).hexdigest() != h.sha256:
+            raise CodecError(f"arrays[{h.name!r}]: SHA-256 mismatch, the payload was corrupted")
+        out[h.name] = np.frombuffer(chunk, dtype=dtype).reshape(h.shape)
+        offset = end
+    if offset != len(body):
+        raise CodecError(f"frame: {len(body) - offset} bytes after the last array")
+    return out
+
+
+def decode(payload: bytes | bytearray | memoryview, expected: Sequence[type[M]]) -> Frame[M]:
+    """Decode a payload as one of the ``expected`` message classes.
+
+    Raises
+    ------
+    CodecError
+        Not JSON nor a frame, an unknown frame version, a ``schema_id`` other than the expected
+        ones (wrong version), a field that fails validation, or an array whose checksum or size
+        disagrees with its header.
+    """
+    view = memoryview(payload).cast("B")
+    if bytes(view[:4]) != MAGIC:
+        try:
+            raw = json.loads(bytes(view))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise CodecError(f"payload: neither a JSON message nor a grindcell frame ({exc})") from None
+        return Frame(_message(raw, expected))
+    if len(view) < _PREFIX.size:
+        raise CodecError("frame: truncated prefix")
+    _, n = _PREFIX.unpack_from(view)
+    start = _PREFIX.size + n
+    try:
+        head = json.loads(bytes(view[_PREFIX.size : start]))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CodecError(f"frame header: not JSON ({exc})") from None
+    if not isinstance(head, dict) or head.get("frame") != FRAME_VERSION:
+        got = head.get("frame") if isinstance(head, dict) else None
+        raise CodecError(f"frame: expected version {FRAME_VERSION!r}, got {got!r}")
+    try:
+        heads = [ArrayHeader.model_validate(h) for h in head.get("arrays", [])]
+    except ValidationError as exc:
+        raise CodecError(f"frame header: bad array header ({exc.errors()[0]['msg']})") from None
+    message = _message(head.get("message"), expected)
+    body = view[start + (-start % _ALIGN) :]
+    return Frame(message, _arrays(body, heads))

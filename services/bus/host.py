@@ -1,0 +1,83 @@
+"""A service process on the bus: its queryables, subscribers and liveliness token, and shutdown.
+
+``with ServiceHost(session, topics, "robot_adapter") as host: host.serve(route); host.wait()``
+declares the token on entry, serves until SIGTERM or SIGINT, and on exit undeclares everything
+(newest first, the token last) before the caller closes the session under its deadline.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+from collections.abc import Callable
+from types import FrameType, TracebackType
+from typing import Any
+
+import zenoh
+
+from schemas.topics import Service, Topics
+from services.bus.rpc import QUEUE_DEPTH, Route, drain, serve
+from services.bus.session import undeclare_all
+
+log = logging.getLogger(__name__)
+
+
+def configure_logging(level: str) -> None:
+    """One line per record on stderr: time, level, logger, message."""
+    logging.basicConfig(level=level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+
+
+class ServiceHost:
+    """The bus side of one service process."""
+
+    def __init__(self, session: zenoh.Session, topics: Topics, service: Service) -> None:
+        self.session = session
+        self.topics = topics
+        self.service = service
+        self.stopping = threading.Event()
+        self._entities: list[Any] = []
+
+    def __enter__(self) -> ServiceHost:
+        self._entities.append(self.session.liveliness().declare_token(self.topics.alive(self.service)))
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.stopping.set()
+        undeclare_all(self._entities)
+        log.info("%s: undeclared, leaving the bus", self.service)
+
+    def serve(self, route: Route) -> None:
+        """Answer queries on ``route.key`` in a worker thread."""
+        queryable, _ = serve(self.session, route)
+        self._entities.append(queryable)
+
+    def on_liveliness(self, work: Callable[[zenoh.Sample], None]) -> None:
+        """Call ``work`` (in a worker thread) for every token of the cell that appears or goes.
+
+        Tokens already alive are reported first (``history=True``).
+        """
+        sub = self.session.liveliness().declare_subscriber(
+            self.topics.alive_any, zenoh.handlers.FifoChannel(QUEUE_DEPTH), history=True
+        )
+        drain(sub.handler, work, f"{self.service}-liveliness")
+        self._entities.append(sub)
+
+    def wait(self) -> None:
+        """Block until SIGTERM or SIGINT (or :meth:`stop`)."""
+
+        def stop(signum: int, frame: FrameType | None) -> None:
+            log.info("%s: %s received, stopping", self.service, signal.Signals(signum).name)
+            self.stopping.set()
+
+        signal.signal(signal.SIGTERM, stop)
+        signal.signal(signal.SIGINT, stop)
+        log.info("%s: serving cell %s", self.service, self.topics.cell_id)
+        while not self.stopping.wait(0.5):
+            pass
+
+    def stop(self) -> None:
+        """Make :meth:`wait` return."""
+        self.stopping.set()

@@ -1,0 +1,155 @@
+"""Request/reply over Zenoh: a client call with a timeout, and queryables served by worker threads.
+
+Zero replies (nobody declared the key, or the replier vanished) raise :class:`ServiceUnavailable`;
+a replier that is there but too slow raises :class:`RequestTimeout`. Callbacks never run user
+code: each queryable's FIFO channel is drained by its own worker thread, which decodes the
+request, calls the handler, replies and finalises the query (a query that is not dropped keeps
+the caller waiting until its timeout).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from schemas.bus import BusMessage, ErrorCode, ErrorReply
+from services.bus.codec import Frame, decode, encode
+from services.bus.errors import CodecError, Refused, RemoteError, RequestTimeout, ServiceUnavailable
+
+log = logging.getLogger(__name__)
+
+#: Queries waiting per queryable before Zenoh blocks the transport.
+QUEUE_DEPTH = 16
+
+Reply = tuple[BusMessage, Mapping[str, np.ndarray]]
+Handler = Callable[[Frame[Any]], Reply]
+
+
+def request(
+    session: zenoh.Session,
+    key: str,
+    message: BusMessage,
+    reply_types: Sequence[type[BusMessage]],
+    timeout_s: float,
+    *,
+    arrays: Mapping[str, np.ndarray] | None = None,
+    cancel: zenoh.CancellationToken | None = None,
+) -> Frame[Any]:
+    """Send ``message`` to the queryable at ``key`` and decode its one reply.
+
+    Requests and their replies use ``CongestionControl.BLOCK``: a scan is never dropped.
+
+    Raises
+    ------
+    ServiceUnavailable
+        No queryable answered (not declared, or gone before replying).
+    RequestTimeout
+        The queryable did not reply within ``timeout_s``.
+    RemoteError
+        The service replied with an :class:`ErrorReply`.
+    CodecError
+        The reply is not one of ``reply_types``.
+    """
+    replies = session.get(
+        key,
+        payload=encode(message, arrays),
+        timeout=timeout_s,
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        cancellation_token=cancel,
+    )
+    for reply in replies:
+        if reply.ok is not None:
+            return decode(reply.ok.payload.to_bytes(), reply_types)
+        err = reply.err.payload.to_bytes() if reply.err is not None else b""
+        try:
+            error = decode(err, (ErrorReply,)).message
+        except CodecError:
+            if err == b"Timeout":
+                raise RequestTimeout(key, timeout_s) from None
+            raise ServiceUnavailable(key, timeout_s) from None
+        raise RemoteError(key, error)
+    raise ServiceUnavailable(key, timeout_s)
+
+
+def _error(code: ErrorCode, message: str, request_id: str | None = None) -> bytes:
+    return encode(ErrorReply(code=code, message=message, request_id=request_id))
+
+
+def answer(query: zenoh.Query, request_types: Sequence[type[BusMessage]], handle: Handler) -> None:
+    """Serve one query: decode, handle, reply (or reply an error), and finalise it.
+
+    A malformed or wrong-version request gets a ``bad-request`` reply and a logged reason; a
+    :class:`Refused` a ``refused`` reply; any other exception an ``internal`` reply with the
+    traceback logged. Nothing propagates: the service keeps serving.
+    """
+    key = str(query.key_expr)
+    try:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        try:
+            frame = decode(payload, request_types)
+        except CodecError as exc:
+            log.warning("%s: rejected a request: %s", key, exc)
+            query.reply_err(_error("bad-request", str(exc)))
+            return
+        rid = getattr(frame.message, "request_id", None)
+        try:
+            message, arrays = handle(frame)
+        except Refused as exc:
+            log.info("%s: refused %s: %s", key, rid, exc)
+            query.reply_err(_error("refused", str(exc), rid))
+            return
+        except Exception as exc:
+            log.exception("%s: handler failed on %s", key, rid)
+            query.reply_err(_error("internal", f"{type(exc).__name__}: {exc}", rid))
+            return
+        query.reply(query.key_expr, encode(message, arrays))
+    except zenoh.ZError as exc:
+        log.warning("%s: could not reply: %s", key, exc)
+    finally:
+        query.drop()
+
+
+@dataclass(frozen=True)
+class Route:
+    """A queryable: its key, the request messages it takes, and the handler."""
+
+    key: str
+    request_types: tuple[type[BusMessage], ...]
+    handle: Handler
+
+
+def drain(handler: Any, work: Callable[[Any], None], name: str) -> threading.Thread:
+    """Start a worker thread that passes every item of a Zenoh FIFO ``handler`` to ``work``.
+
+    It ends when the channel closes (its queryable or subscriber was undeclared).
+    """
+
+    def loop() -> None:
+        while True:
+            try:
+                item = handler.recv()
+            except zenoh.ZError:
+                return
+            work(item)
+
+    thread = threading.Thread(target=loop, name=name, daemon=True)
+    thread.start()
+    return thread
+
+
+def serve(session: zenoh.Session, route: Route) -> tuple[zenoh.Queryable, threading.Thread]:
+    """Declare ``route``'s queryable and the worker thread that answers it."""
+    queryable = session.declare_queryable(route.key, zenoh.handlers.FifoChannel(QUEUE_DEPTH))
+    worker = drain(queryable.handler, lambda q: answer(q, route.request_types, route.handle), route.key)
+    return queryable, worker
+
+
+def publish(session: zenoh.Session, key: str, message: BusMessage) -> None:
+    """Publish an event reliably (``CongestionControl.BLOCK``: never dropped)."""
+    session.put(key, encode(message), congestion_control=zenoh.CongestionControl.BLOCK)

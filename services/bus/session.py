@@ -1,0 +1,65 @@
+"""Zenoh sessions from :class:`BusSettings`, closed under a deadline (close can hang)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import zenoh
+
+from services.bus.settings import BusSettings
+
+log = logging.getLogger(__name__)
+
+
+def zenoh_config(settings: BusSettings) -> zenoh.Config:
+    """The Zenoh configuration of ``settings``: mode, endpoints, scouting, lease, shared memory."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(settings.mode))
+    conf.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
+    if settings.listen:
+        conf.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
+    if settings.connect:
+        conf.insert_json5("connect/endpoints", json.dumps(list(settings.connect)))
+    conf.insert_json5("transport/link/tx/lease", str(settings.lease_ms))
+    conf.insert_json5("transport/shared_memory/enabled", json.dumps(settings.shared_memory))
+    if settings.shared_memory:
+        conf.insert_json5(
+            "transport/shared_memory/transport_optimization/pool_size", str(settings.shm_pool_bytes)
+        )
+    return conf
+
+
+def undeclare_all(entities: list[Any]) -> None:
+    """Undeclare queryables, subscribers and tokens, newest first; failures are logged."""
+    while entities:
+        entity = entities.pop()
+        try:
+            entity.undeclare()
+        except zenoh.ZError as exc:
+            log.warning("undeclare failed: %s", exc)
+
+
+def close_session(session: zenoh.Session, timeout_s: float) -> bool:
+    """Close ``session`` in a helper thread; False if it did not finish within ``timeout_s``."""
+    done = threading.Thread(target=session.close, name="zenoh-close", daemon=True)
+    done.start()
+    done.join(timeout_s)
+    if done.is_alive():
+        log.warning("zenoh session did not close within %.1f s; leaving it", timeout_s)
+        return False
+    return True
+
+
+@contextmanager
+def bus_session(settings: BusSettings) -> Iterator[zenoh.Session]:
+    """Open a session for ``settings``; on exit close it under ``settings.close_timeout_s``."""
+    session = zenoh.open(zenoh_config(settings))
+    try:
+        yield session
+    finally:
+        close_session(session, settings.close_timeout_s)

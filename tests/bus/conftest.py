@@ -1,0 +1,28 @@
+"""Two Zenoh peers in this process on a free loopback port, multicast scouting off."""
+
+from __future__ import annotations
+
+import socket
+import time
+from collections.abc import Iterator
+
+import pytest
+import zenoh
+
+from services.bus import BusSettings, bus_session
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture
+def peers() -> Iterator[tuple[zenoh.Session, zenoh.Session, BusSettings]]:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    server = BusSettings(cell_id="t1", listen=(endpoint,), lease_ms=1000)
+    client = BusSettings(cell_id="t1", connect=(endpoint,), lease_ms=1000)
+    with bus_session(server) as a, bus_session(client) as b:
+        time.sleep(0.3)
+        yield a, b, server

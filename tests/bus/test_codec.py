@@ -1,0 +1,94 @@
+"""The wire format: JSON messages, binary frames with checked arrays, clear refusals."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime
+
+import numpy as np
+import pytest
+
+from schemas.scan import ScanReply, ScanRequest
+from services.bus import CodecError, decode, encode
+from services.bus.codec import MAGIC
+from services.bus.settings import BusSettings
+
+
+def _reply() -> ScanReply:
+    return ScanReply(request_id="r1", source="test", acquired=datetime.now(UTC))
+
+
+def test_small_messages_travel_as_json() -> None:
+    payload = encode(ScanRequest(request_id="r1", pitch_scale=2.0))
+    assert json.loads(payload)["schema_id"] == "grindcell.scan-request/1"
+    assert decode(payload, (ScanRequest,)).message.pitch_scale == 2.0
+
+
+def test_arrays_round_trip_bit_identical() -> None:
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(1001, 3)).astype(np.float32)
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    payload = encode(_reply(), {"points": points, "T": poses})
+    assert payload[:4] == MAGIC
+    frame = decode(payload, (ScanReply,))
+    assert frame.message.request_id == "r1"
+    assert frame.arrays["points"].dtype == np.dtype("<f4")
+    assert frame.arrays["points"].tobytes() == points.tobytes()
+    np.testing.assert_array_equal(frame.arrays["T"], poses)
+    assert not frame.arrays["points"].flags.writeable
+
+
+def test_big_endian_and_strided_input_are_sent_little_endian_c_order() -> None:
+    a = np.arange(12, dtype=">f4").reshape(4, 3)[::2]
+    out = decode(encode(_reply(), {"points": a}), (ScanReply,)).arrays["points"]
+    np.testing.assert_array_equal(out, a)
+    assert out.dtype.str == "<f4"
+
+
+def test_a_flipped_byte_fails_the_checksum() -> None:
+    payload = bytearray(encode(_reply(), {"points": np.ones((100, 3), np.float32)}))
+    payload[-5] ^= 0x01
+    with pytest.raises(CodecError, match="SHA-256 mismatch"):
+        decode(payload, (ScanReply,))
+
+
+def test_truncated_and_padded_frames_are_refused() -> None:
+    payload = encode(_reply(), {"points": np.ones((100, 3), np.float32)})
+    with pytest.raises(CodecError, match="ends 12 bytes early"):
+        decode(payload[:-12], (ScanReply,))
+    with pytest.raises(CodecError, match="after the last array"):
+        decode(payload + b"\0\0", (ScanReply,))
+
+
+@pytest.mark.parametrize(
+    ("payload", "match"),
+    [
+        (b"\x00\x01garbage", "neither a JSON message"),
+        (b'{"schema_id": "grindcell.scan-request/2", "request_id": "r"}', "expected one of"),
+        (b'{"request_id": "r"}', "got None"),
+        (b'{"schema_id": "grindcell.scan-request/1", "request_id": ""}', "request_id"),
+        (b"[1, 2]", "expected one of"),
+    ],
+)
+def test_malformed_and_wrong_version_messages_are_refused(payload: bytes, match: str) -> None:
+    with pytest.raises(CodecError, match=match):
+        decode(payload, (ScanRequest,))
+
+
+def test_a_frame_of_another_version_is_refused() -> None:
+    payload = encode(_reply(), {"points": np.ones((2, 3), np.float32)}).replace(
+        b"grindcell.frame/1", b"grindcell.frame/9"
+    )
+    with pytest.raises(CodecError, match="expected version"):
+        decode(payload, (ScanReply,))
+
+
+def test_integer_arrays_are_not_sent() -> None:
+    with pytest.raises(ValueError, match="float32 or float64"):
+        encode(_reply(), {"points": np.ones((2, 3), np.int32)})
+
+
+def test_shared_memory_pool_is_sized_from_the_largest_cloud() -> None:
+    s = BusSettings(max_cloud_points=2_000_000)
+    assert s.shm_pool_bytes >= 2 * 24_000_000
+    assert s.shm_pool_bytes % (1 << 20) == 0
