@@ -155,6 +155,33 @@ class PoseResidual(StrictModel):
     residual_S: Vector3
 
 
+ScanApproach = Literal["two-stage", "direct"]
+
+
+class RejectedScan(StrictModel):
+    """A scan a calibration from raw scans left out, and why."""
+
+    id: str = Field(description="The observation's id.")
+    cloud: str = Field(description="Its cloud file, as the dataset gives it.")
+    reason: str = Field(description="Why: the file's problem, the fitter's, or the failed thresholds.")
+
+
+class ScanRecord(StrictModel):
+    """How a calibration used raw scans: each scan fitted, the accepted ones used."""
+
+    approach: ScanApproach = Field(
+        description=(
+            "two-stage: fitted centres, weighted by their covariance, into the identified solver; "
+            "direct: all inlier points in one problem (point-to-surface residuals, known radius)."
+        )
+    )
+    repeatability: NonNegativeFloat = Field(
+        description="Robot repeatability (ISO 9283 RP, mm) added to the fitted centres' covariance."
+    )
+    scans: PositiveInt = Field(description="Scans in the dataset.")
+    rejected: tuple[RejectedScan, ...] = Field(default=(), description="The scans left out.")
+
+
 class CalibrationResultDocument(Document):
     """A calibrated cell and the figures that say how far to trust it."""
 
@@ -196,6 +223,13 @@ class CalibrationResultDocument(Document):
     )
     version: PositiveInt | None = Field(
         default=None, description="Its version within the cell's store; null: not stored."
+    )
+    scans: ScanRecord | None = Field(
+        default=None,
+        description=(
+            "Raw scans: the approach and the rejected scans (the residuals list the used ones); "
+            "null: calibrated from given centres."
+        ),
     )
 
     @model_validator(mode="after")
