@@ -14,7 +14,7 @@ from pydantic import BaseModel
 from schemas.bus import ErrorReply
 from schemas.calibration import CalibrationDataset, CalibrationResultDocument
 from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, ResultEvent, StartCalibration
-from schemas.motion import MoveReply, MoveRequest, RobotState
+from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
 from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.planning import PosePlan
 from schemas.robot import RobotSpec
@@ -50,6 +50,7 @@ MESSAGES: dict[str, type[BaseModel]] = {
     "bus-path-transform-reply": PathTransformReply,
     "bus-path-transform-request": PathTransformRequest,
     "bus-robot-state": RobotState,
+    "bus-robot-state-request": StateRequest,
     "bus-scan-reply": ScanReply,
     "bus-scan-request": ScanRequest,
 }

@@ -9,9 +9,17 @@ from pydantic import AwareDatetime, Field, FiniteFloat, NonNegativeFloat, Positi
 from schemas.bus import BusMessage
 from schemas.geometry import Transform
 
+STATE_REQUEST_SCHEMA_ID: Final = "grindcell.robot-state-request/1"
 ROBOT_STATE_SCHEMA_ID: Final = "grindcell.robot-state/1"
 MOVE_REQUEST_SCHEMA_ID: Final = "grindcell.move-request/1"
 MOVE_REPLY_SCHEMA_ID: Final = "grindcell.move-reply/1"
+
+
+class StateRequest(BusMessage):
+    """Ask where the robot is."""
+
+    schema_id: Literal["grindcell.robot-state-request/1"] = STATE_REQUEST_SCHEMA_ID
+    request_id: str = Field(min_length=1)
 
 
 class RobotState(BusMessage):
@@ -22,6 +30,14 @@ class RobotState(BusMessage):
     T_B_E: Transform = Field(description="The controller's nominal flange pose in {B} at q, mm.")
     moving: bool = Field(default=False, description="True while a move is under way.")
     stamp: AwareDatetime = Field(description="When the readings were taken.")
+    simulated_T_B_E: Transform | None = Field(
+        default=None,
+        description=(
+            "Simulated robots only: the true flange pose in {B} (DH errors and repeatability "
+            "scatter included), which a simulated scanner needs to see what the robot holds. "
+            "A real controller leaves it null."
+        ),
+    )
 
 
 class MoveRequest(BusMessage):

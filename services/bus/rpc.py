@@ -20,7 +20,14 @@ import zenoh
 
 from schemas.bus import BusMessage, ErrorCode, ErrorReply
 from services.bus.codec import Frame, decode, encode
-from services.bus.errors import CodecError, Refused, RemoteError, RequestTimeout, ServiceUnavailable
+from services.bus.errors import (
+    BusError,
+    CodecError,
+    Refused,
+    RemoteError,
+    RequestTimeout,
+    ServiceUnavailable,
+)
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +92,8 @@ def answer(query: zenoh.Query, request_types: Sequence[type[BusMessage]], handle
     """Serve one query: decode, handle, reply (or reply an error), and finalise it.
 
     A malformed or wrong-version request gets a ``bad-request`` reply and a logged reason; a
-    :class:`Refused` a ``refused`` reply; any other exception an ``internal`` reply with the
+    :class:`Refused` a ``refused`` reply; a :class:`BusError` (a service the handler needed is
+    missing) an ``unavailable`` reply; any other exception an ``internal`` reply with the
     traceback logged. Nothing propagates: the service keeps serving.
     """
     key = str(query.key_expr)
@@ -103,6 +111,10 @@ def answer(query: zenoh.Query, request_types: Sequence[type[BusMessage]], handle
         except Refused as exc:
             log.info("%s: refused %s: %s", key, rid, exc)
             query.reply_err(_error("refused", str(exc), rid))
+            return
+        except BusError as exc:
+            log.warning("%s: could not serve %s: %s", key, rid, exc)
+            query.reply_err(_error("unavailable", str(exc), rid))
             return
         except Exception as exc:
             log.exception("%s: handler failed on %s", key, rid)

@@ -1,0 +1,3 @@
+from services.calibration_solver.main import main
+
+main()

@@ -1,0 +1,35 @@
+"""``python -m services.calibration_solver``: calibration jobs over the bus.
+
+Serves ``calibration/job`` (start/cancel), publishes ``calibration/progress`` and
+``calibration/result``, and watches the adapters' liveliness tokens.
+"""
+
+from __future__ import annotations
+
+from libcal.simulation import paper_cell
+from schemas.jobs import CancelCalibration, StartCalibration
+from schemas.topics import Topics
+from services.bus import Route, ServiceHost, bus_session, configure_logging
+from services.calibration_solver.runner import JobRunner
+from services.calibration_solver.settings import SolverSettings
+
+#: Of the 5 s a service has to exit after SIGTERM, what a running job gets to publish its end.
+JOB_STOP_TIMEOUT_S = 1.5
+
+
+def main() -> None:
+    """Serve jobs until SIGTERM; the prior is the seed paper's nominal cell."""
+    settings = SolverSettings()
+    configure_logging(settings.log_level)
+    topics = Topics(settings.cell_id)
+    _, nominal = paper_cell()
+    with bus_session(settings) as session, ServiceHost(session, topics, "calibration_solver") as host:
+        runner = JobRunner(session, topics, settings, nominal)
+        host.serve(Route(topics.calibration_job, (StartCalibration, CancelCalibration), runner.command))
+        host.on_liveliness(runner.on_liveliness)
+        host.wait()
+        runner.shutdown(JOB_STOP_TIMEOUT_S)
+
+
+if __name__ == "__main__":
+    main()

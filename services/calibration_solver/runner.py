@@ -1,0 +1,164 @@
+"""The bus side of the solver: the cell reached over Zenoh, and one job at a time in a thread.
+
+A job is aborted at once when the robot or scanner adapter's liveliness token goes (killed, or
+frozen past the lease): pending requests are cancelled and the job fails with that reason.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from itertools import count
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from libcal import CellModel
+from libcal._validation import FloatArray
+from schemas.bus import BusMessage
+from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, StartCalibration
+from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
+from schemas.scan import ScanReply, ScanRequest
+from schemas.topics import Topics
+from services.bus import Frame, Refused, publish, request
+from services.bus.rpc import Reply
+from services.calibration_solver.handlers import JobControl, run_job
+from services.calibration_solver.settings import SolverSettings
+
+log = logging.getLogger(__name__)
+
+#: The services a running job depends on.
+NEEDED = ("robot_adapter", "scanner_adapter")
+
+
+class BusCell:
+    """:class:`~services.calibration_solver.handlers.CellPort` over the bus, cancellable."""
+
+    def __init__(self, session: zenoh.Session, topics: Topics, settings: SolverSettings, job_id: str) -> None:
+        self._session = session
+        self._topics = topics
+        self._settings = settings
+        self._job_id = job_id
+        self._ids = count()
+        self.cancel = zenoh.CancellationToken()
+
+    def _rid(self) -> str:
+        return f"{self._job_id}-{next(self._ids)}"
+
+    def move(self, q: FloatArray) -> RobotState:
+        msg = MoveRequest(request_id=self._rid(), q=tuple(float(x) for x in q))
+        reply = request(
+            self._session,
+            self._topics.robot_move,
+            msg,
+            (MoveReply,),
+            self._settings.solver_move_timeout_s,
+            cancel=self.cancel,
+        )
+        state: RobotState = reply.message.state
+        return state
+
+    def state(self) -> RobotState:
+        reply = request(
+            self._session,
+            self._topics.robot_state,
+            StateRequest(request_id=self._rid()),
+            (RobotState,),
+            self._settings.request_timeout_s,
+            cancel=self.cancel,
+        )
+        state: RobotState = reply.message
+        return state
+
+    def scan(self, pitch_scale: float | None) -> np.ndarray:
+        msg = ScanRequest(request_id=self._rid(), pitch_scale=pitch_scale)
+        reply = request(
+            self._session,
+            self._topics.scanner_scan,
+            msg,
+            (ScanReply,),
+            self._settings.solver_scan_timeout_s,
+            cancel=self.cancel,
+        )
+        return np.asarray(reply.arrays["points"])
+
+
+class JobRunner:
+    """Starts, cancels and aborts calibration jobs, one at a time."""
+
+    def __init__(
+        self, session: zenoh.Session, topics: Topics, settings: SolverSettings, prior: CellModel
+    ) -> None:
+        self._session = session
+        self._topics = topics
+        self._settings = settings
+        self._prior = prior
+        self._lock = threading.Lock()
+        self._job: tuple[str, JobControl, BusCell, threading.Thread] | None = None
+
+    def _publish(self, message: BusMessage) -> None:
+        key = (
+            self._topics.calibration_progress
+            if isinstance(message, ProgressEvent)
+            else self._topics.calibration_result
+        )
+        publish(self._session, key, message)
+
+    def _running(self) -> tuple[str, JobControl, BusCell, threading.Thread] | None:
+        job = self._job
+        return job if job is not None and job[3].is_alive() else None
+
+    def command(self, frame: Frame[Any]) -> Reply:
+        """Handle a start or cancel command (the ``calibration/job`` queryable)."""
+        msg = frame.message
+        with self._lock:
+            running = self._running()
+            if isinstance(msg, CancelCalibration):
+                if running is None or running[0] != msg.job_id:
+                    raise Refused(f"job {msg.job_id!r} is not running")
+                self._stop(running, "cancelled by request", "cancelled")
+                return JobAck(job_id=msg.job_id, state="cancelled", message="cancelling"), {}
+            if running is not None:
+                raise Refused(f"job {running[0]!r} is still running; cancel it or wait")
+            job: StartCalibration = msg
+            control = JobControl()
+            cell = BusCell(self._session, self._topics, self._settings, job.job_id)
+            archive: Path = self._settings.solver_archive_dir
+            thread = threading.Thread(
+                target=run_job,
+                args=(job, cell, self._prior, archive, self._publish, control),
+                name=f"job-{job.job_id}",
+                daemon=True,
+            )
+            self._job = (job.job_id, control, cell, thread)
+            thread.start()
+        return JobAck(job_id=job.job_id, state="accepted"), {}
+
+    @staticmethod
+    def _stop(job: tuple[str, JobControl, BusCell, threading.Thread], reason: str, state: Any) -> None:
+        job[1].stop(reason, state)
+        job[2].cancel.cancel()
+
+    def on_liveliness(self, sample: zenoh.Sample) -> None:
+        """Abort the running job when an adapter it needs leaves the bus."""
+        if sample.kind != zenoh.SampleKind.DELETE:
+            return
+        service = self._topics.service_of(str(sample.key_expr))
+        with self._lock:
+            running = self._running()
+            if running is not None and service in NEEDED:
+                log.warning("job %s: %s left the bus", running[0], service)
+                self._stop(
+                    running, f"{service} left the bus (killed, crashed or frozen past the lease)", "failed"
+                )
+
+    def shutdown(self, timeout_s: float) -> None:
+        """Cancel a running job and wait up to ``timeout_s`` for it to publish its end."""
+        with self._lock:
+            running = self._running()
+            if running is not None:
+                self._stop(running, "the solver is shutting down", "cancelled")
+        if running is not None:
+            running[3].join(timeout_s)

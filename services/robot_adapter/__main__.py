@@ -1,0 +1,3 @@
+from services.robot_adapter.main import main
+
+main()

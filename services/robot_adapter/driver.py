@@ -1,0 +1,136 @@
+"""The robot-controller interface, and a simulated robot behind it.
+
+:class:`RobotDriver` is what a real controller adapter (e.g. ABB RWS for readings and joint-target
+moves, EGM for streaming) would implement; only :class:`SimulatedRobot` exists here.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from libcal import CellModel
+from libcal._validation import FloatArray
+from libcal.frames import make_transform
+from libcal.kinematics import forward_kinematics
+from libcal.noise import repeatability_sigma
+from services.bus import Refused
+
+
+@dataclass(frozen=True, eq=False)
+class Reading:
+    """What the controller reports.
+
+    Attributes
+    ----------
+    q : (n,) joint readings, rad.
+    T_B_E : (4, 4) the controller's nominal flange pose at ``q`` in {B}, mm.
+    moving : whether a move is under way.
+    simulated_T_B_E : (4, 4) true flange pose (simulation only), or None.
+    """
+
+    q: FloatArray
+    T_B_E: FloatArray
+    moving: bool
+    simulated_T_B_E: FloatArray | None = None
+
+
+class RobotDriver(Protocol):
+    """A robot controller: read joints and flange pose, move to joint targets."""
+
+    @property
+    def joint_limits(self) -> FloatArray:
+        """(n, 2) lower and upper limits of the joint readings, rad."""
+        ...
+
+    def read(self) -> Reading:
+        """The current readings."""
+        ...
+
+    def move(self, q: FloatArray, speed: float | None) -> float:
+        """Move to joint targets ``q`` (n,) rad at ``speed`` rad/s (None: the default); block
+        until settled and return the motion time, s. Raises :class:`Refused` for targets the
+        controller will not take."""
+        ...
+
+
+def check_targets(q: FloatArray, limits: FloatArray) -> FloatArray:
+    """``q`` as an (n,) float array inside ``limits`` (n, 2) rad, or :class:`Refused` naming why."""
+    q = np.asarray(q, dtype=np.float64)
+    if q.shape != (len(limits),):
+        raise Refused(f"q: the robot has {len(limits)} joints, got {q.size} targets")
+    bad = np.flatnonzero((q < limits[:, 0]) | (q > limits[:, 1]))
+    if len(bad):
+        i = int(bad[0])
+        raise Refused(
+            f"q: joint {i + 1} target {q[i]:.4f} rad is outside its limits "
+            f"[{limits[i, 0]:.4f}, {limits[i, 1]:.4f}] rad"
+        )
+    return q
+
+
+class SimulatedRobot:
+    """A robot with true kinematics (DH errors), motion time and repeatability scatter.
+
+    Motion time is the largest joint travel over ``speed`` (rad/s) times ``time_scale`` (0 for
+    instant moves in tests). After each move the true flange position scatters isotropically with
+    the σ of the ISO 9283 repeatability ``repeatability`` (mm); the joint readings and the nominal
+    flange pose do not show it, as on a real robot.
+    """
+
+    def __init__(
+        self,
+        true: CellModel,
+        nominal: CellModel,
+        rng: np.random.Generator,
+        *,
+        speed: float = 1.0,
+        time_scale: float = 1.0,
+        repeatability: float = 0.11,
+        home: FloatArray | None = None,
+    ) -> None:
+        self._true = true.robot
+        self._nominal = nominal.robot
+        self._rng = rng
+        self._speed = speed
+        self._time_scale = time_scale
+        self._sigma = repeatability_sigma(repeatability)
+        self._q: FloatArray = np.zeros(self._nominal.n_joints) if home is None else np.asarray(home, dtype=np.float64)
+        self._scatter: FloatArray = np.zeros(3)
+        self._moving = False
+        self._lock = threading.Lock()
+
+    @property
+    def joint_limits(self) -> FloatArray:
+        """(n, 2) rad, of the controller's (nominal) model."""
+        return self._nominal.joint_limits
+
+    def read(self) -> Reading:
+        """Joint readings, nominal flange pose, and the true (scattered) flange pose."""
+        with self._lock:
+            q, scatter, moving = self._q.copy(), self._scatter.copy(), self._moving
+        true = forward_kinematics(self._true, q[None])[0]
+        true = make_transform(np.eye(3), scatter) @ true
+        return Reading(q, forward_kinematics(self._nominal, q[None])[0], moving, true)
+
+    def move(self, q: FloatArray, speed: float | None) -> float:
+        """Check, travel (sleeping the motion time), then settle with a new scatter."""
+        target = check_targets(q, self.joint_limits)
+        with self._lock:
+            if self._moving:
+                raise Refused("the robot is already moving")
+            self._moving = True
+            start = self._q.copy()
+        try:
+            duration = float(np.max(np.abs(target - start))) / (speed or self._speed)
+            time.sleep(duration * self._time_scale)
+        finally:
+            with self._lock:
+                self._q = target
+                self._scatter = self._rng.normal(0.0, self._sigma, 3)
+                self._moving = False
+        return duration

@@ -1,0 +1,1 @@
+"""The scanner adapter: a simulated scanner that sees what the simulated robot holds, or file replay."""

@@ -1,0 +1,3 @@
+from services.scanner_adapter.main import main
+
+main()

@@ -1,0 +1,87 @@
+"""Scanner handlers: simulate the scan of the sphere the robot holds, or replay recorded clouds."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from libcal import CellModel
+from libcal.simulation import scan_area
+from schemas.motion import RobotState
+from schemas.scan import ScanReply, ScanRequest
+from services.bus import Refused
+
+#: File types the replay scanner reads.
+CLOUD_SUFFIXES = (".ply", ".pcd", ".npy")
+
+
+def sphere_scan(
+    state: RobotState, true: CellModel, rng: np.random.Generator, pitch_scale: float
+) -> np.ndarray:
+    """The area scan ``(M, 3)`` float32 mm in {S} of the criterion sphere at the robot's true pose.
+
+    The sphere centre is ``T_S_B · T_B_E,true · c_E``; the stem points from it to the flange.
+
+    Raises
+    ------
+    Refused
+        The robot reports no simulated truth (a simulated scanner needs the simulated robot).
+    """
+    if state.simulated_T_B_E is None:
+        raise Refused(
+            "the robot reports no simulated flange pose: the simulated scanner needs the simulated robot"
+        )
+    T_S_E = true.T_S_B @ np.asarray(state.simulated_T_B_E)
+    centre = T_S_E[:3, :3] @ true.c_E + T_S_E[:3, 3]
+    stem = T_S_E[:3, 3] - centre
+    cloud = scan_area(centre, stem / np.linalg.norm(stem), rng, pitch_scale=pitch_scale)
+    return np.asarray(cloud.points, dtype=np.float32)
+
+
+def load_cloud(path: Path) -> np.ndarray:
+    """A cloud file as ``(M, 3)`` float32: ``.npy`` with numpy, ``.ply``/``.pcd`` with Open3D.
+
+    Raises
+    ------
+    ValueError
+        Not a cloud of 3-D points.
+    """
+    if path.suffix.lower() == ".npy":
+        points = np.load(path, allow_pickle=False)
+    else:
+        import open3d as o3d  # heavy (and needs libusb): only the replay scanner loads it
+
+        points = np.asarray(o3d.io.read_point_cloud(path).points)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+        raise ValueError(f"{path.name}: expected a non-empty (M, 3) cloud, got shape {points.shape}")
+    return np.asarray(points, dtype=np.float32)
+
+
+class ReplayScanner:
+    """Replays the cloud files of a folder in name order, one per request."""
+
+    def __init__(self, folder: Path) -> None:
+        files: Sequence[Path] = sorted(p for p in folder.iterdir() if p.suffix.lower() in CLOUD_SUFFIXES)
+        if not files:
+            raise ValueError(f"{folder}: no {'/'.join(CLOUD_SUFFIXES)} files to replay")
+        self._files = list(files)
+        self._next = 0
+        self._lock = threading.Lock()
+
+    def next(self) -> tuple[np.ndarray, str]:
+        """The next cloud ``(M, 3)`` float32 and its file name; :class:`Refused` when all are used."""
+        with self._lock:
+            if self._next >= len(self._files):
+                raise Refused(f"replay: all {len(self._files)} files have been sent")
+            path = self._files[self._next]
+            self._next += 1
+        return load_cloud(path), path.name
+
+
+def scan_reply(request: ScanRequest, source: str) -> ScanReply:
+    """The reply header of a scan taken now."""
+    return ScanReply(request_id=request.request_id, source=source, acquired=datetime.now(UTC))

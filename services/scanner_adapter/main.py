@@ -1,0 +1,66 @@
+"""``python -m services.scanner_adapter``: a scanner on the bus (``scanner/scan`` queryable).
+
+The simulated scanner asks the robot adapter where the robot is (``robot/state``) for every scan.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from libcal.simulation import paper_cell
+from schemas.motion import RobotState, StateRequest
+from schemas.scan import ScanRequest
+from schemas.topics import Topics
+from services.bus import Frame, Route, ServiceHost, bus_session, configure_logging, request
+from services.bus.rpc import Reply
+from services.scanner_adapter.handlers import ReplayScanner, scan_reply, sphere_scan
+from services.scanner_adapter.settings import ScannerAdapterSettings
+
+
+def _simulated(session: zenoh.Session, topics: Topics, settings: ScannerAdapterSettings) -> Any:
+    true, _ = paper_cell()
+    rng = np.random.default_rng(settings.scanner_seed)
+
+    def scan(frame: Frame[Any]) -> Reply:
+        req: ScanRequest = frame.message
+        state = request(
+            session,
+            topics.robot_state,
+            StateRequest(request_id=req.request_id),
+            (RobotState,),
+            settings.request_timeout_s,
+        ).message
+        points = sphere_scan(state, true, rng, req.pitch_scale or settings.scanner_pitch_scale)
+        return scan_reply(req, "simulated:sphere"), {"points": points}
+
+    return scan
+
+
+def _replay(settings: ScannerAdapterSettings) -> Any:
+    assert settings.scanner_replay_dir is not None  # the settings validator guarantees it
+    scanner = ReplayScanner(settings.scanner_replay_dir)
+
+    def scan(frame: Frame[Any]) -> Reply:
+        points, name = scanner.next()
+        return scan_reply(frame.message, f"replay:{name}"), {"points": points}
+
+    return scan
+
+
+def main() -> None:
+    """Serve ``scanner/scan`` until SIGTERM."""
+    settings = ScannerAdapterSettings()
+    configure_logging(settings.log_level)
+    topics = Topics(settings.cell_id)
+    with bus_session(settings) as session, ServiceHost(session, topics, "scanner_adapter") as host:
+        simulated = settings.scanner_mode == "simulated"
+        scan = _simulated(session, topics, settings) if simulated else _replay(settings)
+        host.serve(Route(topics.scanner_scan, (ScanRequest,), scan))
+        host.wait()
+
+
+if __name__ == "__main__":
+    main()

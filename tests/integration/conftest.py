@@ -1,0 +1,76 @@
+"""Real service processes on loopback: a fresh port block per test, a client session beside them."""
+
+from __future__ import annotations
+
+import socket
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from schemas.topics import Topics
+from services.bus import BusSettings, bus_session, live_services
+from services.cell.launcher import DEFAULT_SERVICES, Launcher, endpoints
+
+CELL = "it"
+
+
+def free_base_port(n: int = 4) -> int:
+    """A port p such that p..p+n-1 were free on 127.0.0.1 just now."""
+    while True:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            base = int(s.getsockname()[1])
+        if base + n < 65535 and all(_free(base + i) for i in range(n)):
+            return base
+
+
+def _free(port: int) -> bool:
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+@dataclass
+class Cell:
+    launcher: Launcher
+    session: zenoh.Session
+    topics: Topics
+    archive: Path
+
+    def wait_alive(self, services: tuple[str, ...] = DEFAULT_SERVICES, timeout_s: float = 15.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if set(services) <= set(live_services(self.session, self.topics, 0.5)):
+                return
+            time.sleep(0.1)
+        raise AssertionError(f"services {services} not alive after {timeout_s} s")
+
+
+@pytest.fixture
+def cell(tmp_path: Path) -> Iterator[Cell]:
+    base = free_base_port()
+    env = {
+        "GRINDCELL_LEASE_MS": "1000",
+        "GRINDCELL_ROBOT_TIME_SCALE": "0.05",
+        "GRINDCELL_SCANNER_PITCH_SCALE": "4",
+        "GRINDCELL_SOLVER_ARCHIVE_DIR": str(tmp_path / "runs"),
+        "GRINDCELL_SOLVER_SCAN_TIMEOUT_S": "5",
+        "GRINDCELL_LOG_LEVEL": "INFO",
+    }
+    launcher = Launcher(CELL, base, extra_env=env, max_restarts=0)
+    launcher.start()
+    settings = BusSettings(cell_id=CELL, connect=tuple(endpoints(base)), lease_ms=1000)
+    try:
+        with bus_session(settings) as session:
+            c = Cell(launcher, session, Topics(CELL), tmp_path / "runs")
+            c.wait_alive()
+            yield c
+    finally:
+        launcher.stop()
