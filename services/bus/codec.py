@@ -66,7 +66,7 @@ def encode(message: BusMessage, arrays: Mapping[str, np.ndarray] | None = None) 
     ).encode()
     pad = -(_PREFIX.size + len(header)) % _ALIGN
     parts: list[Any] = [_PREFIX.pack(MAGIC, len(header)), header, b"\0" * pad]
-    parts.extend(a.data.cast("B") for a in data.values())
+    parts.extend(a.reshape(-1).view(np.uint8).data for a in data.values())
     return b"".join(parts)
 
 

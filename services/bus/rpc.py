@@ -108,6 +108,7 @@ def answer(query: zenoh.Query, request_types: Sequence[type[BusMessage]], handle
         rid = getattr(frame.message, "request_id", None)
         try:
             message, arrays = handle(frame)
+            payload = encode(message, arrays)
         except Refused as exc:
             log.info("%s: refused %s: %s", key, rid, exc)
             query.reply_err(_error("refused", str(exc), rid))
@@ -120,7 +121,7 @@ def answer(query: zenoh.Query, request_types: Sequence[type[BusMessage]], handle
             log.exception("%s: handler failed on %s", key, rid)
             query.reply_err(_error("internal", f"{type(exc).__name__}: {exc}", rid))
             return
-        query.reply(query.key_expr, encode(message, arrays))
+        query.reply(query.key_expr, payload)
     except zenoh.ZError as exc:
         log.warning("%s: could not reply: %s", key, exc)
     finally:

@@ -99,7 +99,8 @@ class SimulatedRobot:
         self._speed = speed
         self._time_scale = time_scale
         self._sigma = repeatability_sigma(repeatability)
-        self._q: FloatArray = np.zeros(self._nominal.n_joints) if home is None else np.asarray(home, dtype=np.float64)
+        n = self._nominal.n_joints
+        self._q: FloatArray = np.zeros(n) if home is None else np.asarray(home, dtype=np.float64)
         self._scatter: FloatArray = np.zeros(3)
         self._moving = False
         self._lock = threading.Lock()

@@ -38,6 +38,11 @@ def test_arrays_round_trip_bit_identical() -> None:
     assert not frame.arrays["points"].flags.writeable
 
 
+def test_an_empty_cloud_is_a_valid_frame() -> None:
+    frame = decode(encode(_reply(), {"points": np.empty((0, 3), np.float32)}), (ScanReply,))
+    assert frame.arrays["points"].shape == (0, 3)
+
+
 def test_big_endian_and_strided_input_are_sent_little_endian_c_order() -> None:
     a = np.arange(12, dtype=">f4").reshape(4, 3)[::2]
     out = decode(encode(_reply(), {"points": a}), (ScanReply,)).arrays["points"]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -10,31 +9,13 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from tests_integration_support import free_base_port
 
 from schemas.topics import Topics
 from services.bus import BusSettings, bus_session, live_services
 from services.cell.launcher import DEFAULT_SERVICES, Launcher, endpoints
 
 CELL = "it"
-
-
-def free_base_port(n: int = 4) -> int:
-    """A port p such that p..p+n-1 were free on 127.0.0.1 just now."""
-    while True:
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            base = int(s.getsockname()[1])
-        if base + n < 65535 and all(_free(base + i) for i in range(n)):
-            return base
-
-
-def _free(port: int) -> bool:
-    with socket.socket() as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
 
 
 @dataclass
