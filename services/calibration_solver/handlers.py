@@ -163,8 +163,10 @@ def run_job(
     except JobStopped as exc:
         event = ResultEvent(job_id=job.job_id, state=exc.state, error=str(exc), stamp=datetime.now(UTC))  # type: ignore[arg-type]
     except (BusError, ValueError) as exc:
+        # A stop request cancels pending requests: report why the job was stopped, not the symptom.
+        state = control.state if control.reason is not None else "failed"
         reason = control.reason or str(exc)
-        event = ResultEvent(job_id=job.job_id, state="failed", error=reason, stamp=datetime.now(UTC))
+        event = ResultEvent(job_id=job.job_id, state=state, error=reason, stamp=datetime.now(UTC))  # type: ignore[arg-type]
     publish(_progress(job.job_id, event.state, n, message=event.error or "done"))
     publish(event)
     return event

@@ -20,6 +20,7 @@ import libcal
 from libcal.identification import CalibrationResult
 from schemas.calibration import CalibrationMethod
 from schemas.truth import PoseSet
+from services.cli._cell import cell_app
 from services.cli._export import correct_command, export_command
 from services.cli._failures import exit_on_bad_input
 from services.cli._options import JsonOpt, RepOpt, RobotOpt, SeedOpt, SigmaOpt
@@ -377,6 +378,7 @@ app.command("recheck")(recheck_command)
 app.command("export")(export_command)
 app.command("correct")(correct_command)
 app.add_typer(store_app, name="store")
+app.add_typer(cell_app, name="cell")
 
 
 def main() -> None:
