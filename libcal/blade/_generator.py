@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from libcal._validation import FloatArray
 from libcal.blade._airfoil import section_points
@@ -127,7 +128,7 @@ def _box(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, np.ndarray]:
     return v, f
 
 
-def box_mesh(lo: FloatArray, hi: FloatArray) -> Mesh:
+def box_mesh(lo: ArrayLike, hi: ArrayLike) -> Mesh:
     """A closed axis-aligned box from corner ``lo`` (3,) to corner ``hi`` (3,) mm, outward faces."""
     v, f = _box(np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64))
     return Mesh(v, f)

@@ -1,8 +1,10 @@
 """Grinding paths in {W}: contact frames with feed speeds, and raster strips over both blade sides.
 
 Contact frame {P} of a waypoint: origin at the contact point on the blade surface, z_P the outward
-surface normal, x_P the feed direction (the direction the contact point moves over the blade
-surface), y_P = z_P × x_P.
+surface normal, x_P the strip's axis (for spanwise strips: the surface tangent towards the tip,
+whichever way the strip is run — the order of the waypoints gives the direction of travel),
+y_P = z_P × x_P. Keeping x_P fixed on reversed strips keeps the blade's orientation at the belt,
+so the robot need not turn the wrist half a revolution between strips.
 """
 
 from __future__ import annotations
@@ -76,24 +78,24 @@ class GrindingPath:
         return np.asarray(self.T_W_P[:, :3, 2])
 
 
-def contact_frames(points: FloatArray, normals: FloatArray, feed_directions: FloatArray) -> FloatArray:
-    """Contact frames ``T_W_P`` ``(N, 4, 4)`` from points, normals and feed directions ``(N, 3)`` in {W}.
+def contact_frames(points: FloatArray, normals: FloatArray, strip_axes: FloatArray) -> FloatArray:
+    """Contact frames ``T_W_P`` ``(N, 4, 4)`` from points, normals and strip axes ``(N, 3)`` in {W}.
 
-    z_P is the unit normal; x_P is the feed direction made orthogonal to it; y_P = z_P × x_P.
+    z_P is the unit normal; x_P is the strip axis made orthogonal to it; y_P = z_P × x_P.
 
     Raises
     ------
     ValueError
-        If a feed direction is (nearly) parallel to its normal.
+        If a strip axis is (nearly) parallel to its normal.
     """
     p = as_batch(points, (3,), "points")
     n = as_array(normals, (len(p), 3), "normals")
-    f = as_array(feed_directions, (len(p), 3), "feed_directions")
+    f = as_array(strip_axes, (len(p), 3), "strip_axes")
     z = n / np.linalg.norm(n, axis=1, keepdims=True)
     x = f - np.sum(f * z, axis=1, keepdims=True) * z
     norm = np.linalg.norm(x, axis=1, keepdims=True)
     if np.any(norm < 1e-6 * np.linalg.norm(f, axis=1, keepdims=True)):
-        raise ValueError("feed_directions: some are parallel to their surface normals")
+        raise ValueError("strip_axes: some are parallel to their surface normals")
     x = x / norm
     T = np.zeros((len(p), 4, 4))
     T[:, :3, 0], T[:, :3, 1], T[:, :3, 2], T[:, :3, 3] = x, np.cross(z, x), z, p
@@ -114,8 +116,8 @@ def raster_path(
 
     Each strip is a line of constant chordwise parameter ``u`` (spread evenly over ``u_range``),
     run along the span over ``s_range`` with waypoints about ``spacing`` mm apart; the direction
-    alternates strip to strip (boustrophedon). The feed direction is the spanwise tangent in the
-    direction of travel.
+    alternates strip to strip (boustrophedon); x_P is the spanwise tangent towards the tip on every
+    strip (module docstring).
 
     Parameters
     ----------
@@ -136,8 +138,7 @@ def raster_path(
         for u in np.linspace(*u_range, strips_per_side):
             s = s_line if k % 2 == 0 else s_line[::-1]
             p, n, t = blade_surface_frames(spec, np.full(n_pts, side), np.full(n_pts, u), s)
-            direction = t if k % 2 == 0 else -t
-            frames.append(contact_frames(p, n, direction))
+            frames.append(contact_frames(p, n, t))
             strips.append(np.full(n_pts, k))
             sides.append(np.full(n_pts, side))
             k += 1
