@@ -1,0 +1,257 @@
+"""Blade registration: scan in {E} → CAD model in {W}, coarse to fine (seed Section II, eq. 2–3).
+
+Stages: (1) starting alignments — the prior, or the four principal-axes candidates — each refined
+by small_gicp GICP on a coarse voxel grid and scored by their inlier fraction; (2) GICP on a
+medium grid from the best; (3) Gauss–Newton point-to-plane on raw (not voxel-averaged) scan points
+against the CAD faces' exact closest points and normals, with Tukey's biweight and a hard trim.
+Voxel centroids on the curved leading and trailing edges sit inside the surface, and nearest
+*samples* of the model lie on neighbouring facets: either biases a fit by microns, so the last
+stage uses neither.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import small_gicp
+from scipy.spatial import cKDTree
+
+from libcal._open3d import tensor
+from libcal._validation import FloatArray, as_array, as_transform
+from libcal.cell import CellModel
+from libcal.frames import invert, transform_points, twist_to_transform
+from libcal.registration._coarse import principal_axes_candidates
+from libcal.registration._mapping import scan_to_flange
+from libcal.registration._model import RegistrationModel
+from libcal.registration._result import RegistrationResult, RegistrationSettings
+
+_LOOSE = {"rotation_epsilon": 1e-4, "translation_epsilon": 1e-2}
+_TIGHT = {"rotation_epsilon": 1e-7, "translation_epsilon": 1e-5}
+
+
+def _nearest(tree: object, points: FloatArray, threads: int) -> FloatArray:
+    """Distances (N,) from ``points`` to their nearest neighbour in a small_gicp tree."""
+    _, d2 = tree.batch_nearest_neighbor_search(points, num_threads=threads)  # type: ignore[attr-defined]
+    return np.sqrt(np.asarray(d2, dtype=np.float64).reshape(-1))
+
+
+def _gicp(
+    target: object,
+    tree: object,
+    source: object,
+    T: FloatArray,
+    mcd: float,
+    its: int,
+    s: RegistrationSettings,
+    tol: dict[str, float],
+) -> FloatArray:
+    r = small_gicp.align(
+        target, source, tree, init_T_target_source=T, registration_type="GICP",
+        max_correspondence_distance=mcd, num_threads=s.num_threads, max_iterations=its, **tol,
+    )  # fmt: skip
+    return np.asarray(r.T_target_source)
+
+
+def _rms_over_model(model: RegistrationModel, T_a: FloatArray, T_b: FloatArray) -> float:
+    """RMS distance (mm) between the model's coarse points placed by two ``T_W_E`` candidates."""
+    p = np.asarray(model.coarse.points())[:, :3]
+    D = invert(T_a) @ T_b
+    return float(np.sqrt(np.mean(np.sum((transform_points(D, p) - p) ** 2, axis=1))))
+
+
+def _closest(model: RegistrationModel, x_W: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Distance (N,) to the CAD surface, signed point-to-plane residual (N,) and face normal (N, 3)."""
+    q = tensor((x_W - model.centroid).astype(np.float32))
+    ans = model.scene.compute_closest_points(q)
+    face = ans["primitive_ids"].numpy().astype(np.int64)
+    n = model.face_normals[face]
+    v0 = model.mesh.vertices[model.mesh.faces[face, 0]]
+    dist = np.linalg.norm(x_W - model.centroid - ans["points"].numpy().astype(np.float64), axis=1)
+    return dist, np.sum(n * (x_W - v0), axis=1), n
+
+
+def _fine(
+    model: RegistrationModel,
+    sample: FloatArray,
+    T_W_E: FloatArray,
+    s: RegistrationSettings,
+    max_iterations: int,
+) -> tuple[FloatArray, FloatArray, int, FloatArray, np.ndarray]:
+    """Robust point-to-plane Gauss–Newton: T_W_E, the 6×6 normal matrix, iterations, residuals, mask."""
+    T = T_W_E.copy()
+    H = np.zeros((6, 6))
+    iterations = 0
+    while iterations < max_iterations:
+        iterations += 1
+        x = transform_points(T, sample)
+        d, r_all, n_all = _closest(model, x)
+        keep = d < s.trim_distance
+        if keep.sum() < 6:
+            break
+        xk, n, r, dk = x[keep], n_all[keep], r_all[keep], d[keep]
+        # Tukey's biweight on the distance to the surface (a point beyond a face edge is as far as
+        # it is, whatever its plane residual), scale from the MAD: clutter close to the part (the
+        # fixture's jaws 0.5 mm off the root) gets no pull at all, where a Huber kernel keeps pulling.
+        sigma = 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-9
+        w = np.clip(1.0 - (dk / (s.tukey * sigma)) ** 2, 0.0, None) ** 2
+        J = np.concatenate([n, np.cross(xk, n)], axis=1)
+        Jw = J * w[:, None]
+        H = Jw.T @ J
+        step = -np.linalg.solve(H, Jw.T @ r)
+        T = twist_to_transform(step) @ T
+        if np.linalg.norm(step[:3]) + model.size * np.linalg.norm(step[3:]) < 1e-4:
+            break
+    d, r_all, _ = _closest(model, transform_points(T, sample))
+    keep = d < s.trim_distance
+    return T, H, iterations, np.asarray(r_all[keep]), keep
+
+
+def register_points(
+    model: RegistrationModel,
+    points_E: FloatArray,
+    *,
+    T_E_W_prior: FloatArray | None = None,
+    settings: RegistrationSettings | None = None,
+) -> RegistrationResult:
+    """Register a blade scan already in the flange frame to its CAD model: ``T_E_W``.
+
+    Parameters
+    ----------
+    model : the CAD model prepared by :func:`prepare_model`.
+    points_E : (N, 3) mm, the merged scan in {E} (see :func:`scan_to_flange`), clutter allowed.
+    T_E_W_prior : (4, 4) a starting clamping (e.g. the nominal one), or None to search without one.
+    settings : :class:`RegistrationSettings` (defaults when None).
+
+    Returns
+    -------
+    RegistrationResult — ``accepted`` False, with the reason in ``message``, when the fit is too
+    poor (fitness), covers too little of the model (overlap), or two different alignments fit
+    about equally well (ambiguous).
+    """
+    s = settings if settings is not None else RegistrationSettings()
+    P = as_array(points_E, (None, 3), "points_E")
+    if len(P) < 100:
+        raise ValueError(f"points_E: need at least 100 points, got {len(P)}")
+    prior = None if T_E_W_prior is None else as_transform(T_E_W_prior, "T_E_W_prior")
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+
+    thin = np.ascontiguousarray(P[:: max(1, len(P) // s.coarse_points)])
+    src_c, _ = small_gicp.preprocess_points(
+        thin, model.coarse_voxel, num_neighbors=10, num_threads=s.num_threads
+    )
+    src_m, _ = small_gicp.preprocess_points(
+        thin, model.medium_voxel, num_neighbors=10, num_threads=s.num_threads
+    )
+    pts_c = np.asarray(src_c.points())[:, :3]
+    starts = invert(prior)[None] if prior is not None else principal_axes_candidates(model, pts_c)
+    cv = model.coarse_voxel
+    refined, scores = [], []
+    for T in starts:
+        T = _gicp(model.coarse, model.coarse_tree, src_c, T, 5 * cv, 10, s, _LOOSE)
+        T = _gicp(model.coarse, model.coarse_tree, src_c, T, 1.5 * cv, 10, s, _LOOSE)
+        refined.append(T)
+        near = (
+            _nearest(model.medium_tree, transform_points(T, pts_c), s.num_threads) < 0.75 * model.medium_voxel
+        )
+        scores.append(float(np.mean(near)))
+    order = np.argsort(scores)[::-1]
+    best = refined[order[0]]
+    scores_sorted = np.asarray(scores)[order]
+    timings["coarse"] = time.perf_counter() - t0
+
+    ambiguous = ""
+    for k in order[1:]:
+        if scores[k] >= s.ambiguity_ratio * scores[order[0]]:
+            sep = _rms_over_model(model, best, refined[k])
+            if sep > s.distinct_mm:
+                ambiguous = (
+                    "ambiguous: two alignments fit about equally (inlier fractions "
+                    f"{scores[order[0]]:.3f} and "
+                    f"{scores[k]:.3f}) but differ by {sep:.1f} mm RMS over the model"
+                )
+                break
+
+    t1 = time.perf_counter()
+    mv = model.medium_voxel
+    T = _gicp(model.medium, model.medium_tree, src_m, best, 3 * mv, 20, s, _LOOSE)
+    T = _gicp(model.medium, model.medium_tree, src_m, T, mv, 20, s, _TIGHT)
+    timings["medium"] = time.perf_counter() - t1
+
+    t2 = time.perf_counter()
+    sample = P[:: max(1, len(P) // s.fine_points)]
+    T, H, iterations, r, keep = _fine(model, sample, T, s, s.max_iterations)
+    if len(P) > 1.5 * len(sample):
+        # Polish on more points: the span direction of a long blade is constrained only weakly
+        # (by taper, twist and the end faces), so its uncertainty is what more points buy down.
+        sample = P[:: max(1, len(P) // s.final_points)]
+        T, H, extra, r, keep = _fine(model, sample, T, s, 2)
+        iterations += extra
+    timings["fine"] = time.perf_counter() - t2
+
+    t3 = time.perf_counter()
+    inlier = np.abs(r) < s.inlier_distance
+    fitness = float(inlier.sum() / len(sample))
+    rmse = float(np.sqrt(np.mean(r[inlier] ** 2))) if inlier.any() else float("inf")
+    x_in = transform_points(T, sample[keep][inlier])
+    model_pts = np.asarray(model.medium.points())[:, :3]
+    d_cov, _ = (
+        cKDTree(x_in).query(model_pts, distance_upper_bound=mv) if len(x_in) else (np.full(1, np.inf), None)
+    )
+    overlap = float(np.mean(np.isfinite(d_cov)))
+    dof = max(int(inlier.sum()) - 6, 1)
+    sigma2 = float(np.sum(r[inlier] ** 2) / dof) if inlier.any() else float("inf")
+    try:
+        covariance = sigma2 * np.linalg.inv(H)
+    except np.linalg.LinAlgError:
+        covariance = np.full((6, 6), np.inf)
+    timings["quality"] = time.perf_counter() - t3
+    timings["total"] = time.perf_counter() - t0
+
+    problems = []
+    if fitness < s.min_fitness:
+        problems.append(f"fitness {fitness:.3f} below {s.min_fitness} (wrong part, or the scan misses it)")
+    if overlap < s.min_overlap:
+        problems.append(f"overlap {overlap:.3f} of the model below {s.min_overlap}")
+    if ambiguous:
+        problems.append(ambiguous)
+    message = "; ".join(problems) if problems else (
+        f"registered: fitness {fitness:.3f}, inlier RMSE {1e3 * rmse:.1f} µm, overlap {overlap:.3f}"
+    )  # fmt: skip
+    return RegistrationResult(
+        T_E_W=invert(T),
+        fitness=fitness,
+        inlier_rmse=rmse,
+        overlap=overlap,
+        covariance=covariance,
+        candidate_scores=scores_sorted,
+        n_points=int(keep.sum()),
+        iterations=iterations,
+        accepted=not problems,
+        message=message,
+        timings=timings,
+    )
+
+
+def register_scan(
+    model: RegistrationModel,
+    cell: CellModel,
+    points_S: FloatArray,
+    pose_index: np.ndarray,
+    q: FloatArray,
+    *,
+    T_E_W_prior: FloatArray | None = None,
+    settings: RegistrationSettings | None = None,
+) -> RegistrationResult:
+    """Map a multi-pose scan {S} → {E} with the calibrated ``cell`` and register it (:func:`register_points`).
+
+    ``points_S`` (M, 3) mm, ``pose_index`` (M,) int, ``q`` (K, n) rad as in :func:`scan_to_flange`;
+    the mapping's time is reported as ``timings["map"]`` and included in ``timings["total"]``.
+    """
+    t0 = time.perf_counter()
+    P = scan_to_flange(cell, points_S, pose_index, q)
+    t_map = time.perf_counter() - t0
+    res = register_points(model, P, T_E_W_prior=T_E_W_prior, settings=settings)
+    timings = {"map": t_map, **res.timings, "total": res.timings["total"] + t_map}
+    return RegistrationResult(**{**res.__dict__, "timings": timings})

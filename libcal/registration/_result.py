@@ -1,0 +1,88 @@
+"""What a blade registration returns."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from libcal._validation import FloatArray
+
+
+@dataclass(frozen=True)
+class RegistrationSettings:
+    """Knobs of :func:`register_points`; lengths mm.
+
+    Attributes
+    ----------
+    coarse_points : the scan is thinned to about this many points before the coarse voxel grids.
+    fine_points : points of the scan (evenly strided, raw, not averaged) used by the fine refinement.
+    final_points : points used by its last two iterations (when the scan has that many).
+    trim_distance : scan points farther than this from the model after the medium stage are dropped.
+    inlier_distance : a scan point within this of the model surface counts as an inlier.
+    tukey : Tukey biweight cut-off of the fine stage's robust kernel, in robust σ of the residuals.
+    max_iterations : of the fine stage's Gauss–Newton.
+    min_fitness : refuse below this inlier fraction of the scan.
+    min_overlap : refuse below this fraction of the model's surface covered by the scan.
+    ambiguity_ratio : refuse when a second coarse candidate, differing by more than
+        ``distinct_mm`` RMS over the model, scores at least this fraction of the best.
+    distinct_mm : see ``ambiguity_ratio``.
+    num_threads : threads small_gicp may use (1 is fastest on a loaded two-core machine).
+    """
+
+    coarse_points: int = 150_000
+    fine_points: int = 60_000
+    final_points: int = 300_000
+    trim_distance: float = 3.0
+    inlier_distance: float = 0.1
+    tukey: float = 4.685
+    max_iterations: int = 8
+    min_fitness: float = 0.5
+    min_overlap: float = 0.2
+    ambiguity_ratio: float = 0.8
+    distinct_mm: float = 5.0
+    num_threads: int = 1
+
+    def __post_init__(self) -> None:
+        if min(self.coarse_points, self.fine_points, self.final_points) < 100:
+            raise ValueError(
+                "coarse_points, fine_points, final_points: need ≥ 100, got "
+                f"{self.coarse_points}, {self.fine_points}, {self.final_points}"
+            )
+        for key in ("trim_distance", "inlier_distance", "tukey", "distinct_mm"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"{key}: must be positive, got {getattr(self, key)}")
+        if not 0 < self.ambiguity_ratio <= 1:
+            raise ValueError(f"ambiguity_ratio: must lie in (0, 1], got {self.ambiguity_ratio}")
+
+
+@dataclass(frozen=True, eq=False)
+class RegistrationResult:
+    """The blade's clamping ``T_E_W`` found from a scan, with the figures that say how far to trust it.
+
+    Attributes
+    ----------
+    T_E_W : (4, 4) the CAD frame {W} in the flange frame {E}, mm.
+    fitness : fraction of the scan (fine sample) within ``inlier_distance`` of the model surface.
+    inlier_rmse : RMS point-to-surface distance of those inliers, mm.
+    overlap : fraction of the model's surface (medium grid) with a scan point within 3 medium voxels / 2.
+    covariance : (6, 6) of the twist δ = (translation mm, rotation vector rad) in {W} with
+        ``T_W_E_true = twist_to_transform(δ) · T_W_E`` — σ̂² (JᵀWJ)⁻¹ of the point-to-plane fit.
+    candidate_scores : (C,) coarse-stage inlier fractions of the tried starting alignments, best first.
+    n_points : scan points used by the fine refinement after trimming.
+    iterations : fine-stage Gauss–Newton iterations.
+    accepted : False when the result must not be used; ``message`` says why.
+    message : what happened, in words.
+    timings : seconds per stage (``map``, ``coarse``, ``medium``, ``fine``, ``quality``, ``total``).
+    """
+
+    T_E_W: FloatArray
+    fitness: float
+    inlier_rmse: float
+    overlap: float
+    covariance: FloatArray
+    candidate_scores: FloatArray
+    n_points: int
+    iterations: int
+    accepted: bool
+    message: str
+    timings: Mapping[str, float]
