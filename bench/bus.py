@@ -109,6 +109,7 @@ def main() -> None:
             def raw(n: int, s: zenoh.Session = s) -> np.ndarray:
                 reply = next(iter(s.get(f"bench/raw?n={n}", timeout=30.0,
                                         congestion_control=zenoh.CongestionControl.BLOCK)))
+                assert reply.ok is not None, reply.err
                 return np.frombuffer(reply.ok.payload.to_bytes(), np.float32).reshape(-1, 3)
 
             for n in SIZES:
