@@ -18,6 +18,7 @@ from schemas.verification import CalibrationRef
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
 from services.cli._options import JsonOpt, ResultArg
 from services.cli._report import FIGURE_HEADERS, Steps, figure_cells, format_table, mm, note
+from services.cli._scans import load_measured, scan_repeatability
 from services.io import (
     about_file,
     acceptance_record,
@@ -31,7 +32,7 @@ from services.io import (
     result_with,
     save_document,
 )
-from services.workflows import Verification, recheck_data, verify
+from services.workflows import Verification, recheck_data, rejection_lines, scan_metrics, verify
 
 DatasetArg = Annotated[Path, typer.Argument(help="Dataset file.")]
 
@@ -107,7 +108,9 @@ def verify_command(
 
     The held-out checks use the hold-out set if given, else the pooled k-fold figures (both
     against measured centres, noise included). Thresholds: libcal's defaults, or the file, with
-    the limit options on top. Exit code 0: accepted; 1: rejected; 2: unusable input.
+    the limit options on top. A dataset of raw scans is fitted scan by scan (the accepted centres
+    are cross-validated) and adds the checks of the seed paper's e and e_std on its points.
+    Exit code 0: accepted; 1: rejected; 2: unusable input.
     """
     with exit_on_bad_input():
         thresholds = _thresholds(
@@ -121,16 +124,25 @@ def verify_command(
         )
         steps = Steps(2)
         lib, doc = load_result(result)
-        data, digest = load_dataset(dataset)
+        measured = load_measured(dataset, scan_repeatability(doc))
+        data, digest = measured.data, measured.digest
+        for line in rejection_lines(measured.rejected):
+            note(f"rejected scan {line}")
         if digest != doc.dataset_sha256:
             note(
                 f"warning: {dataset} is not the dataset {result} was fitted to: the k-fold figures "
                 "are of the method on these poses"
             )
-        held, held_sha = load_dataset(holdout) if holdout is not None else (None, None)
+        held, held_sha = None, None
+        if holdout is not None:
+            held_set = load_measured(holdout, scan_repeatability(doc))
+            held, held_sha = held_set.data, held_set.digest
         steps(f"{k}-fold cross-validation of {doc.method} on {dataset}")
         with about_file(dataset):
-            v = verify(lib, data, thresholds, k=k, seed=seed, holdout=held)
+            paper = None
+            if measured.scans is not None and measured.fitted is not None:
+                paper = scan_metrics(lib.model, measured.scans, measured.fitted)
+            v = verify(lib, data, thresholds, k=k, seed=seed, holdout=held, paper=paper)
         steps("judging")
         verified = _verified_copy(doc, v, held_sha)
         if output is not None:

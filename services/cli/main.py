@@ -35,6 +35,21 @@ from services.cli._report import (
     mm,
     note,
 )
+from services.cli._scans import (
+    ApproachOpt,
+    BadScansOpt,
+    CloudFormatOpt,
+    CloudsOpt,
+    PitchScaleOpt,
+    calibrate_scan_file,
+    load_measured,
+    paper_json,
+    paper_table,
+    references_clouds,
+    save_scan_run,
+    scan_repeatability,
+    scans_summary,
+)
 from services.cli._store import store_app
 from services.cli._verification import recheck_command, verify_command
 from services.io import (
@@ -49,14 +64,19 @@ from services.io import (
     save_document,
 )
 from services.workflows import (
+    HAND_EYE_ONLY,
     ROBOTS,
     Evaluation,
+    PaperRow,
+    ScanSettings,
     SimulatedRun,
     SimulationSettings,
     calibrate,
     compare_methods,
     controller_mismatch,
     evaluate,
+    paper_rows,
+    rejection_lines,
     simulate,
 )
 from services.workflows.calibrate import Robust
@@ -163,8 +183,16 @@ def simulate_command(
             "count replace --robot and --poses.",
         ),
     ] = None,
+    clouds: CloudsOpt = False,
+    cloud_format: CloudFormatOpt = "ply",
+    pitch_scale: PitchScaleOpt = 2.0,
+    bad_scans: BadScansOpt = 0,
 ) -> None:
-    """Simulate a calibration run: a dataset, its ground truth, and optionally held-out poses."""
+    """Simulate a calibration run: a dataset, its ground truth, and optionally held-out poses.
+
+    With --clouds the datasets reference one simulated scan per pose (written into
+    <dataset stem>.clouds/) instead of sphere centres.
+    """
     with exit_on_bad_input():
         steps = Steps(2)
         if plan is None:
@@ -176,13 +204,17 @@ def simulate_command(
         s = settings
         steps(f"simulating {s.poses} + {holdout} {s.pose_set} poses on {s.robot}, seed {seed}")
         run = simulate(settings)
-        steps("writing files")
-        written = _save_run(
-            run, output, truth or _sibling(output, "truth"), _sibling(output, "holdout")
-        )
-    for path in (written.dataset, written.truth, written.holdout):
-        if path is not None:
-            typer.echo(f"wrote {path}")
+        truth_path, holdout_path = truth or _sibling(output, "truth"), _sibling(output, "holdout")
+        if clouds:
+            steps(f"scanning the poses (pitch × {pitch_scale}), writing {cloud_format} clouds")
+            scan_settings = ScanSettings(pitch_scale, cloud_format, bad_scans)
+            lines = save_scan_run(run, scan_settings, output, truth_path, holdout_path)
+        else:
+            steps("writing files")
+            written = _save_run(run, output, truth_path, holdout_path)
+            paths = (written.dataset, written.truth, written.holdout)
+            lines = [f"wrote {path}" for path in paths if path is not None]
+    typer.echo("\n".join(lines))
 
 
 def _calibrate_file(
@@ -214,20 +246,39 @@ def calibrate_command(
         list[str] | None,
         typer.Option("--fix", help="Hold this parameter at the prior (repeatable)."),
     ] = None,
+    approach: ApproachOpt = "two-stage",
+    repeatability: RepOpt = 0.11,
 ) -> None:
-    """Calibrate a dataset and write the result file."""
+    """Calibrate a dataset and write the result file.
+
+    A dataset of raw scans (clouds) is fitted scan by scan; rejected scans are listed, recorded
+    in the result, and left out. --approach and --repeatability apply to raw scans only.
+    """
     with exit_on_bad_input():
         steps = Steps(1)
-        steps(f"calibrating {dataset} with {method}")
-        result = _calibrate_file(dataset, output, method, robust, fix or [])
+        if references_clouds(dataset):
+            if method != "identified" or robust != "none":
+                raise ValueError("method: raw scans are calibrated with identified only, without --robust")
+            steps(f"fitting every scan of {dataset}, calibrating ({approach})")
+            run = calibrate_scan_file(dataset, output, approach, repeatability, fix or [])
+            result, scans = run.result, scans_summary(run)
+        else:
+            steps(f"calibrating {dataset} with {method}")
+            result, scans = _calibrate_file(dataset, output, method, robust, fix or []), ""
     typer.echo(calibration_summary(result))
+    if scans:
+        typer.echo(scans)
     typer.echo(f"wrote {output}")
 
 
-def _evaluate_files(result_path: Path, dataset: Path, truth: Path | None) -> Evaluation:
-    """Figures of the result at the dataset's poses, against measured (or true) centres."""
+def _evaluate_files(
+    result_path: Path, dataset: Path, truth: Path | None
+) -> tuple[Evaluation, tuple[PaperRow, ...]]:
+    """Figures of the result at the dataset's poses, against measured (or true) centres; and, if
+    the dataset has clouds (its centres then fitted), the paper's Section IV-A figures."""
     result, doc = load_result(result_path)
-    data, digest = load_dataset(dataset)
+    measured = load_measured(dataset, scan_repeatability(doc))
+    data, digest = measured.data, measured.digest
     if digest == doc.dataset_sha256:
         note(
             f"warning: {dataset} is the dataset {result_path} was fitted to: these are fit "
@@ -235,11 +286,18 @@ def _evaluate_files(result_path: Path, dataset: Path, truth: Path | None) -> Eva
         )
     q = data.observations.q
     with about_file(dataset):
+        paper: tuple[PaperRow, ...] = ()
+        if measured.scans is not None and measured.fitted is not None:
+            paper = paper_rows(result, measured.scans, measured.fitted)
+            if all(r.label != HAND_EYE_ONLY for r in paper):
+                note(f"note: {dataset}: too few scans to fit T_S_B and c_E alone; no '{HAND_EYE_ONLY}' row")
+            for line in rejection_lines(measured.rejected):
+                note(f"rejected scan {line}")
         if truth is None:
-            return evaluate(result, q, data.observations.centres_S, "measured")
+            return evaluate(result, q, data.observations.centres_S, "measured"), paper
         true, _ = load_truth(truth)
         with about_file(truth):
-            return evaluate(result, q, true.predict_centres(q), "true")
+            return evaluate(result, q, true.predict_centres(q), "true"), paper
 
 
 def _evaluation_table(evaluation: Evaluation) -> str:
@@ -260,21 +318,30 @@ def evaluate_command(
     ] = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Held-out figures (mean, RMS, p95, max, mm) of a result on a dataset's poses."""
+    """Held-out figures (mean, RMS, p95, max, mm) of a result on a dataset's poses.
+
+    For a dataset of raw scans the centres are fitted from the clouds (rejected scans left out)
+    and the seed paper's Section IV-A figures are shown before and after, beside the paper's.
+    """
     with exit_on_bad_input():
         Steps(1)(f"evaluating {result} on {dataset}")
-        evaluation = _evaluate_files(result, dataset, truth)
+        evaluation, paper = _evaluate_files(result, dataset, truth)
     if as_json:
-        out = {
+        out: dict[str, object] = {
             "result": str(result),
             "dataset": str(dataset),
             "reference": evaluation.reference,
             "calibrated": figures_json(evaluation.calibrated),
             "prior": figures_json(evaluation.prior),
         }
+        if paper:
+            out["paper_iv_a"] = paper_json(paper)
         typer.echo(json.dumps(out, indent=2))
     else:
         typer.echo(_evaluation_table(evaluation))
+        if paper:
+            typer.echo("")
+            typer.echo(paper_table(paper))
 
 
 @app.command("compare")
@@ -353,9 +420,9 @@ def demo_command(
         steps(f"calibrating {written.dataset} with identified")
         result = _calibrate_file(written.dataset, result_path, "identified", "none", [])
         steps(f"evaluating on {held}")
-        measured = _evaluate_files(result_path, held, None)
+        measured, _ = _evaluate_files(result_path, held, None)
         steps("evaluating against the true centres")
-        true = _evaluate_files(result_path, held, written.truth)
+        true, _ = _evaluate_files(result_path, held, written.truth)
     typer.echo(calibration_summary(result))
     typer.echo("")
     typer.echo(f"held-out prediction error of the sphere centre in {{S}} at {holdout} poses:")

@@ -190,7 +190,8 @@ def write_open3d(path: Path, points: FloatArray, fmt: Open3DFormat) -> None:
     if len(points) == 0:
         path.write_text(_EMPTY[fmt], encoding="ascii")
         return
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    # Open3D takes only writeable arrays; scanner clouds are read-only.
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.array(points, dtype=np.float64)))
     with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
         written = o3d.io.write_point_cloud(path, cloud, write_ascii=False, compressed=False)
     if not written:

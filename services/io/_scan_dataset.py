@@ -37,7 +37,7 @@ class ScanData:
     ids : N observation names.
     cloud_files : N cloud paths as the dataset gives them (relative to its directory).
     clouds : N clouds (M_j, 3) in {S}, mm; (0, 3) where the file could not be used.
-    unreadable : observation index → why its file could not be used (file and problem).
+    unreadable : observation index → why its file could not be used (the reader's problem).
     sphere_diameter : criterion sphere, mm.
     T_B_E : (N, 4, 4) the controller's nominal flange poses in {B}, or None.
     prior : a guess of the cell, or None.
@@ -104,7 +104,7 @@ def scans_from_dataset(doc: CalibrationDataset, directory: Path) -> ScanData:
         try:
             clouds.append(read_cloud(path))
         except DocumentError as exc:
-            unreadable[i] = f"{o.cloud}: {exc.problem}"
+            unreadable[i] = exc.problem
             clouds.append(np.empty((0, 3)))
     robot = robot_from_spec(doc.robot)
     return ScanData(

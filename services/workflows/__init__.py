@@ -16,6 +16,20 @@ from services.workflows.evaluate import Evaluation, evaluate
 from services.workflows.export import EXPORT_FORMATS, ExportFormat, correct, export_text
 from services.workflows.lifecycle import compare_results, recheck_data, workspace_poses
 from services.workflows.plan import DEFAULT_PLAN_SIGMA, PlannedCell, PlanSettings, plan_cell, seed_cell
+from services.workflows.scan_simulation import BAD_SCAN_KINDS, ScanSettings, SimulatedScans, simulate_scans
+from services.workflows.scans import (
+    HAND_EYE_ONLY,
+    PAPER_IV_A,
+    FittedScans,
+    PaperRow,
+    ScanCalibrationRun,
+    calibrate_scans,
+    centre_data,
+    fit_dataset_scans,
+    paper_rows,
+    rejection_lines,
+    scan_metrics,
+)
 from services.workflows.simulate import (
     POSE_SETS,
     ROBOTS,
@@ -26,31 +40,46 @@ from services.workflows.simulate import (
 from services.workflows.verify import Verification, verify
 
 __all__ = [
+    "BAD_SCAN_KINDS",
     "DEFAULT_PLAN_SIGMA",
     "EXPORT_FORMATS",
+    "HAND_EYE_ONLY",
     "METHODS",
+    "PAPER_IV_A",
     "POSE_SETS",
     "ROBOTS",
     "Evaluation",
     "ExportFormat",
+    "FittedScans",
     "MethodFigures",
+    "PaperRow",
     "PlanSettings",
     "PlannedCell",
+    "ScanCalibrationRun",
+    "ScanSettings",
     "SimulatedRun",
+    "SimulatedScans",
     "SimulationSettings",
     "Verification",
     "calibrate",
+    "calibrate_scans",
+    "centre_data",
     "compare_methods",
     "compare_results",
     "controller_mismatch",
     "correct",
     "evaluate",
     "export_text",
+    "fit_dataset_scans",
+    "paper_rows",
     "plan_cell",
     "prior_model",
     "recheck_data",
+    "rejection_lines",
+    "scan_metrics",
     "seed_cell",
     "simulate",
+    "simulate_scans",
     "verify",
     "workspace_poses",
 ]

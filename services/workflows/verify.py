@@ -14,6 +14,7 @@ from libcal.verification import (
     AcceptanceThresholds,
     AcceptanceVerdict,
     CrossValidation,
+    PaperMetrics,
     PredictionFigures,
     cross_validate,
     evaluate_acceptance,
@@ -72,12 +73,14 @@ def verify(
     k: int = 5,
     seed: int = 0,
     holdout: CalibrationData | None = None,
+    paper: PaperMetrics | None = None,
 ) -> Verification:
     """Cross-validate ``result``'s method on ``data`` (the dataset it was fitted to) and judge it.
 
     Each fold refits from ``result.prior`` with ``result``'s method; the folds come from
     ``default_rng(seed)``. ``holdout`` (poses not used in the fit) adds the calibrated model's own
-    held-out figures.
+    held-out figures. ``paper`` (the seed's Section IV-A figures of the result on raw scans) adds
+    the checks of its e and e_std.
 
     Raises
     ------
@@ -93,5 +96,11 @@ def verify(
     held = None
     if holdout is not None:
         held = prediction_figures(result.model, holdout.observations.q, holdout.observations.centres_S)
-    verdict = evaluate_acceptance(result, thresholds, holdout=held or cv.pooled)
+    verdict = evaluate_acceptance(
+        result,
+        thresholds,
+        holdout=held or cv.pooled,
+        paper_e=None if paper is None else paper.e,
+        paper_std=None if paper is None else paper.e_std,
+    )
     return Verification(cv, held, verdict, seed)

@@ -13,11 +13,13 @@ from services.io import CLOUD_SUFFIXES, DocumentError, read_cloud, write_cloud
 
 @pytest.fixture(scope="module")
 def points() -> np.ndarray:
-    """500 points of a 60 mm sphere's cap around z = 450 mm in {S}."""
+    """500 points of a 60 mm sphere's cap around z = 450 mm in {S}, read-only like a scan's."""
     rng = np.random.default_rng(4)
     u = rng.normal(size=(500, 3))
     u[:, 2] = -np.abs(u[:, 2])
-    return 30.0 * u / np.linalg.norm(u, axis=1, keepdims=True) + [3.0, -7.0, 450.0]
+    p = 30.0 * u / np.linalg.norm(u, axis=1, keepdims=True) + [3.0, -7.0, 450.0]
+    p.setflags(write=False)
+    return p
 
 
 def _refused(path: Path) -> str:
