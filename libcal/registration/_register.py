@@ -98,7 +98,7 @@ def _fine(
         J = np.concatenate([n, np.cross(xk, n)], axis=1)
         Jw = J * w[:, None]
         H = Jw.T @ J
-        step = -np.linalg.solve(H, Jw.T @ r)
+        step = -np.linalg.lstsq(H, Jw.T @ r, rcond=1e-12)[0]  # a part that slides gives a singular H
         T = twist_to_transform(step) @ T
         if np.linalg.norm(step[:3]) + model.size * np.linalg.norm(step[3:]) < 1e-4:
             break
@@ -202,10 +202,10 @@ def register_points(
     overlap = float(np.mean(np.isfinite(d_cov)))
     dof = max(int(inlier.sum()) - 6, 1)
     sigma2 = float(np.sum(r[inlier] ** 2) / dof) if inlier.any() else float("inf")
-    try:
-        covariance = sigma2 * np.linalg.inv(H)
-    except np.linalg.LinAlgError:
-        covariance = np.full((6, 6), np.inf)
+    D = np.diag([1.0, 1.0, 1.0, 1.0 / model.size, 1.0 / model.size, 1.0 / model.size])
+    eig = np.linalg.eigvalsh(D @ H @ D)  # rotations in mm at the part's size: comparable units
+    condition = float(eig[-1] / eig[0]) if eig[0] > 0 else float("inf")
+    covariance = sigma2 * np.linalg.pinv(H, rcond=1e-12, hermitian=True)
     timings["quality"] = time.perf_counter() - t3
     timings["total"] = time.perf_counter() - t0
 
@@ -216,6 +216,11 @@ def register_points(
         problems.append(f"overlap {overlap:.3f} of the model below {s.min_overlap}")
     if ambiguous:
         problems.append(ambiguous)
+    if condition > s.max_condition:
+        problems.append(
+            f"degenerate: the scan hardly constrains the pose (condition number {condition:.3g} > "
+            f"{s.max_condition:.3g}; a surface that can slide over itself)"
+        )
     message = "; ".join(problems) if problems else (
         f"registered: fitness {fitness:.3f}, inlier RMSE {1e3 * rmse:.1f} µm, overlap {overlap:.3f}"
     )  # fmt: skip
@@ -225,6 +230,7 @@ def register_points(
         inlier_rmse=rmse,
         overlap=overlap,
         covariance=covariance,
+        condition_number=condition,
         candidate_scores=scores_sorted,
         n_points=int(keep.sum()),
         iterations=iterations,

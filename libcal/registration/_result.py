@@ -26,6 +26,8 @@ class RegistrationSettings:
     ambiguity_ratio : refuse when a second coarse candidate, differing by more than
         ``distinct_mm`` RMS over the model, scores at least this fraction of the best.
     distinct_mm : see ``ambiguity_ratio``.
+    max_condition : refuse when the fine stage's normal matrix (rotations scaled by the part's size)
+        has a larger condition number.
     num_threads : threads small_gicp may use (1 is fastest on a loaded two-core machine).
     """
 
@@ -40,6 +42,7 @@ class RegistrationSettings:
     min_overlap: float = 0.2
     ambiguity_ratio: float = 0.8
     distinct_mm: float = 5.0
+    max_condition: float = 1e6
     num_threads: int = 1
 
     def __post_init__(self) -> None:
@@ -67,6 +70,7 @@ class RegistrationResult:
     overlap : fraction of the model's surface (medium grid) with a scan point within 3 medium voxels / 2.
     covariance : (6, 6) of the twist δ = (translation mm, rotation vector rad) in {W} with
         ``T_W_E_true = twist_to_transform(δ) · T_W_E`` — σ̂² (JᵀWJ)⁻¹ of the point-to-plane fit.
+    condition_number : of the fine stage's normal matrix, rotations scaled by the part's size.
     candidate_scores : (C,) coarse-stage inlier fractions of the tried starting alignments, best first.
     n_points : scan points used by the fine refinement after trimming.
     iterations : fine-stage Gauss–Newton iterations.
@@ -80,6 +84,7 @@ class RegistrationResult:
     inlier_rmse: float
     overlap: float
     covariance: FloatArray
+    condition_number: float
     candidate_scores: FloatArray
     n_points: int
     iterations: int
