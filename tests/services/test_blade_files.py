@@ -1,0 +1,69 @@
+"""Blade files: mesh and path round trips, bad files named, path outputs written."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import open3d as o3d
+import pytest
+
+from libcal.blade import AVIATION_SPEC, NUCLEAR_SPEC, aviation_blade, raster_path
+from libcal.path import default_belt_frame, plan_joint_path
+from libcal.simulation import nominal_blade_clamping, paper_cell
+from services.io._errors import DocumentError
+from services.io.blade_files import read_mesh, read_path, write_joint_path, write_mesh, write_path
+
+
+@pytest.mark.parametrize("suffix", [".stl", ".ply", ".obj"])
+def test_mesh_round_trip(tmp_path: Path, suffix: str) -> None:
+    mesh = aviation_blade(n_span=12, n_chord=10).mesh
+    write_mesh(tmp_path / f"blade{suffix}", mesh)
+    back = read_mesh(tmp_path / f"blade{suffix}")
+    assert len(back.faces) == len(mesh.faces)
+    assert np.allclose(np.sort(back.vertices, axis=0), np.sort(mesh.vertices, axis=0), atol=1e-3)
+
+
+def test_mesh_in_metres_is_refused_naming_the_file(tmp_path: Path) -> None:
+    mesh = aviation_blade(n_span=12, n_chord=10).mesh
+    m = o3d.geometry.TriangleMesh(
+        o3d.utility.Vector3dVector(mesh.vertices / 1000),
+        o3d.utility.Vector3iVector(mesh.faces.astype(np.int32)),
+    )
+    o3d.io.write_triangle_mesh(tmp_path / "m.ply", m)
+    with pytest.raises(DocumentError, match=r"m\.ply: vertices: .*factor of 1000"):
+        read_mesh(tmp_path / "m.ply")
+    (tmp_path / "empty.obj").write_text("# nothing\n")
+    with pytest.raises(DocumentError, match="no triangles"):
+        read_mesh(tmp_path / "empty.obj")
+    with pytest.raises(DocumentError, match="unknown mesh format"):
+        read_mesh(tmp_path / "m.step")
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json"])
+def test_path_round_trip(tmp_path: Path, suffix: str) -> None:
+    path = raster_path(AVIATION_SPEC, strips_per_side=2, spacing=20.0)
+    write_path(tmp_path / f"p{suffix}", path)
+    back = read_path(tmp_path / f"p{suffix}")
+    assert np.allclose(back.T_W_P, path.T_W_P, atol=1e-6)
+    assert np.array_equal(back.strip, path.strip) and np.array_equal(back.side, path.side)
+
+
+def test_bad_path_file_is_named(tmp_path: Path) -> None:
+    (tmp_path / "p.csv").write_text("x,y,z\n1,2,3\n")
+    with pytest.raises(DocumentError, match=r"p\.csv: missing columns"):
+        read_path(tmp_path / "p.csv")
+
+
+@pytest.mark.parametrize("suffix", [".json", ".csv", ".mod"])
+def test_joint_path_outputs(tmp_path: Path, suffix: str) -> None:
+    true, nominal = paper_cell()
+    path = raster_path(NUCLEAR_SPEC, strips_per_side=1, spacing=100.0)
+    plan = plan_joint_path(
+        true.robot, path, nominal_blade_clamping(), default_belt_frame(), nominal=nominal.robot
+    )
+    write_joint_path(tmp_path / f"grind{suffix}", path, plan)
+    text = (tmp_path / f"grind{suffix}").read_text()
+    assert len(text) > 100
+    if suffix == ".mod":
+        assert text.startswith("MODULE grind") and text.count("MoveAbsJ") == len(path)
