@@ -48,7 +48,7 @@ class AcceptanceThresholds(StrictModel):
         default=0.05, description="Seed eq. (27) diameter deviation e, mm (when supplied)." + _OFF
     )
     paper_std_max: PositiveFloat | None = Field(
-        default=0.03, description="Seed eq. (28) e_std, mm (when supplied)." + _OFF
+        default=0.06, description="Seed eq. (28) e_std, mm (when supplied)." + _OFF
     )
 
 

@@ -17,6 +17,7 @@ from libcal.identification._paper import calibrate_paper
 from libcal.identification._reference6 import calibrate_reference6
 from libcal.identification._result import CalibrationResult
 from libcal.identification._scans import (
+    MIN_ACCEPTED_SCANS,
     ScanCalibration,
     ScanFits,
     ScanRejection,
@@ -25,6 +26,7 @@ from libcal.identification._scans import (
 )
 
 __all__ = [
+    "MIN_ACCEPTED_SCANS",
     "CalibrationResult",
     "FixedParameter",
     "Identifiability",

@@ -21,6 +21,9 @@ from libcal.noise import repeatability_sigma
 
 Approach = Literal["two-stage", "direct"]
 
+#: Fewest accepted scans a calibration takes (26 parameters, 3 equations a scan, with margin).
+MIN_ACCEPTED_SCANS = 12
+
 #: Stopping tolerance of the direct solve (relative scaled step).
 DIRECT_TOLERANCE = 1e-7
 
@@ -129,13 +132,16 @@ def calibrate_from_scans(
     radius: float = 30.0,
     repeatability: float = 0.11,
     acceptance: SphereAcceptance | None = None,
+    scans: ScanFits | None = None,
     fix: Sequence[str] = (),
     max_iterations: int = 50,
     tolerance: float = 1e-10,
 ) -> ScanCalibration:
     """Calibrate from one raw scan per pose: joint readings ``q`` (N, n) rad, clouds in {S} mm.
 
-    Every scan is fitted and judged (:func:`fit_scans`); the accepted ones are used.
+    Every scan is fitted and judged (:func:`fit_scans`) unless ``scans`` gives those fits
+    already (then ``rng``, ``radius`` and ``acceptance`` are not used for fitting); the accepted
+    ones are used.
 
     ``"two-stage"``: the fitted centres go to :func:`calibrate_identified`, each weighted by its
     fit covariance plus the robot's repeatability scatter (``repeatability`` is the ISO 9283 RP in
@@ -156,9 +162,12 @@ def calibrate_from_scans(
         raise ValueError(f"clouds: {len(clouds)} clouds for {len(q)} poses; give one per pose")
     if approach not in ("two-stage", "direct"):
         raise ValueError(f"approach: unknown {approach!r}; choose 'two-stage' or 'direct'")
-    scans = fit_scans(clouds, rng, radius=radius, acceptance=acceptance)
+    if scans is None:
+        scans = fit_scans(clouds, rng, radius=radius, acceptance=acceptance)
+    elif len(scans.fits) != len(q):
+        raise ValueError(f"scans: {len(scans.fits)} fits for {len(q)} poses; give one per pose")
     used = np.flatnonzero(scans.accepted)
-    if len(used) < 12:
+    if len(used) < MIN_ACCEPTED_SCANS:
         reasons = "; ".join(f"scan {r.index}: {r.reason}" for r in scans.rejected[:5])
         raise ValueError(
             f"clouds: only {len(used)} of {len(q)} scans were accepted, too few to calibrate. {reasons}"

@@ -14,7 +14,9 @@ class AcceptanceThresholds:
 
     ``holdout_*`` apply to held-out errors against measured centres (noise included); ``None``
     disables a check. ``paper_e_max`` limits the seed's diameter deviation e (eq. 27) and
-    ``paper_std_max`` its e_std (eq. 28), when those metrics are supplied.
+    ``paper_std_max`` its e_std (eq. 28), when those metrics are supplied. The e_std default
+    (0.06 mm) leaves room for a 0.11 mm-repeatability robot's scatter (about 0.03–0.04 mm in
+    simulation) on top of the scanner's noise; the paper reports 0.0254 mm after calibration.
     """
 
     holdout_rms_max: float | None = 0.08
@@ -22,7 +24,7 @@ class AcceptanceThresholds:
     residual_rms_max: float | None = 0.08
     condition_number_max: float | None = 1e4
     paper_e_max: float | None = 0.05
-    paper_std_max: float | None = 0.03
+    paper_std_max: float | None = 0.06
 
     def as_dict(self) -> dict[str, float | None]:
         """The thresholds as a plain mapping (for result files)."""

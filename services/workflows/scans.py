@@ -15,6 +15,7 @@ import numpy as np
 from libcal import CellModel
 from libcal._validation import FloatArray
 from libcal.identification import (
+    MIN_ACCEPTED_SCANS,
     CalibrationResult,
     Observations,
     ScanFits,
@@ -30,8 +31,6 @@ from services.io import CalibrationData, ScanData
 
 #: Seed of the generator behind the RANSAC samples of every sphere fit.
 FIT_SEED = 0
-#: Fewest accepted scans a calibration takes (libcal's ``calibrate_from_scans`` refuses fewer).
-MIN_SCANS = 12
 #: The seed paper's Section IV-A figures (mm): e and e_std before and after its calibration.
 PAPER_IV_A = {"before": (0.1493, 0.0789), "after": (0.0466, 0.0254)}
 #: Label of the paper-metrics row of the nominal robot with only T_S_B and c_E fitted.
@@ -98,11 +97,11 @@ def rejection_lines(rejected: Sequence[RejectedScan]) -> list[str]:
 
 
 def _require_enough(fitted: FittedScans, n: int) -> None:
-    if len(fitted.used) < MIN_SCANS:
+    if len(fitted.used) < MIN_ACCEPTED_SCANS:
         reasons = "; ".join(rejection_lines(fitted.rejected[:5]))
         raise ValueError(
             f"observations: only {len(fitted.used)} of {n} scans were accepted, at least "
-            f"{MIN_SCANS} are needed. {reasons}"
+            f"{MIN_ACCEPTED_SCANS} are needed. {reasons}"
         )
 
 
@@ -150,7 +149,7 @@ def calibrate_scans(
     Raises
     ------
     ValueError
-        Fewer than :data:`MIN_SCANS` scans accepted (the message names the first rejected ones
+        Fewer than :data:`MIN_ACCEPTED_SCANS` scans accepted (the message names the first rejected ones
         and why), or what the solver refuses.
     """
     fitted = fit_dataset_scans(data, repeatability)
@@ -167,16 +166,16 @@ def calibrate_scans(
         approach=approach,
         radius=data.sphere_diameter / 2,
         repeatability=repeatability,
+        scans=fitted.fits,
         fix=fix,
     )
-    judged = _judged(data, sc.scans, repeatability)
     record = ScanRecord(
-        approach=approach, repeatability=repeatability, scans=len(data.q), rejected=judged.rejected
+        approach=approach, repeatability=repeatability, scans=len(data.q), rejected=fitted.rejected
     )
     return ScanCalibrationRun(
         result=dataclasses.replace(sc.result, method="identified"),
-        ids=tuple(data.ids[j] for j in judged.used),
-        fitted=judged,
+        ids=tuple(data.ids[j] for j in fitted.used),
+        fitted=fitted,
         record=record,
     )
 
