@@ -3,9 +3,9 @@
 A replier process holds 1M- and 2M-point clouds ((M, 3) float32, 12 and 24 MB); the requester
 times request → reply → usable array, best of ``REPEATS``:
 
-- ``codec+zenoh``: ``services.bus.request`` to a queryable answering a frame (SHA-256 computed by
-  the sender and verified by the receiver, CongestionControl.BLOCK, shared memory pool sized
-  from the largest cloud);
+- ``codec+zenoh``: ``services.bus.request`` to a queryable answering a frame (XXH3-128 checksum
+  computed by the sender and verified by the receiver, CongestionControl.BLOCK, shared memory
+  pool sized from the largest cloud);
 - ``codec+zenoh (no shm)``: the same with Zenoh's shared memory off;
 - ``raw zenoh``: ``session.get`` of the same bytes (no header, no checksum);
 - ``pyzmq tcp``: REQ/REP over tcp://127.0.0.1 of the same bytes.

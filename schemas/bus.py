@@ -15,8 +15,9 @@ from schemas._base import _require_schema_id
 
 ERROR_SCHEMA_ID: Final = "grindcell.bus-error/1"
 
-#: The array element types a frame may carry: little-endian float32 (points), float64 (poses).
-ArrayDtype = Literal["<f4", "<f8"]
+#: The array element types a frame may carry: little-endian float32 (points), float64 (poses),
+#: int64 (indices: the pose of each point, mesh faces, strip numbers).
+ArrayDtype = Literal["<f4", "<f8", "<i8"]
 
 ErrorCode = Literal["bad-request", "refused", "unavailable", "timeout", "cancelled", "internal"]
 
@@ -39,14 +40,18 @@ class BusMessage(BaseModel):
 
 
 class ArrayHeader(BaseModel):
-    """One binary array of a frame: name, element type, shape and SHA-256 of its raw bytes."""
+    """One binary array of a frame: name, element type, shape and checksum of its raw bytes.
+
+    The checksum's algorithm is named once in the frame header (``checksum``, e.g. ``xxh3-128``):
+    a fast non-cryptographic hash that catches corruption, not tampering.
+    """
 
     model_config = ConfigDict(frozen=True, extra="ignore")
 
     name: str = Field(min_length=1, description="E.g. 'points'.")
     dtype: ArrayDtype = Field(description="NumPy dtype string, little-endian.")
     shape: tuple[NonNegativeInt, ...] = Field(description="C-order shape, e.g. (M, 3).")
-    sha256: str = Field(pattern=r"^[0-9a-f]{64}$", description="SHA-256 of the raw bytes.")
+    checksum: str = Field(pattern=r"^[0-9a-f]{16,64}$", description="Hex digest of the raw bytes.")
 
 
 class ErrorReply(BusMessage):

@@ -1,14 +1,19 @@
 """The wire format of bus messages: JSON, or a binary frame when the message carries arrays.
 
 A frame is ``MAGIC`` (4 bytes) · header length (uint32, little-endian) · header (UTF-8 JSON:
-frame version, the message, one :class:`~schemas.bus.ArrayHeader` per array) · zero padding to a
-multiple of 8 · the arrays' raw C-order bytes, back to back. Point clouds travel as (M, 3)
-little-endian float32, never as JSON lists; every array's SHA-256 is checked on decode.
+frame version, the checksum algorithm, the message, one :class:`~schemas.bus.ArrayHeader` per
+array) · zero padding to a multiple of 8 · the arrays' raw C-order bytes, back to back. Point
+clouds travel as (M, 3) little-endian float32, never as JSON lists; every array's checksum is
+checked on decode.
+
+The checksum is xxHash's XXH3-128 (``xxhash``): it catches a corrupted or mis-assembled payload
+at memory speed (~25 GB/s here, where SHA-256 ran at ~1.5 GB/s and capped the bus below raw
+Zenoh). It is not a security measure: the transport's TLS is. Content-addressed files elsewhere
+(the store, dataset digests) stay SHA-256.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import struct
 from collections.abc import Mapping, Sequence
@@ -16,13 +21,18 @@ from dataclasses import dataclass, field
 from typing import Any, Final, Generic, TypeVar
 
 import numpy as np
+import xxhash
 from pydantic import ValidationError
 
 from schemas.bus import ArrayHeader, BusMessage
 from services.bus.errors import CodecError
 
 MAGIC: Final = b"GCF1"
-FRAME_VERSION: Final = "grindcell.frame/1"
+#: Frame layout version; /2 names the checksum algorithm (/1 carried SHA-256 per array).
+FRAME_VERSION: Final = "grindcell.frame/2"
+#: The per-array checksum of a frame, by the name the header gives it.
+CHECKSUMS: Final = {"xxh3-128": xxhash.xxh3_128_hexdigest}
+CHECKSUM: Final = "xxh3-128"
 _PREFIX = struct.Struct("<4sI")
 _ALIGN = 8
 
@@ -39,26 +49,32 @@ class Frame(Generic[M]):
 
 def _checked_array(name: str, array: np.ndarray) -> np.ndarray:
     a = np.asarray(array)
-    if a.dtype.kind != "f" or a.dtype.itemsize not in (4, 8):
-        raise ValueError(f"arrays[{name!r}]: expected float32 or float64, got {a.dtype}")
+    if not (
+        (a.dtype.kind == "f" and a.dtype.itemsize in (4, 8))
+        or (a.dtype.kind == "i" and a.dtype.itemsize == 8)
+    ):
+        raise ValueError(f"arrays[{name!r}]: expected float32, float64 or int64, got {a.dtype}")
     return np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<"))
 
 
 def encode(message: BusMessage, arrays: Mapping[str, np.ndarray] | None = None) -> bytes:
     """The payload of ``message``: its JSON, or a binary frame when ``arrays`` are given.
 
-    ``arrays`` maps names to float32/float64 arrays of any shape (a cloud: (M, 3) float32, mm).
+    ``arrays`` maps names to float32/float64/int64 arrays of any shape (a cloud: (M, 3) float32,
+    mm).
     """
     if not arrays:
         return message.model_dump_json().encode()
     data = {name: _checked_array(name, a) for name, a in arrays.items()}
+    digest = CHECKSUMS[CHECKSUM]
     heads = [
-        ArrayHeader(name=name, dtype=a.dtype.str, shape=a.shape, sha256=hashlib.sha256(a).hexdigest())  # type: ignore[arg-type]
+        ArrayHeader(name=name, dtype=a.dtype.str, shape=a.shape, checksum=digest(a))  # type: ignore[arg-type]
         for name, a in data.items()
     ]
     header = json.dumps(
         {
             "frame": FRAME_VERSION,
+            "checksum": CHECKSUM,
             "message": message.model_dump(mode="json"),
             "arrays": [h.model_dump(mode="json") for h in heads],
         },
@@ -85,7 +101,8 @@ def _message(raw: Any, expected: Sequence[type[M]]) -> M:
         raise CodecError(f"{sid}: {where}: {first['msg']}") from None
 
 
-def _arrays(body: memoryview, heads: list[ArrayHeader]) -> dict[str, np.ndarray]:
+def _arrays(body: memoryview, heads: list[ArrayHeader], algorithm: str) -> dict[str, np.ndarray]:
+    digest = CHECKSUMS[algorithm]
     out: dict[str, np.ndarray] = {}
     offset = 0
     for h in heads:
@@ -95,8 +112,8 @@ def _arrays(body: memoryview, heads: list[ArrayHeader]) -> dict[str, np.ndarray]
         if end > len(body):
             raise CodecError(f"arrays[{h.name!r}]: frame ends {end - len(body)} bytes early")
         chunk = body[offset:end]
-        if hashlib.sha256(chunk).hexdigest() != h.sha256:
-            raise CodecError(f"arrays[{h.name!r}]: SHA-256 mismatch, the payload was corrupted")
+        if digest(chunk) != h.checksum:
+            raise CodecError(f"arrays[{h.name!r}]: {algorithm} checksum mismatch, the payload was corrupted")
         out[h.name] = np.frombuffer(chunk, dtype=dtype).reshape(h.shape)
         offset = end
     if offset != len(body):
@@ -110,9 +127,9 @@ def decode(payload: bytes | bytearray | memoryview, expected: Sequence[type[M]])
     Raises
     ------
     CodecError
-        Not JSON nor a frame, an unknown frame version, a ``schema_id`` other than the expected
-        ones (wrong version), a field that fails validation, or an array whose checksum or size
-        disagrees with its header.
+        Not JSON nor a frame, an unknown frame version or checksum algorithm, a ``schema_id``
+        other than the expected ones (wrong version), a field that fails validation, or an array
+        whose checksum or size disagrees with its header.
     """
     view = memoryview(payload).cast("B")
     if bytes(view[:4]) != MAGIC:
@@ -132,10 +149,15 @@ def decode(payload: bytes | bytearray | memoryview, expected: Sequence[type[M]])
     if not isinstance(head, dict) or head.get("frame") != FRAME_VERSION:
         got = head.get("frame") if isinstance(head, dict) else None
         raise CodecError(f"frame: expected version {FRAME_VERSION!r}, got {got!r}")
+    algorithm = head.get("checksum")
+    if algorithm not in CHECKSUMS:
+        raise CodecError(
+            f"frame: unknown checksum algorithm {algorithm!r}; expected one of {sorted(CHECKSUMS)}"
+        )
     try:
         heads = [ArrayHeader.model_validate(h) for h in head.get("arrays", [])]
     except ValidationError as exc:
         raise CodecError(f"frame header: bad array header ({exc.errors()[0]['msg']})") from None
     message = _message(head.get("message"), expected)
     body = view[start + (-start % _ALIGN) :]
-    return Frame(message, _arrays(body, heads))
+    return Frame(message, _arrays(body, heads, algorithm))

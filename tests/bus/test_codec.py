@@ -53,7 +53,7 @@ def test_big_endian_and_strided_input_are_sent_little_endian_c_order() -> None:
 def test_a_flipped_byte_fails_the_checksum() -> None:
     payload = bytearray(encode(_reply(), {"points": np.ones((100, 3), np.float32)}))
     payload[-5] ^= 0x01
-    with pytest.raises(CodecError, match="SHA-256 mismatch"):
+    with pytest.raises(CodecError, match="xxh3-128 checksum mismatch"):
         decode(payload, (ScanReply,))
 
 
@@ -80,16 +80,26 @@ def test_malformed_and_wrong_version_messages_are_refused(payload: bytes, match:
         decode(payload, (ScanRequest,))
 
 
-def test_a_frame_of_another_version_is_refused() -> None:
-    payload = encode(_reply(), {"points": np.ones((2, 3), np.float32)}).replace(
-        b"grindcell.frame/1", b"grindcell.frame/9"
-    )
-    with pytest.raises(CodecError, match="expected version"):
+@pytest.mark.parametrize("old", [b"grindcell.frame/1", b"grindcell.frame/9"])
+def test_a_frame_of_another_version_is_refused(old: bytes) -> None:
+    payload = encode(_reply(), {"points": np.ones((2, 3), np.float32)}).replace(b"grindcell.frame/2", old)
+    with pytest.raises(CodecError, match=r"expected version 'grindcell.frame/2', got 'grindcell.frame/"):
         decode(payload, (ScanReply,))
 
 
-def test_integer_arrays_are_not_sent() -> None:
-    with pytest.raises(ValueError, match="float32 or float64"):
+def test_the_header_names_the_checksum_and_an_unknown_one_is_refused() -> None:
+    payload = encode(_reply(), {"points": np.ones((2, 3), np.float32)})
+    assert b'"checksum":"xxh3-128"' in payload
+    with pytest.raises(CodecError, match="unknown checksum algorithm 'sha2-256'"):
+        decode(payload.replace(b'"checksum":"xxh3-128"', b'"checksum":"sha2-256"'), (ScanReply,))
+
+
+def test_int64_arrays_travel_and_other_integers_are_not_sent() -> None:
+    index = np.arange(7, dtype=np.int64)
+    out = decode(encode(_reply(), {"pose_index": index}), (ScanReply,)).arrays["pose_index"]
+    np.testing.assert_array_equal(out, index)
+    assert out.dtype.str == "<i8"
+    with pytest.raises(ValueError, match="float32, float64 or int64"):
         encode(_reply(), {"points": np.ones((2, 3), np.int32)})
 
 
