@@ -10,7 +10,7 @@ from libcal.path._joints import (
     plan_joint_path,
 )
 from libcal.path._targets import flange_targets
-from libcal.path._tool import T_T_P_CONTACT, default_belt_frame
+from libcal.path._tool import T_T_P_CONTACT, default_belt_frame, tool_in_base
 
 __all__ = [
     "IRB6650S_JOINT_SPEEDS",
@@ -27,4 +27,5 @@ __all__ = [
     "path_to_dict",
     "plan_joint_path",
     "rapid_module",
+    "tool_in_base",
 ]

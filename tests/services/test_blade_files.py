@@ -9,7 +9,7 @@ import open3d as o3d
 import pytest
 
 from libcal.blade import AVIATION_SPEC, NUCLEAR_SPEC, aviation_blade, raster_path
-from libcal.path import default_belt_frame, plan_joint_path
+from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
 from libcal.simulation import nominal_blade_clamping, paper_cell
 from services.io._errors import DocumentError
 from services.io.blade_files import read_mesh, read_path, write_joint_path, write_mesh, write_path
@@ -60,7 +60,11 @@ def test_joint_path_outputs(tmp_path: Path, suffix: str) -> None:
     true, nominal = paper_cell()
     path = raster_path(NUCLEAR_SPEC, strips_per_side=1, spacing=100.0)
     plan = plan_joint_path(
-        true.robot, path, nominal_blade_clamping(), default_belt_frame(), nominal=nominal.robot
+        true.robot,
+        path,
+        nominal_blade_clamping(),
+        tool_in_base(default_belt_frame(), true),
+        nominal=nominal.robot,
     )
     write_joint_path(tmp_path / f"grind{suffix}", path, plan)
     text = (tmp_path / f"grind{suffix}").read_text()

@@ -27,8 +27,9 @@ from libcal.path import (
     path_to_dict,
     plan_joint_path,
     rapid_module,
+    tool_in_base,
 )
-from libcal.simulation import nominal_blade_clamping
+from libcal.simulation import nominal_blade_clamping, paper_cell
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +41,7 @@ def test_flange_targets_satisfy_eq_1(path: GrindingPath) -> None:
     T_E_W = nominal_blade_clamping() @ make_transform(
         rotvec_to_matrix(np.array([0.01, -0.02, 0.03])), np.ones(3)
     )
-    T_T_B = default_belt_frame()
+    T_T_B = tool_in_base(default_belt_frame(), paper_cell()[0])
     T_B_E = flange_targets(path, T_E_W, T_T_B)
     T_T_P = T_T_B @ T_B_E @ T_E_W @ path.T_W_P
     assert np.allclose(T_T_P, T_T_P_CONTACT, atol=1e-9)
@@ -51,7 +52,11 @@ def test_joint_path_is_exact_on_the_calibrated_robot_in_one_configuration(
 ) -> None:
     true, nominal = paper
     plan = plan_joint_path(
-        true.robot, path, nominal_blade_clamping(), default_belt_frame(), nominal=nominal.robot
+        true.robot,
+        path,
+        nominal_blade_clamping(),
+        tool_in_base(default_belt_frame(), true),
+        nominal=nominal.robot,
     )
     assert plan.feasible, plan.problems[:3]
     assert plan.ok.all()
@@ -67,7 +72,9 @@ def test_unreachable_waypoints_are_reported_not_clipped(
     paper: tuple[CellModel, CellModel], path: GrindingPath
 ) -> None:
     true, nominal = paper
-    far = default_belt_frame() @ make_transform(np.eye(3), np.array([-3000.0, 0.0, 0.0]))  # belt 3 m out
+    far = tool_in_base(default_belt_frame(), true) @ make_transform(
+        np.eye(3), np.array([-3000.0, 0.0, 0.0])
+    )  # belt 3 m out
     plan = plan_joint_path(true.robot, path, nominal_blade_clamping(), far, nominal=nominal.robot)
     assert not plan.feasible
     kinds = {p.kind for p in plan.problems}
@@ -85,11 +92,17 @@ def test_joint_limits_and_speeds_are_reported(paper: tuple[CellModel, CellModel]
         2.0,
     )  # joint 6 cannot turn the blade over
     tight = RobotModel.from_dict(rows)
-    plan = plan_joint_path(tight, path, nominal_blade_clamping(), default_belt_frame(), nominal=nominal.robot)
+    plan = plan_joint_path(
+        tight, path, nominal_blade_clamping(), tool_in_base(default_belt_frame(), true), nominal=nominal.robot
+    )
     assert {p.kind for p in plan.problems} & {"joint-limit", "configuration", "unreachable"}
     fast = GrindingPath(path.T_W_P, path.feed * 1e4, path.strip, path.side)
     plan = plan_joint_path(
-        true.robot, fast, nominal_blade_clamping(), default_belt_frame(), nominal=nominal.robot
+        true.robot,
+        fast,
+        nominal_blade_clamping(),
+        tool_in_base(default_belt_frame(), true),
+        nominal=nominal.robot,
     )
     speed = [p for p in plan.problems if p.kind == "joint-speed"]
     assert speed and "rad/s" in speed[0].detail
@@ -98,7 +111,11 @@ def test_joint_limits_and_speeds_are_reported(paper: tuple[CellModel, CellModel]
 def test_json_and_csv_outputs(paper: tuple[CellModel, CellModel], path: GrindingPath) -> None:
     true, nominal = paper
     plan = plan_joint_path(
-        true.robot, path, nominal_blade_clamping(), default_belt_frame(), nominal=nominal.robot
+        true.robot,
+        path,
+        nominal_blade_clamping(),
+        tool_in_base(default_belt_frame(), true),
+        nominal=nominal.robot,
     )
     doc = json.loads(json.dumps(path_to_dict(path, plan)))
     assert len(doc["waypoints"]) == len(path) and doc["feasible"] is True
@@ -111,7 +128,11 @@ def test_json_and_csv_outputs(paper: tuple[CellModel, CellModel], path: Grinding
 def test_rapid_joint_targets_in_degrees(paper: tuple[CellModel, CellModel], path: GrindingPath) -> None:
     true, nominal = paper
     plan = plan_joint_path(
-        true.robot, path, nominal_blade_clamping(), default_belt_frame(), nominal=nominal.robot
+        true.robot,
+        path,
+        nominal_blade_clamping(),
+        tool_in_base(default_belt_frame(), true),
+        nominal=nominal.robot,
     )
     text = rapid_module(path, plan)
     assert text.startswith("MODULE GrindPath") and text.rstrip().endswith("ENDMODULE")
@@ -126,7 +147,11 @@ def test_rapid_robtargets_carry_the_nominal_pose_of_the_calibrated_joints(
 ) -> None:
     true, nominal = paper
     plan = plan_joint_path(
-        true.robot, path, nominal_blade_clamping(), default_belt_frame(), nominal=nominal.robot
+        true.robot,
+        path,
+        nominal_blade_clamping(),
+        tool_in_base(default_belt_frame(), true),
+        nominal=nominal.robot,
     )
     text = rapid_module(path, plan, mode="robtargets", nominal=nominal.robot)
     assert text.count("MoveL") == len(path)
