@@ -1,38 +1,210 @@
-"""Path-transformer messages: blade registration and grinding-path transformation (seed eq. 1)."""
+"""Path-transformer messages: blade registration and grinding-path transformation (seed eq. 1).
+
+A request names four things: the blade (a built-in model by name, a mesh file on the path
+transformer's side, or its mesh in the frame), the
+scan (taken now through the robot and scanner adapters, or carried in the frame), the grinding
+path (a raster over a named blade, or its waypoints in the frame) and the calibration (the cell's
+active one from the lifecycle store, or a result document carried inline). Frame arrays:
+
+- ``mesh_vertices`` (V, 3) <f8 mm in {W}, ``mesh_faces`` (F, 3) <i8 — when neither ``blade``
+  nor ``mesh_file`` is given;
+- ``points_S`` (M, 3) <f4 mm in {S}, ``pose_index`` (M,) <i8 — with a :class:`CarriedScan`;
+- ``path_T_W_P`` (K, 4, 4) <f8 mm in {W}, ``path_feed`` (K,) <f8 mm/s, ``path_strip`` (K,) <i8,
+  ``path_side`` (K,) <i8 — with a :class:`CarriedPath`.
+
+Version 2 replaced version 1 (one scan at one pose, no calibration choice, no outputs), which
+no service ever served.
+"""
 
 from __future__ import annotations
 
-from typing import Final, Literal
+from typing import Annotated, Final, Literal
 
-from pydantic import Field, FiniteFloat, NonNegativeFloat, NonNegativeInt
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    FiniteFloat,
+    JsonValue,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    model_validator,
+)
 
 from schemas.bus import BusMessage
+from schemas.calibration import CalibrationResultDocument
 from schemas.geometry import Transform
+from schemas.store import CELL_ID_PATTERN
 
-PATH_REQUEST_SCHEMA_ID: Final = "grindcell.path-transform-request/1"
-PATH_REPLY_SCHEMA_ID: Final = "grindcell.path-transform-reply/1"
+PATH_REQUEST_SCHEMA_ID: Final = "grindcell.path-transform-request/2"
+PATH_REPLY_SCHEMA_ID: Final = "grindcell.path-transform-reply/2"
+
+JointRows = tuple[tuple[FiniteFloat, ...], ...]
+
+
+class _Part(BaseModel):
+    """A frozen part of a bus message; unknown fields are ignored, as in the message."""
+
+    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
+
+
+class ScanNow(_Part):
+    """Scan the blade now: move to each pose, read the robot, ask the scanner adapter for a cloud."""
+
+    kind: Literal["scanner"] = "scanner"
+    poses: JointRows | None = Field(
+        default=None,
+        description="Joint targets (K, n), rad; null: views planned on the nominal robot (named blades).",
+    )
+    views_per_side: PositiveInt = Field(default=2, description="Planned views per blade side.")
+    settle_s: NonNegativeFloat = Field(default=0.0, description="Wait after each move before scanning, s.")
+
+
+class CarriedScan(_Part):
+    """The scan travels in the frame (``points_S``, ``pose_index``); ``q`` are the readings per pose."""
+
+    kind: Literal["inline"] = "inline"
+    q: JointRows = Field(min_length=1, description="Joint readings (K, n) at the K poses, rad.")
+
+
+class ActiveCalibration(_Part):
+    """Use the cell's active calibration from the lifecycle store of the path transformer."""
+
+    kind: Literal["active"] = "active"
+    cell: str | None = Field(
+        default=None, pattern=CELL_ID_PATTERN, description="Store cell id; null: the bus cell id."
+    )
+
+
+class CarriedCalibration(_Part):
+    """Use the calibration result carried here (e.g. a calibration job's result)."""
+
+    kind: Literal["inline"] = "inline"
+    document: CalibrationResultDocument
+
+
+class RasterPath(_Part):
+    """Raster strips along the span over both sides of a named blade (``libcal.blade.raster_path``)."""
+
+    kind: Literal["raster"] = "raster"
+    strips_per_side: PositiveInt = 8
+    spacing: PositiveFloat = Field(default=2.0, description="Waypoint spacing along a strip, mm.")
+    feed: PositiveFloat = Field(default=20.0, description="Contact feed speed, mm/s.")
+
+
+class CarriedPath(_Part):
+    """The waypoints travel in the frame (``path_T_W_P``, ``path_feed``, ``path_strip``, ``path_side``)."""
+
+    kind: Literal["inline"] = "inline"
 
 
 class PathTransformRequest(BusMessage):
-    """Register a blade scan and turn a path into robot targets.
+    """Register a blade scan to its CAD model and turn a grinding path into robot targets."""
 
-    The frame carries ``points`` (M, 3) float32, the blade scan in {S} mm taken at joint readings
-    ``q``, and ``T_W_P`` (K, 4, 4) float64, the path's contact frames in the CAD frame {W}.
-    """
-
-    schema_id: Literal["grindcell.path-transform-request/1"] = PATH_REQUEST_SCHEMA_ID
+    schema_id: Literal["grindcell.path-transform-request/2"] = PATH_REQUEST_SCHEMA_ID
     request_id: str = Field(min_length=1)
-    q: tuple[FiniteFloat, ...] = Field(min_length=1, description="Joint readings at the scan, rad.")
-    blade: str = Field(description="Name of the blade model to register against.")
-    T_B_T: Transform = Field(description="The tool (belt contact) frame {T} in {B}, mm.")
+    blade: str | None = Field(default=None, description="A built-in blade model, e.g. 'nuclear-900'.")
+    mesh_file: str | None = Field(
+        default=None,
+        description="A CAD mesh (STL/PLY/OBJ, mm, {W}) on the path transformer's file system.",
+    )
+    scan: Annotated[ScanNow | CarriedScan, Field(discriminator="kind")] = Field(default_factory=ScanNow)
+    path: Annotated[RasterPath | CarriedPath, Field(discriminator="kind")] = Field(default_factory=RasterPath)
+    calibration: Annotated[ActiveCalibration | CarriedCalibration, Field(discriminator="kind")] = Field(
+        default_factory=ActiveCalibration
+    )
+    T_T_S: Transform | None = Field(
+        default=None,
+        description=(
+            "The world (scanner) frame {S} in the belt contact frame {T}, mm (the belt is cell "
+            "configuration in {S}; eq. (1)'s T_T_B is T_T_S · the calibrated T_S_B); null: the "
+            "simulated cell's belt."
+        ),
+    )
+    T_E_W_prior: Transform | None = Field(
+        default=None, description="A starting clamping of {W} in {E}, mm; null: search without one."
+    )
+    rapid_mode: Literal["joints", "robtargets"] = Field(
+        default="joints", description="RAPID output: calibrated joint targets, or nominal-model robtargets."
+    )
+    module_name: str = Field(default="GrindPath", pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
+
+    @model_validator(mode="after")
+    def _named_blade_where_needed(self) -> PathTransformRequest:
+        if self.blade is not None and self.mesh_file is not None:
+            raise ValueError("blade, mesh_file: name a built-in blade or a mesh file, not both")
+        if self.blade is None and isinstance(self.path, RasterPath):
+            raise ValueError("path: a raster path needs a named blade; carry the waypoints for a mesh")
+        if self.blade is None and isinstance(self.scan, ScanNow) and self.scan.poses is None:
+            raise ValueError("scan.poses: planned views need a named blade; give the joint targets")
+        return self
+
+
+class RegistrationFigures(_Part):
+    """What ``libcal.registration`` found, with the figures that say how far to trust it."""
+
+    T_E_W: Transform = Field(description="CAD frame {W} in the flange frame {E}, mm.")
+    accepted: bool
+    message: str
+    fitness: NonNegativeFloat = Field(
+        description="Fraction of the scan within the inlier distance of the CAD."
+    )
+    inlier_rmse: NonNegativeFloat | None = Field(
+        description="RMS of the inliers' distances, mm; null: no inliers."
+    )
+    overlap: NonNegativeFloat = Field(description="Fraction of the model's surface the scan covers.")
+    condition_number: NonNegativeFloat | None = Field(
+        description="Of the fine normal matrix; null: infinite."
+    )
+    covariance: JointRows | None = Field(
+        description="(6, 6) of the twist (mm, rad) in {W}; null where not finite."
+    )
+    candidate_scores: tuple[FiniteFloat, ...] = Field(description="Coarse inlier fractions, best first.")
+    n_points: NonNegativeInt
+    iterations: NonNegativeInt
+    timings: dict[str, NonNegativeFloat] = Field(description="Seconds per stage.")
+
+
+class PathProblemSpec(_Part):
+    """One waypoint the robot cannot execute as planned (``libcal.path.PathProblem``)."""
+
+    index: NonNegativeInt
+    kind: str
+    detail: str
+
+
+class ScanSummary(_Part):
+    """Which scan was registered."""
+
+    source: Literal["scanner", "inline"]
+    n_poses: PositiveInt
+    n_points: NonNegativeInt
+    archive: str | None = Field(default=None, description="Where the scan was archived (scanner scans).")
+
+
+class PathOutputs(_Part):
+    """The path as the controller and the MES take it."""
+
+    rapid: str = Field(description="ABB RAPID module.")
+    csv: str = Field(description="One row per waypoint.")
+    json_data: dict[str, JsonValue] = Field(description="Waypoints, joint targets and problems as data.")
 
 
 class PathTransformReply(BusMessage):
-    """The registration ``T_E_W`` and, in the frame's ``T_B_E`` (K, 4, 4) float64, the targets."""
+    """The registration and, unless it was refused, the joint path; arrays ``q`` (N, n) <f8 rad and
+    ``T_B_E`` (N, 4, 4) <f8 mm (the flange targets) travel in the frame."""
 
-    schema_id: Literal["grindcell.path-transform-reply/1"] = PATH_REPLY_SCHEMA_ID
+    schema_id: Literal["grindcell.path-transform-reply/2"] = PATH_REPLY_SCHEMA_ID
     request_id: str
-    T_E_W: Transform = Field(description="CAD frame {W} in the flange frame {E}, mm.")
-    rms: NonNegativeFloat = Field(description="Registration residual RMS, mm.")
-    inliers: NonNegativeInt
+    state: Literal["transformed", "refused"]
+    refusal: str | None = Field(default=None, description="Why the registration was refused.")
     calibration: str = Field(description="Which calibration mapped the scan into {E}.")
+    scan: ScanSummary
+    registration: RegistrationFigures
+    n_waypoints: NonNegativeInt = 0
+    branch: int | None = Field(default=None, description="Arm configuration kept along the path.")
+    feasible: bool | None = None
+    problems: tuple[PathProblemSpec, ...] = ()
+    outputs: PathOutputs | None = None

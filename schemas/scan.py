@@ -11,6 +11,9 @@ from schemas.bus import BusMessage
 SCAN_REQUEST_SCHEMA_ID: Final = "grindcell.scan-request/1"
 SCAN_REPLY_SCHEMA_ID: Final = "grindcell.scan-reply/1"
 
+#: What a simulated robot holds in front of the scanner.
+ScanTarget = Literal["sphere", "blade"]
+
 
 class ScanRequest(BusMessage):
     """Take one scan of what the robot holds now."""
@@ -19,6 +22,13 @@ class ScanRequest(BusMessage):
     request_id: str = Field(min_length=1)
     pitch_scale: PositiveFloat | None = Field(
         default=None, description="Simulated scanners: lateral pitch multiplier (coarser > 1)."
+    )
+    target: ScanTarget = Field(
+        default="sphere",
+        description=(
+            "Simulated scanners: what the simulated robot holds — the criterion sphere (calibration) "
+            "or the clamped blade (registration). A real scanner sees what is there and ignores it."
+        ),
     )
 
 

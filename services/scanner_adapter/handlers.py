@@ -1,4 +1,4 @@
-"""Scanner handlers: simulate the scan of the sphere the robot holds, or replay recorded clouds."""
+"""Scanner handlers: simulate the scan of the sphere or blade the robot holds, or replay recorded clouds."""
 
 from __future__ import annotations
 
@@ -10,13 +10,25 @@ from pathlib import Path
 import numpy as np
 
 from libcal import CellModel
-from libcal.simulation import scan_area
+from libcal.blade import Blade, Mesh
+from libcal.frames import invert
+from libcal.kinematics import forward_kinematics
+from libcal.simulation import BladeScanner, scan_area, scan_blade
 from schemas.motion import RobotState
 from schemas.scan import ScanReply, ScanRequest
 from services.bus import Refused
 
 #: File types the replay scanner reads.
 CLOUD_SUFFIXES = (".ply", ".pcd", ".npy")
+
+
+def _true_flange(state: RobotState) -> np.ndarray:
+    """The robot's true flange pose ``T_B_E`` (4, 4), or :class:`Refused` when it reports none."""
+    if state.simulated_T_B_E is None:
+        raise Refused(
+            "the robot reports no simulated flange pose: the simulated scanner needs the simulated robot"
+        )
+    return np.asarray(state.simulated_T_B_E)
 
 
 def sphere_scan(
@@ -31,15 +43,39 @@ def sphere_scan(
     Refused
         The robot reports no simulated truth (a simulated scanner needs the simulated robot).
     """
-    if state.simulated_T_B_E is None:
-        raise Refused(
-            "the robot reports no simulated flange pose: the simulated scanner needs the simulated robot"
-        )
-    T_S_E = true.T_S_B @ np.asarray(state.simulated_T_B_E)
+    T_S_E = true.T_S_B @ _true_flange(state)
     centre = T_S_E[:3, :3] @ true.c_E + T_S_E[:3, 3]
     stem = T_S_E[:3, 3] - centre
     cloud = scan_area(centre, stem / np.linalg.norm(stem), rng, pitch_scale=pitch_scale)
     return np.asarray(cloud.points, dtype=np.float32)
+
+
+def blade_scan(
+    state: RobotState,
+    true: CellModel,
+    blade: Blade,
+    T_E_W: np.ndarray,
+    fixture_E: Mesh,
+    scanner: BladeScanner,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """The ray-cast scan ``(M, 3)`` float32 mm in {S} of the clamped blade at the robot's true pose.
+
+    ``T_E_W`` (4, 4) is the blade's true clamping, ``fixture_E`` the clamping fixture in {E}
+    (clutter). ``libcal.simulation.scan_blade`` places the flange by the true kinematics at the
+    joint readings; the robot's repeatability scatter (its true pose minus that) is folded into
+    the scanner pose, so the scan sees the flange exactly where the simulated robot has it.
+
+    Raises
+    ------
+    Refused
+        The robot reports no simulated truth (a simulated scanner needs the simulated robot).
+    """
+    q = np.asarray(state.q, dtype=np.float64)[None]
+    scatter = _true_flange(state) @ invert(forward_kinematics(true.robot, q)[0])
+    seen = CellModel(robot=true.robot, T_S_B=true.T_S_B @ scatter, c_E=true.c_E)
+    scan = scan_blade(seen, q, blade.mesh, T_E_W, rng, scanner=scanner, fixture_E=fixture_E)
+    return np.asarray(scan.points_S, dtype=np.float32)
 
 
 def load_cloud(path: Path) -> np.ndarray:

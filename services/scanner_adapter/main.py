@@ -1,6 +1,7 @@
 """``python -m services.scanner_adapter``: a scanner on the bus (``scanner/scan`` queryable).
 
-The simulated scanner asks the robot adapter where the robot is (``robot/state``) for every scan.
+The simulated scanner asks the robot adapter where the robot is (``robot/state``) for every scan
+and scans what the request's ``target`` says the robot holds: the sphere, or the blade.
 """
 
 from __future__ import annotations
@@ -10,19 +11,30 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from libcal.simulation import paper_cell
+from libcal.simulation import (
+    BladeScanner,
+    clamp_fixture,
+    nominal_blade_clamping,
+    paper_cell,
+    random_clamping,
+)
 from schemas.motion import RobotState, StateRequest
 from schemas.scan import ScanRequest
 from schemas.topics import Topics
 from services.bus import Frame, Route, ServiceHost, bus_session, configure_logging, request
 from services.bus.rpc import Reply
-from services.scanner_adapter.handlers import ReplayScanner, scan_reply, sphere_scan
+from services.cell.blades import named_blade
+from services.scanner_adapter.handlers import ReplayScanner, blade_scan, scan_reply, sphere_scan
 from services.scanner_adapter.settings import ScannerAdapterSettings
 
 
 def _simulated(session: zenoh.Session, topics: Topics, settings: ScannerAdapterSettings) -> Any:
     true, _ = paper_cell()
     rng = np.random.default_rng(settings.scanner_seed)
+    blade = named_blade(settings.scanner_blade, settings)
+    T_E_W = random_clamping(nominal_blade_clamping(), np.random.default_rng(settings.scanner_clamping_seed))
+    fixture = clamp_fixture(blade.spec)
+    scanner = BladeScanner(n_x=settings.scanner_blade_rays[0], n_y=settings.scanner_blade_rays[1])
 
     def scan(frame: Frame[Any]) -> Reply:
         req: ScanRequest = frame.message
@@ -33,6 +45,9 @@ def _simulated(session: zenoh.Session, topics: Topics, settings: ScannerAdapterS
             (RobotState,),
             settings.request_timeout_s,
         ).message
+        if req.target == "blade":
+            points = blade_scan(state, true, blade, T_E_W, fixture, scanner, rng)
+            return scan_reply(req, f"simulated:blade:{blade.spec.name}"), {"points": points}
         points = sphere_scan(state, true, rng, req.pitch_scale or settings.scanner_pitch_scale)
         return scan_reply(req, "simulated:sphere"), {"points": points}
 

@@ -5,13 +5,18 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, PositiveFloat, model_validator
+from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-from services.bus import BusSettings
+from services.cell.blades import BladeSettings
 
 
-class ScannerAdapterSettings(BusSettings):
-    """The bus, and which scanner: simulated (the seed's cell) or a folder replayed file by file."""
+class ScannerAdapterSettings(BladeSettings):
+    """The bus, and which scanner: simulated (the seed's cell) or a folder replayed file by file.
+
+    The simulated scanner scans what the scan request's ``target`` says the simulated robot holds:
+    the criterion sphere, or the built-in blade ``scanner_blade`` clamped on the flange with a
+    random error (seeded by ``scanner_clamping_seed``) in the clamping fixture.
+    """
 
     scanner_mode: Literal["simulated", "replay"] = "simulated"
     scanner_replay_dir: Path | None = Field(
@@ -21,6 +26,13 @@ class ScannerAdapterSettings(BusSettings):
         default=1.0, description="Simulated: default lateral pitch multiplier (requests may override)."
     )
     scanner_seed: int = Field(default=0, description="Seeds the simulated scanner's noise.")
+    scanner_blade: str = Field(default="nuclear-900", description="Simulated: the blade the robot holds.")
+    scanner_clamping_seed: int = Field(
+        default=0, description="Simulated: seeds the blade's true clamping error (±3 mm, ≤ 3°)."
+    )
+    scanner_blade_rays: tuple[PositiveInt, PositiveInt] = Field(
+        default=(400, 240), description="Simulated blade scanner: ray grid (columns, rows) per view."
+    )
 
     @model_validator(mode="after")
     def _replay_needs_a_folder(self) -> ScannerAdapterSettings:
