@@ -8,81 +8,25 @@ from __future__ import annotations
 
 import logging
 import threading
-from itertools import count
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import zenoh
 
 from libcal import CellModel
-from libcal._validation import FloatArray
 from schemas.bus import BusMessage
 from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, StartCalibration
-from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
-from schemas.scan import ScanReply, ScanRequest
 from schemas.topics import Topics
-from services.bus import Frame, Refused, publish, request
+from services.bus import Frame, Refused, publish
 from services.bus.rpc import Reply
 from services.calibration_solver.handlers import JobControl, run_job
 from services.calibration_solver.settings import SolverSettings
+from services.cell.remote import BusCell
 
 log = logging.getLogger(__name__)
 
 #: The services a running job depends on.
 NEEDED = ("robot_adapter", "scanner_adapter")
-
-
-class BusCell:
-    """:class:`~services.calibration_solver.handlers.CellPort` over the bus, cancellable."""
-
-    def __init__(self, session: zenoh.Session, topics: Topics, settings: SolverSettings, job_id: str) -> None:
-        self._session = session
-        self._topics = topics
-        self._settings = settings
-        self._job_id = job_id
-        self._ids = count()
-        self.cancel = zenoh.CancellationToken()
-
-    def _rid(self) -> str:
-        return f"{self._job_id}-{next(self._ids)}"
-
-    def move(self, q: FloatArray) -> RobotState:
-        msg = MoveRequest(request_id=self._rid(), q=tuple(float(x) for x in q))
-        reply = request(
-            self._session,
-            self._topics.robot_move,
-            msg,
-            (MoveReply,),
-            self._settings.solver_move_timeout_s,
-            cancel=self.cancel,
-        )
-        state: RobotState = reply.message.state
-        return state
-
-    def state(self) -> RobotState:
-        reply = request(
-            self._session,
-            self._topics.robot_state,
-            StateRequest(request_id=self._rid()),
-            (RobotState,),
-            self._settings.request_timeout_s,
-            cancel=self.cancel,
-        )
-        state: RobotState = reply.message
-        return state
-
-    def scan(self, pitch_scale: float | None) -> np.ndarray:
-        msg = ScanRequest(request_id=self._rid(), pitch_scale=pitch_scale)
-        reply = request(
-            self._session,
-            self._topics.scanner_scan,
-            msg,
-            (ScanReply,),
-            self._settings.solver_scan_timeout_s,
-            cancel=self.cancel,
-        )
-        return np.asarray(reply.arrays["points"])
 
 
 class JobRunner:
@@ -124,7 +68,14 @@ class JobRunner:
                 raise Refused(f"job {running[0]!r} is still running; cancel it or wait")
             job: StartCalibration = msg
             control = JobControl()
-            cell = BusCell(self._session, self._topics, self._settings, job.job_id)
+            cell = BusCell(
+                self._session,
+                self._topics,
+                job.job_id,
+                move_timeout_s=self._settings.solver_move_timeout_s,
+                state_timeout_s=self._settings.request_timeout_s,
+                scan_timeout_s=self._settings.solver_scan_timeout_s,
+            )
             archive: Path = self._settings.solver_archive_dir
             thread = threading.Thread(
                 target=run_job,

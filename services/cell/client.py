@@ -1,17 +1,19 @@
-"""Clients of a running cell: which services are alive, and submitting a calibration job."""
+"""Clients of a running cell: following and submitting calibration jobs, requesting path transforms."""
 
 from __future__ import annotations
 
 import logging
 import queue
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
+import numpy as np
 import zenoh
 
 from schemas.jobs import JobAck, ProgressEvent, ResultEvent, StartCalibration
+from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.topics import Topics
-from services.bus import BusError, CodecError, decode, request
+from services.bus import BusError, CodecError, Frame, decode, request
 from services.bus.rpc import QUEUE_DEPTH, drain
 
 log = logging.getLogger(__name__)
@@ -71,3 +73,18 @@ def submit(session: zenoh.Session, topics: Topics, job: StartCalibration, timeou
     """Submit ``job`` to the solver; its acknowledgement (``RemoteError`` if refused)."""
     ack: JobAck = request(session, topics.calibration_job, job, (JobAck,), timeout_s).message
     return ack
+
+
+def transform(
+    session: zenoh.Session,
+    topics: Topics,
+    message: PathTransformRequest,
+    timeout_s: float = 120.0,
+    arrays: Mapping[str, np.ndarray] | None = None,
+) -> Frame[PathTransformReply]:
+    """Ask the path transformer for a registration and path transform; the reply frame (its
+    arrays: ``q`` (N, n) rad and ``T_B_E`` (N, 4, 4) mm). ``RemoteError`` if it refused the request."""
+    reply: Frame[PathTransformReply] = request(
+        session, topics.path_transform, message, (PathTransformReply,), timeout_s, arrays=arrays
+    )
+    return reply

@@ -21,8 +21,8 @@ from schemas.topics import SERVICES, Service
 
 log = logging.getLogger(__name__)
 
-#: The services ``cell up`` starts (the path transformer is not built yet).
-DEFAULT_SERVICES: tuple[Service, ...] = ("robot_adapter", "scanner_adapter", "calibration_solver")
+#: The services ``cell up`` starts: all of them.
+DEFAULT_SERVICES: tuple[Service, ...] = SERVICES
 #: SIGTERM → exit budget per service, s (then SIGKILL).
 STOP_TIMEOUT_S = 5.0
 

@@ -1,17 +1,30 @@
-"""``grindcell cell``: run a cell's processes locally, list the live ones, submit a calibration."""
+"""``grindcell cell``: run a cell's processes locally, list the live ones, submit a calibration,
+request a blade registration and path transform."""
 
 from __future__ import annotations
 
+import json
 import logging
-from typing import Annotated
+from pathlib import Path
+from typing import Annotated, Literal
 
 import typer
 
+from schemas.calibration import CalibrationResultDocument
 from schemas.jobs import ProgressEvent, StartCalibration
+from schemas.path_transform import (
+    ActiveCalibration,
+    CarriedCalibration,
+    PathTransformReply,
+    PathTransformRequest,
+    RasterPath,
+    ScanNow,
+)
 from schemas.topics import Topics
 from services.bus import BusError, BusSettings, bus_session, configure_logging, live_services
-from services.cell.client import JobFollower, submit
+from services.cell.client import JobFollower, submit, transform
 from services.cell.launcher import Launcher, endpoints
+from services.io import DocumentError, load_document
 
 cell_app = typer.Typer(help="Run the cell's processes on the bus (peers on loopback).", no_args_is_help=True)
 
@@ -25,7 +38,7 @@ def _client(cell: str, base_port: int) -> BusSettings:
 
 @cell_app.command("up")
 def up(cell: CellOpt = "cell1", base_port: PortOpt = 7460) -> None:
-    """Start robot adapter, scanner adapter and solver; restart crashed ones; stop on Ctrl-C/SIGTERM."""
+    """Start adapters, solver and path transformer; restart crashed ones; stop on Ctrl-C/SIGTERM."""
     configure_logging("INFO")
     Launcher(cell, base_port).run()
 
@@ -75,3 +88,96 @@ def calibrate(
     if result.state != "succeeded":
         typer.echo(f"job {job_id} {result.state}: {result.error}", err=True)
         raise typer.Exit(1)
+
+
+def _figures(reply: PathTransformReply) -> list[str]:
+    r = reply.registration
+    rmse = "n/a" if r.inlier_rmse is None else f"{1e3 * r.inlier_rmse:.1f} µm"
+    lines = [
+        f"calibration: {reply.calibration}",
+        f"scan: {reply.scan.n_points} points at {reply.scan.n_poses} poses ({reply.scan.source})"
+        + (f", archived {reply.scan.archive}" if reply.scan.archive else ""),
+        f"registration: fitness {r.fitness:.3f}, inlier RMSE {rmse}, overlap {r.overlap:.3f}, "
+        f"condition {r.condition_number if r.condition_number is None else f'{r.condition_number:.3g}'}",
+        "T_E_W: " + "; ".join(" ".join(f"{v:.4f}" for v in row) for row in r.T_E_W),
+    ]
+    if reply.state == "transformed":
+        lines.append(
+            f"path: {reply.n_waypoints} waypoints, branch {reply.branch}, "
+            f"{'feasible' if reply.feasible else f'{len(reply.problems)} problems'}"
+        )
+        lines += [f"  waypoint {p.index}: {p.kind}: {p.detail}" for p in reply.problems[:20]]
+    return lines
+
+
+@cell_app.command("transform")
+def transform_cmd(
+    blade: Annotated[
+        str, typer.Option("--blade", help="Built-in blade model to register against.")
+    ] = "nuclear-900",
+    calibration: Annotated[
+        Path | None,
+        typer.Option("--calibration", help="A calibration result file; default: the cell's active one."),
+    ] = None,
+    views: Annotated[int, typer.Option("--views", help="Scan views per blade side.")] = 2,
+    strips: Annotated[int, typer.Option("--strips", help="Raster strips per blade side.")] = 8,
+    spacing: Annotated[float, typer.Option("--spacing", help="Waypoint spacing, mm.")] = 2.0,
+    feed: Annotated[float, typer.Option("--feed", help="Contact feed, mm/s.")] = 20.0,
+    mode: Annotated[
+        str, typer.Option("--mode", help="RAPID: 'joints' (MoveAbsJ) or 'robtargets' (MoveL).")
+    ] = "joints",
+    rapid: Annotated[Path, typer.Option("--rapid", help="Where to write the RAPID module.")] = Path(
+        "GrindPath.mod"
+    ),
+    csv_out: Annotated[Path | None, typer.Option("--csv", help="Also write the waypoints as CSV.")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Also write the waypoints as JSON.")] = None,
+    request_id: Annotated[str, typer.Option("--request", help="Request id.")] = "transform1",
+    timeout_s: Annotated[float, typer.Option("--timeout", help="Longest wait for the reply, s.")] = 300.0,
+    cell: CellOpt = "cell1",
+    base_port: PortOpt = 7460,
+) -> None:
+    """Scan the blade the robot holds, register it, transform the raster path; print the figures and
+    write the RAPID module (exit 1 if the registration was refused, 2 on a bus or input error)."""
+    logging.basicConfig(level="WARNING")
+    try:
+        source = (
+            ActiveCalibration()
+            if calibration is None
+            else CarriedCalibration(document=load_document(calibration, CalibrationResultDocument))
+        )
+        message = PathTransformRequest(
+            request_id=request_id,
+            blade=blade,
+            scan=ScanNow(views_per_side=views),
+            path=RasterPath(strips_per_side=strips, spacing=spacing, feed=feed),
+            calibration=source,
+            rapid_mode=_rapid_mode(mode),
+        )
+    except (DocumentError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    with bus_session(_client(cell, base_port)) as session:
+        try:
+            reply = transform(session, Topics(cell), message, timeout_s).message
+        except BusError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(2) from None
+    for line in _figures(reply):
+        typer.echo(line)
+    if reply.state == "refused" or reply.outputs is None:
+        typer.echo(f"registration refused: {reply.refusal}", err=True)
+        raise typer.Exit(1)
+    rapid.write_text(reply.outputs.rapid, encoding="utf-8")
+    typer.echo(f"wrote {rapid}")
+    if csv_out is not None:
+        csv_out.write_text(reply.outputs.csv, encoding="utf-8")
+        typer.echo(f"wrote {csv_out}")
+    if json_out is not None:
+        json_out.write_text(json.dumps(reply.outputs.json_data, indent=1) + "\n", encoding="utf-8")
+        typer.echo(f"wrote {json_out}")
+
+
+def _rapid_mode(mode: str) -> Literal["joints", "robtargets"]:
+    if mode not in ("joints", "robtargets"):
+        raise ValueError(f"--mode: expected 'joints' or 'robtargets', got {mode!r}")
+    return "joints" if mode == "joints" else "robtargets"

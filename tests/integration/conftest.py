@@ -9,13 +9,11 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from tests_integration_support import free_base_port
+from tests_integration_support import BLADE_MESH, CELL, MODEL_SPACING, free_base_port
 
 from schemas.topics import Topics
 from services.bus import BusSettings, bus_session, live_services
 from services.cell.launcher import DEFAULT_SERVICES, Launcher, endpoints
-
-CELL = "it"
 
 
 @dataclass
@@ -24,6 +22,7 @@ class Cell:
     session: zenoh.Session
     topics: Topics
     archive: Path
+    store: Path
 
     def wait_alive(self, services: tuple[str, ...] = DEFAULT_SERVICES, timeout_s: float = 15.0) -> None:
         deadline = time.monotonic() + timeout_s
@@ -43,6 +42,12 @@ def cell(tmp_path: Path) -> Iterator[Cell]:
         "GRINDCELL_SCANNER_PITCH_SCALE": "4",
         "GRINDCELL_SOLVER_ARCHIVE_DIR": str(tmp_path / "runs"),
         "GRINDCELL_SOLVER_SCAN_TIMEOUT_S": "5",
+        "GRINDCELL_BLADE_N_SPAN": str(BLADE_MESH[0]),
+        "GRINDCELL_BLADE_N_CHORD": str(BLADE_MESH[1]),
+        "GRINDCELL_SCANNER_BLADE_RAYS": "[200, 120]",
+        "GRINDCELL_TRANSFORMER_MODEL_SPACING": str(MODEL_SPACING),
+        "GRINDCELL_TRANSFORMER_ARCHIVE_DIR": str(tmp_path / "transforms"),
+        "GRINDCELL_DATA_DIR": str(tmp_path / "store"),
         "GRINDCELL_LOG_LEVEL": "INFO",
     }
     launcher = Launcher(CELL, base, extra_env=env, max_restarts=0)
@@ -50,7 +55,7 @@ def cell(tmp_path: Path) -> Iterator[Cell]:
     settings = BusSettings(cell_id=CELL, connect=tuple(endpoints(base)), lease_ms=1000)
     try:
         with bus_session(settings) as session:
-            c = Cell(launcher, session, Topics(CELL), tmp_path / "runs")
+            c = Cell(launcher, session, Topics(CELL), tmp_path / "runs", tmp_path / "store")
             c.wait_alive()
             yield c
     finally:

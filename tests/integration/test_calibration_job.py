@@ -6,25 +6,19 @@ import json
 from pathlib import Path
 
 import numpy as np
+from tests_integration_support import joint_targets
 
-from libcal import MeasurementVolume
 from libcal.identification import calibrate_from_scans
-from libcal.simulation import paper_cell, physical_poses
+from libcal.simulation import paper_cell
 from schemas.jobs import ProgressEvent, StartCalibration
 from services.cell.client import JobFollower, submit
 
 N_POSES = 14
 
 
-def _poses(seed: int = 3) -> tuple[tuple[float, ...], ...]:
-    _, nominal = paper_cell()
-    q = physical_poses(nominal, MeasurementVolume(), N_POSES, np.random.default_rng(seed))
-    return tuple(tuple(float(x) for x in row) for row in q)
-
-
 def test_job_over_zenoh_equals_the_library_call(cell) -> None:
     follower = JobFollower(cell.session, cell.topics)
-    job = StartCalibration(job_id="j1", poses=_poses(), seed=5)
+    job = StartCalibration(job_id="j1", poses=joint_targets(N_POSES, 3), seed=5)
     assert submit(cell.session, cell.topics, job).state == "accepted"
     progress: list[ProgressEvent] = []
     result = follower.wait("j1", timeout_s=30.0, on_progress=progress.append)

@@ -101,4 +101,4 @@ def test_every_service_exits_within_5_s_of_sigterm(cell) -> None:
     t0 = time.monotonic()
     codes = cell.launcher.stop(timeout_s=5.0)
     assert time.monotonic() - t0 < 5.0
-    assert codes == {"robot_adapter": 0, "scanner_adapter": 0, "calibration_solver": 0}
+    assert codes == {"robot_adapter": 0, "scanner_adapter": 0, "calibration_solver": 0, "path_transformer": 0}

@@ -1,0 +1,1 @@
+"""The path transformer: blade registration and grinding-path transformation with a calibration."""

@@ -1,0 +1,370 @@
+"""Path-transformer handlers: plain functions from a request (and its frame arrays) to the reply.
+
+A request is resolved into a CAD mesh, a grinding path, a calibration and a scan; then
+``libcal.registration.register_scan`` finds the clamping ``T_E_W`` on the calibrated cell and,
+unless it refuses, ``libcal.path.plan_joint_path`` turns the path into joint targets on the
+calibrated robot (seed eq. 1). Scanning goes through a :class:`BladeCell` (the bus in the
+service, a fake in tests). Bad input raises :class:`~services.bus.Refused` with the reason.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import xxhash
+
+from libcal import CellModel
+from libcal._validation import FloatArray
+from libcal.blade import Blade, GrindingPath, Mesh, raster_path
+from libcal.path import (
+    default_belt_frame,
+    path_to_csv,
+    path_to_dict,
+    plan_joint_path,
+    rapid_module,
+    tool_in_base,
+)
+from libcal.registration import (
+    RegistrationModel,
+    RegistrationResult,
+    RegistrationSettings,
+    prepare_model,
+    register_scan,
+)
+from libcal.simulation import blade_scan_poses, nominal_blade_clamping
+from schemas.calibration import CalibrationResultDocument
+from schemas.motion import RobotState
+from schemas.path_transform import (
+    ActiveCalibration,
+    CarriedScan,
+    PathOutputs,
+    PathProblemSpec,
+    PathTransformReply,
+    PathTransformRequest,
+    RasterPath,
+    RegistrationFigures,
+    ScanNow,
+    ScanSummary,
+)
+from schemas.scan import ScanTarget
+from services.bus import Refused
+from services.cell.blades import named_blade
+from services.io import DocumentError, cell_from_spec, result_content_sha256
+from services.io.blade_files import read_mesh
+from services.path_transformer.settings import PathTransformerSettings
+from services.store import CalibrationStore
+
+#: A reply and its frame arrays.
+TransformReply = tuple[PathTransformReply, dict[str, np.ndarray]]
+
+
+class BladeCell(Protocol):
+    """What a scan needs of the cell (:class:`services.cell.remote.BusCell` on the bus)."""
+
+    def move(self, q: FloatArray) -> RobotState:
+        """Move to joint targets ``q`` (n,) rad; the readings once settled."""
+        ...
+
+    def state(self) -> RobotState:
+        """The robot's readings now."""
+        ...
+
+    def scan(self, pitch_scale: float | None, target: ScanTarget = "sphere") -> np.ndarray:
+        """One scan ``(M, 3)`` float32 mm in {S}."""
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class BladeScanData:
+    """A multi-pose blade scan.
+
+    Attributes
+    ----------
+    points_S : (M, 3) float32 mm in {S}, the poses' clouds concatenated in pose order.
+    pose_index : (M,) int64, the pose of each point.
+    q : (K, n) joint readings at the poses, rad.
+    source : ``scanner`` (taken for this request) or ``inline`` (carried in it).
+    archive : where a scanner scan was saved, or None.
+    """
+
+    points_S: np.ndarray
+    pose_index: np.ndarray
+    q: FloatArray
+    source: str
+    archive: str | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Calibration:
+    """The calibrated cell that maps scans into {E}, its prior (the controller's nominal), and a label."""
+
+    calibrated: CellModel
+    nominal: CellModel
+    label: str
+
+
+def _array(arrays: Mapping[str, np.ndarray], name: str, why: str) -> np.ndarray:
+    if name not in arrays:
+        raise Refused(f"arrays: {name!r} is missing ({why}); the frame has {sorted(arrays)}")
+    return arrays[name]
+
+
+def blade_mesh(
+    request: PathTransformRequest, arrays: Mapping[str, np.ndarray], settings: PathTransformerSettings
+) -> tuple[Mesh, Blade | None]:
+    """The CAD mesh in {W} (mm) to register against, and the built-in blade when one is named."""
+    try:
+        if request.blade is not None:
+            blade = named_blade(request.blade, settings)
+            return blade.mesh, blade
+        if request.mesh_file is not None:
+            return read_mesh(Path(request.mesh_file)), None
+        why = "no blade is named, so the mesh travels in the frame"
+        return Mesh(_array(arrays, "mesh_vertices", why), _array(arrays, "mesh_faces", why)), None
+    except (ValueError, DocumentError) as exc:
+        raise Refused(f"blade: {exc}") from None
+
+
+def grinding_path(
+    request: PathTransformRequest, arrays: Mapping[str, np.ndarray], blade: Blade | None
+) -> GrindingPath:
+    """The path in {W}: a raster over the named blade, or the waypoints carried in the frame."""
+    try:
+        if isinstance(request.path, RasterPath):
+            assert blade is not None  # the request's validator guarantees a named blade
+            p = request.path
+            return raster_path(blade.spec, strips_per_side=p.strips_per_side, spacing=p.spacing, feed=p.feed)
+        why = "the path is carried in the frame"
+        return GrindingPath(
+            _array(arrays, "path_T_W_P", why),
+            _array(arrays, "path_feed", why),
+            _array(arrays, "path_strip", why),
+            _array(arrays, "path_side", why),
+        )
+    except ValueError as exc:
+        raise Refused(f"path: {exc}") from None
+
+
+def calibration(request: PathTransformRequest, store: CalibrationStore, bus_cell: str) -> Calibration:
+    """The calibration the request asks for: the store's active one for the cell, or the one carried."""
+    source = request.calibration
+    doc: CalibrationResultDocument
+    if isinstance(source, ActiveCalibration):
+        cell = source.cell or bus_cell
+        try:
+            stored = store.active_calibration(cell)
+        except (DocumentError, ValueError) as exc:
+            raise Refused(
+                f"calibration: the store's active calibration of {cell!r} is unusable: {exc}"
+            ) from None
+        if stored is None:
+            raise Refused(
+                f"calibration: cell {cell!r} has no active calibration in {store.root} "
+                "(grindcell store activate), and none was carried in the request"
+            )
+        doc, label = stored.document, f"store:{cell}/v{stored.version} sha256:{stored.sha256[:12]}"
+    else:
+        doc = source.document
+        label = f"inline sha256:{result_content_sha256(doc)[:12]}"
+    return Calibration(cell_from_spec(doc.calibrated), cell_from_spec(doc.prior), label)
+
+
+def carried_scan(scan: CarriedScan, arrays: Mapping[str, np.ndarray]) -> BladeScanData:
+    """The scan carried in the frame (``points_S``, ``pose_index``) at readings ``scan.q``."""
+    why = "the scan is carried in the frame"
+    return BladeScanData(
+        points_S=_array(arrays, "points_S", why),
+        pose_index=_array(arrays, "pose_index", why),
+        q=np.asarray(scan.q, dtype=np.float64),
+        source="inline",
+    )
+
+
+def scan_poses(
+    scan: ScanNow, blade: Blade | None, nominal: CellModel, T_E_W_prior: FloatArray | None
+) -> FloatArray:
+    """Joint targets ``(K, n)`` rad: given, or views of both sides planned on the nominal robot."""
+    if scan.poses is not None:
+        return np.asarray(scan.poses, dtype=np.float64)
+    assert blade is not None  # the request's validator guarantees a named blade
+    clamping = nominal_blade_clamping() if T_E_W_prior is None else T_E_W_prior
+    try:
+        return blade_scan_poses(nominal, blade, clamping, views_per_side=scan.views_per_side)
+    except ValueError as exc:
+        raise Refused(f"scan: {exc}") from None
+
+
+def acquire(cell: BladeCell, poses: FloatArray, settle_s: float) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    """Move to each pose, settle, read the robot and scan the blade.
+
+    Returns the clouds concatenated ``(M, 3)`` float32 in {S}, the pose of each point ``(M,)`` and
+    the readings ``(K, n)`` rad reported at the scans (these, not the targets, map the scan).
+    """
+    clouds, readings = [], []
+    for target in poses:
+        cell.move(target)
+        time.sleep(settle_s)
+        readings.append(cell.state().q)
+        clouds.append(np.asarray(cell.scan(None, "blade"), dtype=np.float32))
+    index = np.concatenate([np.full(len(c), k, dtype=np.int64) for k, c in enumerate(clouds)])
+    return np.concatenate(clouds), index, np.asarray(readings, dtype=np.float64)
+
+
+def archive_scan(folder: Path, points_S: np.ndarray, pose_index: np.ndarray, q: FloatArray) -> Path:
+    """Save a scan as ``folder/scan.npz`` (``points_S`` float32 mm {S}, ``pose_index``, ``q`` rad)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "scan.npz"
+    np.savez(path, points_S=points_S, pose_index=pose_index, q=q)
+    return path
+
+
+def safe_name(request_id: str) -> str:
+    """``request_id`` as a single path component."""
+    return re.sub(r"[^A-Za-z0-9._-]", "_", request_id)[:64] or "request"
+
+
+class ModelCache:
+    """Registration models by mesh content: sampling a CAD model is done once per mesh."""
+
+    def __init__(self, spacing: float, seed: int, capacity: int = 4) -> None:
+        self._spacing = spacing
+        self._seed = seed
+        self._capacity = capacity
+        self._models: dict[str, RegistrationModel] = {}
+
+    def get(self, mesh: Mesh) -> RegistrationModel:
+        """The model of ``mesh``, sampled with ``spacing`` mm and ``default_rng(seed)``."""
+        key = xxhash.xxh3_128_hexdigest(mesh.vertices.tobytes() + mesh.faces.tobytes())
+        model = self._models.get(key)
+        if model is None:
+            model = prepare_model(mesh, np.random.default_rng(self._seed), spacing=self._spacing)
+            if len(self._models) >= self._capacity:
+                self._models.pop(next(iter(self._models)))
+            self._models[key] = model
+        return model
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def registration_figures(res: RegistrationResult) -> RegistrationFigures:
+    """The bus form of a registration result (non-finite figures become null)."""
+    cov = np.asarray(res.covariance)
+    return RegistrationFigures(
+        T_E_W=np.asarray(res.T_E_W).tolist(),
+        accepted=res.accepted,
+        message=res.message,
+        fitness=res.fitness,
+        inlier_rmse=_finite(res.inlier_rmse),
+        overlap=res.overlap,
+        condition_number=_finite(res.condition_number),
+        covariance=cov.tolist() if np.all(np.isfinite(cov)) else None,
+        candidate_scores=tuple(float(s) for s in res.candidate_scores),
+        n_points=res.n_points,
+        iterations=res.iterations,
+        timings=dict(res.timings),
+    )
+
+
+def transform(
+    request: PathTransformRequest,
+    model: RegistrationModel,
+    path: GrindingPath,
+    cal: Calibration,
+    scan: BladeScanData,
+    registration: RegistrationSettings,
+) -> TransformReply:
+    """Register ``scan`` on ``cal`` and, if accepted, plan ``path``: the reply and its arrays.
+
+    A refused registration is a reply with state ``refused`` and the reason, no path.
+    """
+    try:
+        res = register_scan(
+            model,
+            cal.calibrated,
+            scan.points_S,
+            scan.pose_index,
+            scan.q,
+            T_E_W_prior=None if request.T_E_W_prior is None else np.asarray(request.T_E_W_prior),
+            settings=registration,
+        )
+    except ValueError as exc:
+        raise Refused(f"scan: {exc}") from None
+    common = {
+        "request_id": request.request_id,
+        "calibration": cal.label,
+        "scan": ScanSummary(
+            source=scan.source,  # type: ignore[arg-type]
+            n_poses=len(scan.q),
+            n_points=len(scan.points_S),
+            archive=scan.archive,
+        ),
+        "registration": registration_figures(res),
+    }
+    if not res.accepted:
+        return PathTransformReply(state="refused", refusal=res.message, **common), {}  # type: ignore[arg-type]
+    T_T_S = default_belt_frame() if request.T_T_S is None else np.asarray(request.T_T_S)
+    T_T_B = tool_in_base(T_T_S, cal.calibrated)
+    nominal = cal.nominal.robot
+    plan = plan_joint_path(cal.calibrated.robot, path, res.T_E_W, T_T_B, nominal=nominal)
+    outputs = PathOutputs(
+        rapid=rapid_module(
+            path, plan, mode=request.rapid_mode, nominal=nominal, module_name=request.module_name
+        ),
+        csv=path_to_csv(path, plan),
+        json_data=path_to_dict(path, plan),
+    )
+    reply = PathTransformReply(
+        state="transformed",
+        n_waypoints=len(path),
+        branch=plan.branch,
+        feasible=plan.feasible,
+        problems=tuple(PathProblemSpec(index=p.index, kind=p.kind, detail=p.detail) for p in plan.problems),
+        outputs=outputs,
+        **common,  # type: ignore[arg-type]
+    )
+    return reply, {"q": plan.q, "T_B_E": plan.T_B_E}
+
+
+@dataclass
+class PathTransformer:
+    """Serves path-transform requests: resolves each into mesh, path, calibration and scan, then
+    :func:`transform`. ``cell`` scans through the adapters; ``cell`` may be None where no request
+    scans (tests with carried scans)."""
+
+    settings: PathTransformerSettings
+    store: CalibrationStore
+    models: ModelCache
+    cell: BladeCell | None = None
+
+    def handle(self, request: PathTransformRequest, arrays: Mapping[str, np.ndarray]) -> TransformReply:
+        """The reply to ``request`` with its frame ``arrays``; :class:`Refused` for unusable input."""
+        mesh, blade = blade_mesh(request, arrays, self.settings)
+        path = grinding_path(request, arrays, blade)
+        cal = calibration(request, self.store, self.settings.cell_id)
+        if isinstance(request.scan, CarriedScan):
+            scan = carried_scan(request.scan, arrays)
+        else:
+            scan = self.scan_now(request.scan, request, blade, cal)
+        return transform(request, self.models.get(mesh), path, cal, scan, self.settings.registration())
+
+    def scan_now(
+        self, scan: ScanNow, request: PathTransformRequest, blade: Blade | None, cal: Calibration
+    ) -> BladeScanData:
+        """Scan the blade through the adapters and archive the scan."""
+        if self.cell is None:
+            raise Refused("scan: this path transformer has no scanner; carry the scan in the request")
+        prior = None if request.T_E_W_prior is None else np.asarray(request.T_E_W_prior)
+        poses = scan_poses(scan, blade, cal.nominal, prior)
+        points, index, q = acquire(self.cell, poses, scan.settle_s)
+        folder = self.settings.transformer_archive_dir / safe_name(request.request_id)
+        archive = archive_scan(folder, points, index, q)
+        return BladeScanData(points, index, q, "scanner", str(archive))

@@ -1,0 +1,205 @@
+"""Path-transformer handlers without the bus: registration and path on the calibration, refusals."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cli_helpers import RunFiles
+from pydantic import ValidationError
+
+from libcal.blade import Blade, raster_path
+from libcal.kinematics import forward_kinematics
+from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
+from libcal.registration import RegistrationSettings, prepare_model, register_scan
+from libcal.simulation import (
+    BladeScanner,
+    blade_scan_poses,
+    clamp_fixture,
+    clamping_error,
+    nominal_blade_clamping,
+    random_clamping,
+    scan_blade,
+)
+from schemas.calibration import CalibrationResultDocument
+from schemas.motion import RobotState
+from schemas.path_transform import (
+    ActiveCalibration,
+    CarriedCalibration,
+    CarriedPath,
+    CarriedScan,
+    PathTransformRequest,
+    RasterPath,
+    ScanNow,
+)
+from schemas.scan import ScanTarget
+from services.bus import Refused
+from services.cell.blades import named_blade
+from services.io import cell_from_spec, cell_to_spec, load_document, result_with
+from services.path_transformer.handlers import ModelCache, PathTransformer
+from services.path_transformer.settings import PathTransformerSettings
+from services.store import CalibrationStore
+from services.workflows import SimulatedRun
+
+SPACING = 1.5
+RASTER = RasterPath(strips_per_side=2, spacing=40.0)
+
+
+@pytest.fixture(scope="module")
+def settings(tmp_path_factory: pytest.TempPathFactory) -> PathTransformerSettings:
+    root = tmp_path_factory.mktemp("transformer")
+    return PathTransformerSettings(
+        blade_n_span=60,
+        blade_n_chord=40,
+        transformer_model_spacing=SPACING,
+        transformer_archive_dir=root / "scans",
+        data_dir=root / "store",
+    )
+
+
+@pytest.fixture(scope="module")
+def blade(settings: PathTransformerSettings) -> Blade:
+    return named_blade("nuclear-900", settings)
+
+
+@pytest.fixture(scope="module")
+def doc(run_files: RunFiles, small_run: SimulatedRun) -> CalibrationResultDocument:
+    """The run's calibration with its calibrated cell replaced by the truth: registration is then
+    exact up to the scanner's noise and the robot's (here absent) scatter."""
+    result = load_document(run_files.result, CalibrationResultDocument)
+    return result_with(result, calibrated=cell_to_spec(small_run.true))
+
+
+@pytest.fixture(scope="module")
+def clamping() -> np.ndarray:
+    return random_clamping(nominal_blade_clamping(), np.random.default_rng(4))
+
+
+class SimulatedBladeCell:
+    """The blade held by the run's true robot, scanned by ray casting (no bus)."""
+
+    def __init__(self, run: SimulatedRun, blade: Blade, T_E_W: np.ndarray) -> None:
+        self.run, self.blade, self.T_E_W = run, blade, T_E_W
+        self.q = np.zeros(6)
+        self.rng = np.random.default_rng(9)
+        self.targets: list[ScanTarget] = []
+
+    def move(self, q: np.ndarray) -> RobotState:
+        self.q = np.asarray(q, dtype=np.float64)
+        return self.state()
+
+    def state(self) -> RobotState:
+        T = forward_kinematics(self.run.nominal.robot, self.q[None])[0]
+        return RobotState(q=tuple(self.q), T_B_E=T.tolist(), stamp=datetime.now(UTC))
+
+    def scan(self, pitch_scale: float | None, target: ScanTarget = "sphere") -> np.ndarray:
+        self.targets.append(target)
+        scan = scan_blade(
+            self.run.true, self.q[None], self.blade.mesh, self.T_E_W, self.rng,
+            scanner=BladeScanner(n_x=200, n_y=120), fixture_E=clamp_fixture(self.blade.spec),
+        )  # fmt: skip
+        return np.asarray(scan.points_S, dtype=np.float32)
+
+
+def _transformer(
+    settings: PathTransformerSettings, cell: SimulatedBladeCell | None = None
+) -> PathTransformer:
+    store = CalibrationStore(settings.data_dir or Path("unused"))
+    return PathTransformer(settings, store, ModelCache(SPACING, settings.transformer_model_seed), cell)
+
+
+def test_a_scan_through_the_cell_is_registered_and_the_path_planned_as_libcal_does(
+    settings: PathTransformerSettings,
+    blade: Blade,
+    doc: CalibrationResultDocument,
+    small_run: SimulatedRun,
+    clamping: np.ndarray,
+) -> None:
+    cell = SimulatedBladeCell(small_run, blade, clamping)
+    request = PathTransformRequest(
+        request_id="t/1", blade="nuclear-900", path=RASTER, calibration=CarriedCalibration(document=doc)
+    )
+    reply, arrays = _transformer(settings, cell).handle(request, {})
+    assert cell.targets == ["blade"] * 4
+    assert reply.state == "transformed", reply.refusal
+    assert reply.scan.source == "scanner" and reply.scan.n_poses == 4
+    archived = np.load(reply.scan.archive or "")
+    assert archived["points_S"].dtype == np.float32 and len(archived["points_S"]) == reply.scan.n_points
+    # The blade's clamping, found on the (perfectly) calibrated cell, is within µm of the truth.
+    dt, dr = clamping_error(np.array(reply.registration.T_E_W), clamping)
+    assert dt < 0.02 and dr < 1e-4
+    # The same clouds through libcal in-process give the same numbers.
+    calibrated, nominal = cell_from_spec(doc.calibrated), cell_from_spec(doc.prior)
+    model = prepare_model(blade.mesh, np.random.default_rng(0), spacing=SPACING)
+    local = register_scan(
+        model, calibrated, archived["points_S"], archived["pose_index"], archived["q"],
+        settings=RegistrationSettings(inlier_distance=settings.transformer_inlier_distance, num_threads=1),
+    )  # fmt: skip
+    np.testing.assert_allclose(reply.registration.T_E_W, local.T_E_W, rtol=0, atol=1e-9)
+    path = raster_path(blade.spec, strips_per_side=2, spacing=40.0)
+    T_T_B = tool_in_base(default_belt_frame(), calibrated)
+    plan = plan_joint_path(calibrated.robot, path, local.T_E_W, T_T_B, nominal=nominal.robot)
+    np.testing.assert_allclose(arrays["q"], plan.q, rtol=0, atol=1e-9)
+    assert reply.n_waypoints == len(path) and reply.feasible == plan.feasible
+    assert [p.index for p in reply.problems] == [p.index for p in plan.problems]
+    assert reply.outputs is not None
+    assert reply.outputs.rapid.startswith("MODULE GrindPath")
+    assert len(reply.outputs.csv.splitlines()) == len(path) + 1
+    assert len(reply.outputs.json_data["waypoints"]) == len(path)  # type: ignore[arg-type]
+
+
+def test_a_carried_scan_of_another_blade_is_refused_with_the_reason(
+    settings: PathTransformerSettings,
+    blade: Blade,
+    doc: CalibrationResultDocument,
+    small_run: SimulatedRun,
+    clamping: np.ndarray,
+) -> None:
+    q = blade_scan_poses(small_run.nominal, blade, nominal_blade_clamping())
+    scan = scan_blade(small_run.true, q, blade.mesh, clamping, np.random.default_rng(2),
+                      scanner=BladeScanner(n_x=200, n_y=120))  # fmt: skip
+    request = PathTransformRequest(
+        request_id="wrong",
+        blade="aviation-320",
+        scan=CarriedScan(q=q.tolist()),
+        path=RASTER,
+        calibration=CarriedCalibration(document=doc),
+    )
+    arrays = {"points_S": scan.points_S.astype(np.float32), "pose_index": scan.pose_index}
+    reply, out = _transformer(settings).handle(request, arrays)
+    assert reply.state == "refused" and out == {}
+    assert reply.refusal is not None and "fitness" in reply.refusal
+    assert not reply.registration.accepted and reply.outputs is None
+
+
+def test_unusable_requests_are_refused_with_the_reason(
+    settings: PathTransformerSettings, doc: CalibrationResultDocument
+) -> None:
+    carried = CarriedCalibration(document=doc)
+    transformer = _transformer(settings)
+    cases = [
+        (PathTransformRequest(request_id="a", blade="nuclear-900", calibration=ActiveCalibration()),
+         "no active calibration"),
+        (PathTransformRequest(request_id="b", blade="turbine-x", calibration=carried), "unknown model"),
+        (PathTransformRequest(request_id="c", blade="nuclear-900", calibration=carried,
+                              scan=CarriedScan(q=((0.0,) * 6,))), "'points_S' is missing"),
+        (PathTransformRequest(request_id="d", blade="nuclear-900", calibration=carried), "has no scanner"),
+        (PathTransformRequest(request_id="e", calibration=carried, path=CarriedPath(),
+                              scan=ScanNow(poses=((0.0,) * 6,))), "'mesh_vertices' is missing"),
+    ]  # fmt: skip
+    for request, reason in cases:
+        with pytest.raises(Refused, match=reason):
+            transformer.handle(request, {})
+
+
+def test_requests_that_cannot_be_served_fail_validation() -> None:
+    with pytest.raises(ValidationError, match="raster path needs a named blade"):
+        PathTransformRequest(request_id="r", scan=ScanNow(poses=((0.0,) * 6,)))
+    with pytest.raises(ValidationError, match="not both"):
+        PathTransformRequest(request_id="r", blade="nuclear-900", mesh_file="b.stl")
+    with pytest.raises(ValidationError, match="schema_id"):
+        PathTransformRequest.model_validate(
+            {"schema_id": "grindcell.path-transform-request/1", "request_id": "r"}
+        )
