@@ -23,6 +23,7 @@ from schemas.truth import PoseSet
 from services.cli._cell import cell_app
 from services.cli._export import correct_command, export_command
 from services.cli._failures import exit_on_bad_input
+from services.cli._gateway import gateway_command, report_command
 from services.cli._options import JsonOpt, RepOpt, RobotOpt, SeedOpt, SigmaOpt
 from services.cli._planning import plan_command
 from services.cli._report import (
@@ -444,6 +445,8 @@ app.command("verify")(verify_command)
 app.command("recheck")(recheck_command)
 app.command("export")(export_command)
 app.command("correct")(correct_command)
+app.command("report")(report_command)
+app.command("gateway")(gateway_command)
 app.add_typer(store_app, name="store")
 app.add_typer(cell_app, name="cell")
 

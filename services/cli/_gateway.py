@@ -1,0 +1,43 @@
+"""``grindcell report`` (a calibration's HTML report to a file) and ``grindcell gateway`` (the API)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from services.cli._failures import exit_on_bad_input
+from services.cli._options import ResultArg
+from services.cli._report import note
+from services.gateway.main import main as serve_gateway
+from services.gateway.report import render_report
+from services.gateway.verification import load_scans, repeatability_of
+from services.io import about_file, load_result, write_text
+
+
+def report_command(
+    result: ResultArg,
+    output: Annotated[Path, typer.Option("-o", "--output", help="The HTML file to write.")],
+    dataset: Annotated[
+        Path | None,
+        typer.Option(
+            "--dataset", help="The raw-scan dataset it was fitted to: adds the paper's metrics and Fig. 3(b)."
+        ),
+    ] = None,
+) -> None:
+    """Write the calibration report of RESULT as one self-contained HTML page (inline SVG plots)."""
+    with exit_on_bad_input():
+        _, doc = load_result(result)
+        scans = None
+        if dataset is not None:
+            with about_file(dataset):
+                scans = load_scans(dataset, repeatability_of(doc))
+        write_text(output, render_report(doc, scans, title=f"Calibration report: {result.name}"))
+    note(f"wrote {output}")
+
+
+def gateway_command() -> None:
+    """Serve the MES gateway (settings from GRINDCELL_* environment variables, e.g.
+    GRINDCELL_GATEWAY_PORT, GRINDCELL_GATEWAY_DATA_DIR, GRINDCELL_GATEWAY_DATABASE_URL)."""
+    serve_gateway()

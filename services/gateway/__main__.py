@@ -1,0 +1,5 @@
+"""The MES gateway process."""
+
+from services.gateway.main import main
+
+main()

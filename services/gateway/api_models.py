@@ -1,0 +1,258 @@
+"""REST bodies of the gateway (pydantic v2): request bodies forbid unknown fields."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
+
+from services.gateway.db.models import JobStatus
+
+MesId = Annotated[
+    str, Field(min_length=1, max_length=128, pattern=r"^[\x21-\x7e]([\x20-\x7e]*[\x21-\x7e])?$")
+]
+
+_JOB_EXAMPLE: dict[str, Any] = {
+    "job_order": "WO-2026-00417",
+    "equipment": "GRIND-CELL-03",
+    "blade_serial": "BLD-88231-A",
+    "plan": 20,
+    "seed": 7,
+}
+
+
+class RequestBody(BaseModel):
+    """A REST request body: unknown fields are refused."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MesIdentifiers(RequestBody):
+    """The MES's own identifiers, stored and echoed."""
+
+    job_order: MesId = Field(description="The MES job order.")
+    equipment: MesId = Field(description="The MES equipment (cell) identifier.")
+    blade_serial: MesId | None = Field(default=None, description="Blade serial number, if any.")
+
+
+class CalibrationJobCreate(MesIdentifiers):
+    """Start a calibration of the cell: at given joint targets, or at ``plan`` planned poses."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, json_schema_extra={"examples": [_JOB_EXAMPLE]})
+
+    poses: list[Annotated[list[FiniteFloat], Field(min_length=6, max_length=6)]] | None = Field(
+        default=None, min_length=10, max_length=500, description="Joint targets (N, 6), rad."
+    )
+    plan: int | None = Field(default=None, ge=10, le=500, description="Plan this many poses instead.")
+    seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Seeds the planner and the sphere fits.")
+    settle_s: float = Field(default=0.0, ge=0.0, le=10.0, description="Wait after each move, s.")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> CalibrationJobCreate:
+        if (self.poses is None) == (self.plan is None):
+            raise ValueError("give either poses (joint targets) or plan (a pose count), not both or neither")
+        return self
+
+
+class JobProgress(BaseModel):
+    """How far a job got."""
+
+    phase: str | None = Field(description="The solver's last state: planning, measuring, solving, …")
+    poses_done: int = Field(description="Poses measured so far.")
+    poses_total: int | None = Field(description="Poses of the job, once known.")
+    fraction: float = Field(ge=0.0, le=1.0, description="poses_done / poses_total (1 when finished).")
+    message: str
+
+
+class CalibrationRefOut(BaseModel):
+    """A stored calibration."""
+
+    id: str = Field(examples=["cell1:v3"])
+    cell_id: str
+    version: int
+    href: str = Field(examples=["/v1/calibrations/cell1:v3"])
+
+
+class CalibrationJob(BaseModel):
+    """A calibration job resource."""
+
+    id: str = Field(examples=["cj-5f0c2b1e9a7d4c3b8e21"])
+    href: str
+    cell_id: str
+    status: JobStatus
+    job_order: str
+    equipment: str
+    blade_serial: str | None
+    progress: JobProgress
+    attempts: int = Field(description="Times the job was handed to the solver (> 1 after a resume).")
+    error: dict[str, Any] | None = Field(description="RFC 9457 problem of a failed or cancelled job.")
+    result: CalibrationRefOut | None = Field(description="The calibration the job produced.")
+    report: str | None = Field(description="Link to the calibration's HTML report.")
+    idempotency_key: str | None
+    created_at: datetime
+    started_at: datetime | None
+    updated_at: datetime
+    finished_at: datetime | None
+
+
+class CalibrationJobPage(BaseModel):
+    """One page of jobs, newest first; ``next_cursor`` fetches the next."""
+
+    items: list[CalibrationJob]
+    next_cursor: str | None
+
+
+class ObservationOut(BaseModel):
+    """One measured pose."""
+
+    attempt: int
+    pose_index: int
+    centre_S: tuple[float, float, float] | None = Field(description="Fitted sphere centre in {S}, mm.")
+    n_points: int | None
+    message: str
+    stamp: datetime
+
+
+class ObservationList(BaseModel):
+    """The poses of a job's latest attempt."""
+
+    items: list[ObservationOut]
+
+
+class Verdict(BaseModel):
+    """The go/no-go verdict recorded with a calibration."""
+
+    accepted: bool
+    failed: list[str]
+
+
+class Calibration(BaseModel):
+    """A stored calibration: summary figures and links."""
+
+    id: str
+    cell_id: str
+    version: int
+    sha256: str
+    method: str
+    created: datetime
+    residual_rms_mm: float
+    rank: int
+    condition_number: float
+    identified: list[str]
+    fixed: list[str]
+    verdict: Verdict | None
+    active: bool
+    links: dict[str, str]
+
+
+class CalibrationList(BaseModel):
+    """A cell's calibrations by version, and problems with unreadable files."""
+
+    items: list[Calibration]
+    problems: list[str]
+
+
+class ActivateRequest(RequestBody):
+    """Make a calibration the active one of its cell."""
+
+    force: bool = Field(default=False, description="Activate without a GO verdict (needs the admin scope).")
+
+
+class Activation(BaseModel):
+    """The cell's activation after the request."""
+
+    cell_id: str
+    version: int
+    sequence: int
+    accepted: bool | None
+    forced: bool
+    previous_version: int | None
+    changed: bool
+    activated: datetime
+
+
+class Comparison(BaseModel):
+    """Predicted flange-position differences of two calibrations over the workspace, mm."""
+
+    a: str
+    b: str
+    workspace: str
+    n: int
+    mean_mm: float
+    rms_mm: float
+    p95_mm: float
+    max_mm: float
+
+
+class CellServices(BaseModel):
+    """The cell's services on the bus, from their liveliness tokens."""
+
+    cell_id: str
+    present: list[str]
+    missing: list[str]
+
+
+class RobotStateOut(BaseModel):
+    """The robot's readings now."""
+
+    q: list[float] = Field(description="Joint readings, rad.")
+    T_B_E: list[list[float]] = Field(description="Nominal flange pose in {B}, mm.")
+    moving: bool
+    stamp: datetime
+
+
+class Artifact(BaseModel):
+    """An uploaded blade model or grinding path."""
+
+    id: str
+    kind: Literal["blade-model", "path"]
+    name: str
+    sha256: str
+    size_bytes: int
+    media_type: str
+    summary: dict[str, Any]
+    created_at: datetime
+    href: str
+
+
+class ArtifactList(BaseModel):
+    """Uploads of one kind, newest first."""
+
+    items: list[Artifact]
+
+
+class GrindingPathDocument(RequestBody):
+    """A grinding path: contact frames ``T_W_P`` (K, 4, 4) in the CAD frame {W}, mm."""
+
+    schema_id: Literal["grindcell.grinding-path/1"] = "grindcell.grinding-path/1"
+    blade: str = Field(min_length=1, max_length=128, description="Name of the blade model it is for.")
+    T_W_P: list[
+        Annotated[
+            list[Annotated[list[FiniteFloat], Field(min_length=4, max_length=4)]],
+            Field(min_length=4, max_length=4),
+        ]
+    ] = Field(min_length=1, max_length=100_000)
+
+
+class ApiKeyCreate(RequestBody):
+    """A new API key."""
+
+    name: str = Field(min_length=1, max_length=128, examples=["mes-line-3"])
+    scopes: list[Literal["read", "operate", "admin"]] = Field(min_length=1, examples=[["read", "operate"]])
+
+
+class ApiKeyOut(BaseModel):
+    """An API key (its secret is only in the ``X-Api-Key-Secret`` header of the answer that made it)."""
+
+    id: str
+    name: str
+    scopes: list[str]
+    revoked: bool
+    created_at: datetime
+
+
+class ApiKeyList(BaseModel):
+    """Every API key."""
+
+    items: list[ApiKeyOut]

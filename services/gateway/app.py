@@ -1,0 +1,89 @@
+"""The FastAPI application: state (database, store, blobs, bus, job engine) set up in the lifespan."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from services.gateway import problems
+from services.gateway.auth import register_key
+from services.gateway.blobs import BlobStore
+from services.gateway.cellbus import CellBus, ZenohCellBus
+from services.gateway.db import Database
+from services.gateway.jobs import JobEngine
+from services.gateway.metrics import Metrics
+from services.gateway.problems import Problem
+from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys
+from services.gateway.settings import GatewaySettings
+from services.store import CalibrationStore
+
+DESCRIPTION = """REST API of a grindcell cell for an MES.
+
+Calibration jobs are accepted with `202` and a `Location` to poll; they are stored before the
+answer and survive gateway restarts. Every error is an RFC 9457 `application/problem+json`
+document. Authenticate with an API key in `X-API-Key` (scopes `read` < `operate` < `admin`):
+`401` without a valid key, `403` without the scope. Every POST takes an `Idempotency-Key`.
+Units: mm and rad."""
+
+
+def create_app(
+    settings: GatewaySettings, bus_factory: Callable[[GatewaySettings], CellBus] = ZenohCellBus
+) -> FastAPI:
+    """The gateway app for ``settings``; ``bus_factory`` opens the bus (a fake in unit tests)."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        data = settings.gateway_data_dir
+        data.mkdir(parents=True, exist_ok=True)
+        db = Database(settings.database_url)
+        if settings.gateway_bootstrap_key:
+            register_key(db, "bootstrap", ["admin"], settings.gateway_bootstrap_key)
+        bus = bus_factory(settings)
+        store = CalibrationStore(data / "calibrations")
+        engine = JobEngine(
+            db, bus, store, interval_s=settings.gateway_dispatch_interval_s, kfold=settings.gateway_kfold
+        )
+        app.state.db, app.state.bus, app.state.store, app.state.engine = db, bus, store, engine
+        app.state.blobs = BlobStore(data / "blobs")
+        engine.start(settings.gateway_recovery_wait_s)
+        try:
+            yield
+        finally:
+            engine.stop()
+            bus.close()
+            db.dispose()
+
+    app = FastAPI(
+        title="grindcell gateway",
+        version="1.0.0",
+        description=DESCRIPTION,
+        lifespan=lifespan,
+        responses={},
+    )
+    app.state.settings = settings
+    app.state.metrics = Metrics()
+    problems.install(app)
+    app.state.metrics.install(app)
+    for module in (jobs, calibrations, artifacts, cell, keys, health):
+        app.include_router(module.router)
+    _register_problem_schema(app)
+    return app
+
+
+def _register_problem_schema(app: FastAPI) -> None:
+    """Put :class:`Problem` into the OpenAPI components that the error responses reference."""
+    original = app.openapi
+
+    def openapi() -> dict[str, object]:
+        if app.openapi_schema is None:
+            schema = original()
+            components = schema.setdefault("components", {}).setdefault("schemas", {})
+            components.setdefault(
+                "Problem", Problem.model_json_schema(ref_template="#/components/schemas/{model}")
+            )
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]

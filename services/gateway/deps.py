@@ -1,0 +1,83 @@
+"""Shared pieces of the routes: the app's state, calibration ids, representations."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import Request
+
+from services.gateway.api_models import CalibrationRefOut
+from services.gateway.db import CalibrationJob
+from services.gateway.db.models import FINAL_STATUSES
+from services.gateway.problems import ProblemError
+from services.gateway.settings import GatewaySettings
+
+API = "/v1"
+
+
+def settings_of(request: Request) -> GatewaySettings:
+    """The running gateway's settings."""
+    settings: GatewaySettings = request.app.state.settings
+    return settings
+
+
+def calibration_id(cell_id: str, version: int) -> str:
+    """The REST id of a stored calibration: ``<cell>:v<version>``."""
+    return f"{cell_id}:v{version}"
+
+
+def parse_calibration_id(value: str) -> tuple[str, int]:
+    """``(cell_id, version)`` of a calibration id (404 problem if malformed)."""
+    cell, sep, version = value.rpartition(":v")
+    if not sep or not cell or not version.isdigit() or len(version) > 9:
+        raise ProblemError("not-found", 404, f"no calibration {value!r} (ids look like 'cell1:v3')")
+    return cell, int(version)
+
+
+def calibration_ref(cell_id: str, version: int) -> CalibrationRefOut:
+    """A link to a stored calibration."""
+    cid = calibration_id(cell_id, version)
+    return CalibrationRefOut(id=cid, cell_id=cell_id, version=version, href=f"{API}/calibrations/{cid}")
+
+
+def job_out(job: CalibrationJob) -> dict[str, Any]:
+    """The JSON representation of a job resource."""
+    total = job.poses_total
+    done = job.poses_done
+    fraction = 1.0 if job.status == "succeeded" else (min(done / total, 1.0) if total else 0.0)
+    result = None
+    report = None
+    if job.calibration_cell is not None and job.calibration_version is not None:
+        ref = calibration_ref(job.calibration_cell, job.calibration_version)
+        result = ref.model_dump(mode="json")
+        report = f"{ref.href}/report"
+    return {
+        "id": job.id,
+        "href": f"{API}/calibration-jobs/{job.id}",
+        "cell_id": job.cell_id,
+        "status": job.status,
+        "job_order": job.job_order,
+        "equipment": job.equipment,
+        "blade_serial": job.blade_serial,
+        "progress": {
+            "phase": job.phase,
+            "poses_done": done,
+            "poses_total": total,
+            "fraction": fraction,
+            "message": job.message,
+        },
+        "attempts": job.attempts,
+        "error": job.error,
+        "result": result,
+        "report": report,
+        "idempotency_key": job.idempotency_key,
+        "created_at": job.created_at.isoformat(),
+        "started_at": None if job.started_at is None else job.started_at.isoformat(),
+        "updated_at": job.updated_at.isoformat(),
+        "finished_at": None if job.finished_at is None else job.finished_at.isoformat(),
+    }
+
+
+def is_final(job: CalibrationJob) -> bool:
+    """Whether ``job`` has ended."""
+    return job.status in FINAL_STATUSES

@@ -1,0 +1,234 @@
+"""``/v1/blade-models`` and ``/v1/paths``: validated uploads stored content-addressed; list, get, download."""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Callable
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends, Query, Request
+from fastapi.responses import JSONResponse, Response
+from pydantic import ValidationError
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from services.gateway.api_models import Artifact, ArtifactList, GrindingPathDocument
+from services.gateway.auth import Principal, require
+from services.gateway.blobs import BlobStore
+from services.gateway.db import Artifact as ArtifactRow
+from services.gateway.deps import API, settings_of
+from services.gateway.idempotency import Created, body_digest, run_once
+from services.gateway.problems import ProblemError, problem_responses
+from services.gateway.uploads import (
+    CLOUD_MEDIA_TYPES,
+    blade_model_summary,
+    media_type,
+    path_summary,
+    read_limited,
+)
+
+router = APIRouter(prefix=API, tags=["blade models and paths"])
+
+NameQuery = Annotated[
+    str,
+    Query(
+        min_length=1, max_length=128, pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$", description="Unique per kind."
+    ),
+]
+_COLLECTION = {"blade-model": "blade-models", "path": "paths"}
+
+
+def artifact_out(row: ArtifactRow) -> dict[str, Any]:
+    """The JSON representation of an upload."""
+    return {
+        "id": row.id,
+        "kind": row.kind,
+        "name": row.name,
+        "sha256": row.sha256,
+        "size_bytes": row.size_bytes,
+        "media_type": row.media_type,
+        "summary": row.summary,
+        "created_at": row.created_at.isoformat(),
+        "href": f"{API}/{_COLLECTION[row.kind]}/{row.id}",
+    }
+
+
+def _blobs(request: Request) -> BlobStore:
+    blobs: BlobStore = request.app.state.blobs
+    return blobs
+
+
+def _store(
+    request: Request,
+    principal: Principal,
+    kind: str,
+    name: str,
+    data: bytes,
+    media: str,
+    summary: dict[str, Any],
+) -> JSONResponse:
+    """Record a validated upload (its bytes first, then the row); same name + same bytes is a no-op."""
+
+    def create(s: Session) -> Created:
+        existing = s.scalar(select(ArtifactRow).where(ArtifactRow.kind == kind, ArtifactRow.name == name))
+        sha = body_digest(data)
+        if existing is not None:
+            if existing.sha256 != sha:
+                raise ProblemError("name-taken", 409, f"a {kind} named {name!r} exists with other content")
+            return Created(200, artifact_out(existing), artifact_out(existing)["href"])
+        _blobs(request).put(data)
+        row = ArtifactRow(
+            id=f"{kind[0]}-{uuid.uuid4().hex[:16]}",
+            kind=kind,
+            name=name,
+            sha256=sha,
+            size_bytes=len(data),
+            media_type=media,
+            summary=summary,
+        )
+        s.add(row)
+        s.flush()
+        out = artifact_out(row)
+        return Created(201, out, out["href"])
+
+    return run_once(request, principal, body_digest(f"{kind}\n{name}\n{media}\n".encode() + data), create)
+
+
+_UPLOAD_RESPONSES = {
+    201: {"model": Artifact, "description": "Stored."},
+    200: {"model": Artifact, "description": "The same name and content was stored already."},
+    **problem_responses(401, 403, 409, 413, 415, 422),
+}
+
+
+@router.post(
+    "/blade-models",
+    operation_id="uploadBladeModel",
+    status_code=201,
+    summary="Upload a blade model (a point cloud in {W}, mm)",
+    responses=_UPLOAD_RESPONSES,
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {m: {"schema": {"type": "string", "format": "binary"}} for m in CLOUD_MEDIA_TYPES},
+        }
+    },
+)
+async def upload_blade_model(
+    request: Request, name: NameQuery, principal: Annotated[Principal, Depends(require("operate"))]
+) -> JSONResponse:
+    """The body is the file; its Content-Type names the format. Oversized (413), wrong type (415)
+    or unreadable (422) uploads are refused and nothing is stored."""
+    media = media_type(request)
+    if media not in CLOUD_MEDIA_TYPES:
+        raise ProblemError(
+            "unsupported-media-type", 415, f"Content-Type: expected one of {sorted(CLOUD_MEDIA_TYPES)}"
+        )
+    data = await read_limited(request, settings_of(request).gateway_max_upload_bytes)
+    summary = blade_model_summary(data, media)
+    return _store(request, principal, "blade-model", name, data, media, summary)
+
+
+@router.post(
+    "/paths",
+    operation_id="uploadPath",
+    status_code=201,
+    summary="Upload a grinding path (grindcell.grinding-path/1)",
+    responses=_UPLOAD_RESPONSES,
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {"application/json": {"schema": GrindingPathDocument.model_json_schema()}},
+        }
+    },
+)
+async def upload_path(
+    request: Request, name: NameQuery, principal: Annotated[Principal, Depends(require("operate"))]
+) -> JSONResponse:
+    """Contact frames ``T_W_P`` (K, 4, 4) of a blade model, each a proper rigid transform (mm)."""
+    if media_type(request) != "application/json":
+        raise ProblemError("unsupported-media-type", 415, "Content-Type: expected application/json")
+    data = await read_limited(request, settings_of(request).gateway_max_upload_bytes)
+    try:
+        doc = GrindingPathDocument.model_validate_json(data)
+    except ValidationError as exc:
+        errors = [
+            {"loc": [str(p) for p in e["loc"]], "msg": e["msg"], "type": e["type"]} for e in exc.errors()
+        ]
+        first = errors[0]
+        raise ProblemError(
+            "invalid-path", 422, f"{'.'.join(first['loc'])}: {first['msg']}", errors=errors
+        ) from None
+    summary = path_summary(doc)
+    return _store(request, principal, "path", name, data, "application/json", summary)
+
+
+def _lister(kind: str) -> Callable[..., dict[str, Any]]:
+    def list_artifacts(request: Request, _: Annotated[Principal, Depends(require("read"))]) -> dict[str, Any]:
+        with request.app.state.db.session() as s:
+            rows = s.scalars(
+                select(ArtifactRow).where(ArtifactRow.kind == kind).order_by(ArtifactRow.seq.desc())
+            )
+            return {"items": [artifact_out(r) for r in rows]}
+
+    list_artifacts.__doc__ = f"Every uploaded {kind}, newest first."
+    return list_artifacts
+
+
+def _load(request: Request, kind: str, artifact_id: str) -> dict[str, Any]:
+    with request.app.state.db.session() as s:
+        row = s.scalar(select(ArtifactRow).where(ArtifactRow.kind == kind, ArtifactRow.id == artifact_id))
+        if row is None:
+            raise ProblemError("not-found", 404, f"no {kind} {artifact_id!r}")
+        return artifact_out(row)
+
+
+def _getter(kind: str) -> Callable[..., dict[str, Any]]:
+    def get_artifact(
+        artifact_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    ) -> dict[str, Any]:
+        return _load(request, kind, artifact_id)
+
+    get_artifact.__doc__ = f"One uploaded {kind}."
+    return get_artifact
+
+
+def _downloader(kind: str) -> Callable[..., Response]:
+    def download_artifact(
+        artifact_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    ) -> Response:
+        out = _load(request, kind, artifact_id)
+        return Response(_blobs(request).get(out["sha256"]), media_type=out["media_type"])
+
+    download_artifact.__doc__ = f"The bytes of an uploaded {kind}, as uploaded."
+    return download_artifact
+
+
+for _kind, _op in (("blade-model", "BladeModel"), ("path", "Path")):
+    _base = f"/{_COLLECTION[_kind]}"
+    router.add_api_route(
+        _base,
+        _lister(_kind),
+        methods=["GET"],
+        operation_id=f"list{_op}s",
+        response_model=ArtifactList,
+        summary=f"List {_kind}s",
+        responses=problem_responses(401, 403),
+    )
+    router.add_api_route(
+        f"{_base}/{{artifact_id}}",
+        _getter(_kind),
+        methods=["GET"],
+        operation_id=f"get{_op}",
+        response_model=Artifact,
+        summary=f"Get a {_kind}",
+        responses=problem_responses(401, 403, 404),
+    )
+    router.add_api_route(
+        f"{_base}/{{artifact_id}}/content",
+        _downloader(_kind),
+        methods=["GET"],
+        operation_id=f"download{_op}",
+        summary=f"Download a {_kind}",
+        responses={200: {"content": {"application/octet-stream": {}}}, **problem_responses(401, 403, 404)},
+    )

@@ -1,0 +1,116 @@
+"""An in-process stand-in for the bus: the solver's real job function on a simulated robot and scanner."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from libcal.simulation import paper_cell
+from schemas.bus import BusMessage, ErrorReply
+from schemas.jobs import JobAck, StartCalibration
+from schemas.motion import RobotState
+from services.bus import RemoteError, ServiceUnavailable
+from services.calibration_solver.handlers import JobControl, run_job
+from services.gateway.cellbus import BusEvent, Presence
+from services.robot_adapter.driver import SimulatedRobot
+from services.robot_adapter.handlers import read_state, robot_state
+from services.scanner_adapter.handlers import sphere_scan
+
+SERVICES = ["calibration_solver", "robot_adapter", "scanner_adapter"]
+
+
+class LocalCell:
+    """The solver's CellPort on a simulated robot and scanner in this process."""
+
+    def __init__(self, seed: int = 1) -> None:
+        self.true, nominal = paper_cell()
+        self.robot = SimulatedRobot(self.true, nominal, np.random.default_rng(seed), time_scale=0.0)
+        self.rng = np.random.default_rng(seed + 1)
+
+    def move(self, q: np.ndarray) -> RobotState:
+        self.robot.move(q, None)
+        return read_state(self.robot)
+
+    def state(self) -> RobotState:
+        return robot_state(self.robot.read())
+
+    def scan(self, pitch_scale: float | None) -> np.ndarray:
+        return sphere_scan(self.state(), self.true, self.rng, pitch_scale or 4.0)
+
+
+class FakeBus:
+    """:class:`~services.gateway.cellbus.CellBus` with the solver's ``run_job`` in a thread."""
+
+    def __init__(
+        self, archive: Path, *, alive: list[str] | None = None, hold: threading.Event | None = None
+    ) -> None:
+        self.archive = archive
+        self.alive = list(SERVICES if alive is None else alive)
+        self.hold = hold
+        self.submitted: list[StartCalibration] = []
+        self._on_event: Callable[[BusEvent], None] | None = None
+        self._control: JobControl | None = None
+        self._thread: threading.Thread | None = None
+        self._nominal = paper_cell()[1]
+
+    def submit(self, start: StartCalibration) -> JobAck:
+        if "calibration_solver" not in self.alive:
+            raise ServiceUnavailable("calibration/job", 0.1)
+        if self._thread is not None and self._thread.is_alive():
+            raise RemoteError("calibration/job", ErrorReply(code="refused", message="busy"))
+        self.submitted.append(start)
+        self._control = JobControl()
+        self._thread = threading.Thread(target=self._run, args=(start, self._control), daemon=True)
+        self._thread.start()
+        return JobAck(job_id=start.job_id, state="accepted")
+
+    def _run(self, start: StartCalibration, control: JobControl) -> None:
+        if self.hold is not None:
+            self.hold.wait(30.0)
+        run_job(start, LocalCell(), self._nominal, self.archive, self._publish, control)
+
+    def _publish(self, message: BusMessage) -> None:
+        if self._on_event is not None:
+            self._on_event(message)  # type: ignore[arg-type]
+
+    def cancel(self, job_id: str) -> JobAck:
+        if self._control is None or self._thread is None or not self._thread.is_alive():
+            raise RemoteError(
+                "calibration/job", ErrorReply(code="refused", message=f"job {job_id!r} is not running")
+            )
+        self._control.stop("cancelled by request", "cancelled")
+        if self.hold is not None:
+            self.hold.set()
+        return JobAck(job_id=job_id, state="cancelled", message="cancelling")
+
+    def live_services(self) -> list[str]:
+        return sorted(self.alive)
+
+    def robot_state(self) -> RobotState:
+        if "robot_adapter" not in self.alive:
+            raise ServiceUnavailable("robot/state", 0.1)
+        return RobotState(q=(0.0,) * 6, T_B_E=np.eye(4).tolist(), stamp=datetime.now(UTC))  # type: ignore[arg-type]
+
+    def listen(self, on_event: Callable[[BusEvent], None]) -> None:
+        self._on_event = on_event
+        for s in self.alive:
+            on_event(Presence(s, True))
+
+    def leave(self, service: str) -> None:
+        """Simulate a service leaving the bus."""
+        self.alive.remove(service)
+        if self._on_event is not None:
+            self._on_event(Presence(service, False))
+
+    def close(self) -> None:
+        self._on_event = None  # like a gateway gone: later events reach nobody
+        if self._control is not None:
+            self._control.stop("bus closed", "cancelled")
+        if self.hold is not None:
+            self.hold.set()
+        if self._thread is not None:
+            self._thread.join(10.0)
