@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal._validation import FloatArray, as_batch
 from libcal.cell import CellModel
 from libcal.identification import analyse_identifiability, parameter_groups, preference_order
 from libcal.kinematics import sphere_centre_jacobian
@@ -77,6 +77,7 @@ def plan_poses(
     sphere_radius: float = 30.0,
     stem_cone_deg: float = 60.0,
     link_radius: float = 120.0,
+    q_workspace: FloatArray | None = None,
 ) -> PosePlan:
     """Plan ``n_poses`` calibration poses that make the identifiable parameters most observable.
 
@@ -95,6 +96,9 @@ def plan_poses(
     n_poses : poses to plan (≥ 12 for the 26 parameters of a 6R robot).
     rng : draws the candidates.
     sigma : per-axis noise of a centre (scanner and robot together), mm, for ``predicted_rms``.
+    q_workspace : (K, n) rad, the poses where accuracy matters (e.g. a grinding path's joint
+        targets); the I-criterion and ``predicted_rms`` then average over them instead of over
+        the candidates, so the plan informs the directions the work will use.
 
     Raises
     ------
@@ -124,7 +128,9 @@ def plan_poses(
         )
     scale = np.linalg.norm(J[:, :, cols].reshape(-1, len(cols)), axis=0)
     Jc = _scaled_blocks(nominal, q_all, cols, scale)
-    S = np.einsum("kij,kil->jl", Jc, Jc) / len(Jc)  # mean outer product over the workspace
+    q_eval = q_all if q_workspace is None else as_batch(q_workspace, (nominal.robot.n_joints,), "q_workspace")
+    Jw = Jc if q_workspace is None else _scaled_blocks(nominal, q_eval, cols, scale)
+    S = np.einsum("kij,kil->jl", Jw, Jw) / len(Jw)  # mean outer product over the workspace
     chosen = select_design(Jc, n_poses, S, criterion)
     q_plan = q_all[chosen]
     order = travel_order(q_plan)
@@ -135,7 +141,7 @@ def plan_poses(
         q=q_plan,
         criterion=criterion,
         criterion_value=criterion_value(M, S, criterion),
-        predicted_rms=predicted_holdout_rms(nominal, q_plan, q_all, sigma, cols),
+        predicted_rms=predicted_holdout_rms(nominal, q_plan, q_eval, sigma, cols),
         sigma=sigma,
         identified=tuple(names[i] for i in cols),
         n_candidates=len(q_all),

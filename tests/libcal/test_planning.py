@@ -100,3 +100,15 @@ def test_predicted_rms_matches_the_bound_formula(paper, volume, plan) -> None:
     a = predicted_holdout_rms(nominal, plan.q, held, 0.03, cols)
     b = prediction_crb_rms(nominal, plan.q, 0.03, held)
     assert a == pytest.approx(b, rel=1e-6)
+
+
+def test_planning_for_a_workspace_informs_it_better(paper, volume) -> None:
+    _, nominal = paper
+    # A workspace away from the scanner: the seed's poses with the forearm swung 0.4 rad out.
+    far = physical_poses(nominal, volume, 20, np.random.default_rng(5))
+    far[:, 0] += 0.4
+    generic = plan_poses(nominal, volume, 30, np.random.default_rng(6), n_candidates=400)
+    focused = plan_poses(nominal, volume, 30, np.random.default_rng(6), n_candidates=400, q_workspace=far)
+    cols = np.array([nominal.parameter_names().index(n) for n in generic.identified])
+    at_far = predicted_holdout_rms(nominal, generic.q, far, generic.sigma, cols)
+    assert focused.predicted_rms < at_far
