@@ -222,19 +222,6 @@ class ArtifactList(BaseModel):
     items: list[Artifact]
 
 
-class GrindingPathDocument(RequestBody):
-    """A grinding path: contact frames ``T_W_P`` (K, 4, 4) in the CAD frame {W}, mm."""
-
-    schema_id: Literal["grindcell.grinding-path/1"] = "grindcell.grinding-path/1"
-    blade: str = Field(min_length=1, max_length=128, description="Name of the blade model it is for.")
-    T_W_P: list[
-        Annotated[
-            list[Annotated[list[FiniteFloat], Field(min_length=4, max_length=4)]],
-            Field(min_length=4, max_length=4),
-        ]
-    ] = Field(min_length=1, max_length=100_000)
-
-
 class ApiKeyCreate(RequestBody):
     """A new API key."""
 

@@ -1,38 +1,48 @@
 """Validation of uploads before anything is stored: size, media type, content.
 
-A blade model is a point cloud of the blade's surface in its CAD frame {W} (PLY, PCD, NPY, XYZ or
-CSV, mm); a grinding path is a ``grindcell.grinding-path/1`` JSON document of rigid contact frames.
+A blade model is a triangle mesh of the blade in its CAD frame {W} (STL, PLY or OBJ, mm); a
+grinding path is the path file of ``services.io.blade_files`` (CSV with the header
+``x,y,z,nx,ny,nz,ax,ay,az,feed,strip,side`` or JSON ``{"waypoints": [...]}``). Both are read
+with the same readers the command line uses, from a temporary file.
 """
 
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-import numpy as np
 from fastapi import Request
 
-from services.gateway.api_models import GrindingPathDocument
+from libcal.blade import GrindingPath, Mesh
 from services.gateway.problems import ProblemError
 from services.io import DocumentError
-from services.io.pointclouds import read_cloud
+from services.io.blade_files import read_mesh, read_path
 
-#: Media type → file suffix the point-cloud readers know.
-CLOUD_MEDIA_TYPES = {
-    "application/vnd.grindcell.ply": ".ply",
-    "application/vnd.grindcell.pcd": ".pcd",
-    "application/vnd.grindcell.npy": ".npy",
-    "text/csv": ".csv",
-    "text/plain": ".xyz",
-}
-#: Orthonormality tolerance of a path frame's rotation.
-ROTATION_TOL = 1e-6
+#: Media type → file suffix of the blade-model reader.
+MESH_MEDIA_TYPES = {"model/stl": ".stl", "model/obj": ".obj", "application/vnd.grindcell.ply": ".ply"}
+#: Media type → file suffix of the path reader.
+PATH_MEDIA_TYPES = {"text/csv": ".csv", "application/json": ".json"}
+
+T = TypeVar("T")
 
 
 def media_type(request: Request) -> str:
     """The request's media type without parameters, lower case."""
     return request.headers.get("content-type", "").split(";")[0].strip().lower()
+
+
+def require_media(request: Request, allowed: dict[str, str]) -> str:
+    """The request's media type, or the 415 problem naming the allowed ones."""
+    media = media_type(request)
+    if media not in allowed:
+        raise ProblemError(
+            "unsupported-media-type",
+            415,
+            f"Content-Type {media or '(none)'}: expected one of {sorted(allowed)}",
+        )
+    return media
 
 
 async def read_limited(request: Request, limit: int) -> bytes:
@@ -55,48 +65,48 @@ async def read_limited(request: Request, limit: int) -> bytes:
     return b"".join(chunks)
 
 
-def blade_model_summary(data: bytes, media: str) -> dict[str, Any]:
-    """Read ``data`` as a point cloud of type ``media``; its point count and extent (mm).
-
-    Raises the 415 problem for an unknown type and the 422 problem for a file that does not read.
-    """
-    suffix = CLOUD_MEDIA_TYPES.get(media)
-    if suffix is None:
-        raise ProblemError(
-            "unsupported-media-type",
-            415,
-            f"blade models are point clouds: send one of {sorted(CLOUD_MEDIA_TYPES)}",
-        )
+def parse_upload(data: bytes, suffix: str, reader: Callable[[Path], T], kind: str) -> T:
+    """``reader`` applied to ``data`` saved with ``suffix``; the 422 problem if it does not read."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"upload{suffix}"
         path.write_bytes(data)
         try:
-            points = read_cloud(path)
+            return reader(path)
         except DocumentError as exc:
             raise ProblemError(
-                "invalid-blade-model", 422, f"not a readable {suffix[1:]} point cloud: {exc.problem}"
+                f"invalid-{kind}", 422, f"not a valid {suffix[1:]} {kind}: {exc.problem}"
             ) from None
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    return {"points": len(points), "min_mm": lo.tolist(), "max_mm": hi.tolist(), "suffix": suffix}
+        except (ValueError, RuntimeError) as exc:
+            raise ProblemError(f"invalid-{kind}", 422, f"not a valid {suffix[1:]} {kind}: {exc}") from None
 
 
-def path_summary(doc: GrindingPathDocument) -> dict[str, Any]:
-    """Check every contact frame is rigid; the frame count and the extent of the origins (mm)."""
-    T = np.asarray(doc.T_W_P, dtype=float)
-    R = T[:, :3, :3]
-    err = np.abs(R.transpose(0, 2, 1) @ R - np.eye(3)).max(axis=(1, 2))
-    bad = np.flatnonzero((err > ROTATION_TOL) | (np.linalg.det(R) <= 0))
-    if len(bad):
-        raise ProblemError(
-            "invalid-path", 422, f"T_W_P[{int(bad[0])}]: the rotation is not orthonormal and proper"
-        )
-    rows = np.flatnonzero(np.abs(T[:, 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > 0)
-    if len(rows):
-        raise ProblemError("invalid-path", 422, f"T_W_P[{int(rows[0])}]: the last row must be 0 0 0 1")
-    origins = T[:, :3, 3]
+def mesh_summary(mesh: Mesh) -> dict[str, Any]:
+    """Vertex and face counts and the extent (mm) of a blade model."""
+    v = mesh.vertices
     return {
-        "frames": len(T),
-        "blade": doc.blade,
-        "min_mm": origins.min(axis=0).tolist(),
-        "max_mm": origins.max(axis=0).tolist(),
+        "vertices": len(v),
+        "faces": len(mesh.faces),
+        "min_mm": v.min(axis=0).tolist(),
+        "max_mm": v.max(axis=0).tolist(),
     }
+
+
+def path_summary(path: GrindingPath) -> dict[str, Any]:
+    """Waypoint and strip counts and the extent of the contact points (mm) of a path."""
+    p = path.T_W_P[:, :3, 3]
+    return {
+        "waypoints": len(p),
+        "strips": len(set(path.strip.tolist())),
+        "min_mm": p.min(axis=0).tolist(),
+        "max_mm": p.max(axis=0).tolist(),
+    }
+
+
+def load_mesh(data: bytes, media: str) -> Mesh:
+    """A stored blade model's mesh."""
+    return parse_upload(data, MESH_MEDIA_TYPES[media], read_mesh, "blade-model")
+
+
+def load_path(data: bytes, media: str) -> GrindingPath:
+    """A stored path's waypoints."""
+    return parse_upload(data, PATH_MEDIA_TYPES[media], read_path, "path")

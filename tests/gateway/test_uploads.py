@@ -2,87 +2,80 @@
 
 from __future__ import annotations
 
-import io
-import json
+from pathlib import Path
 
-import numpy as np
+import pytest
 from conftest import Gateway
 
+from libcal.blade import raster_path
+from services.cell.blades import BladeSettings, named_blade
+from services.io.blade_files import write_mesh, write_path
+
+STL = "model/stl"
 CSV = "text/csv"
 
 
-def _stored(gw: Gateway) -> list[str]:
+@pytest.fixture(scope="module")
+def files(tmp_path_factory: pytest.TempPathFactory) -> tuple[bytes, bytes]:
+    """A small built-in blade as STL and a raster path over it as CSV."""
+    tmp = tmp_path_factory.mktemp("files")
+    blade = named_blade("nuclear-900", BladeSettings(blade_n_span=20, blade_n_chord=12))
+    write_mesh(tmp / "b.stl", blade.mesh)
+    write_path(tmp / "p.csv", raster_path(blade.spec, strips_per_side=1, spacing=50.0))
+    return (tmp / "b.stl").read_bytes(), (tmp / "p.csv").read_bytes()
+
+
+def _stored(gw: Gateway) -> list[Path]:
     blobs = gw.settings.gateway_data_dir / "blobs"
-    return sorted(p.name for p in blobs.rglob("*") if p.is_file()) if blobs.exists() else []
+    return [p for p in blobs.rglob("*") if p.is_file()] if blobs.exists() else []
 
 
-def _npy(points: np.ndarray) -> bytes:
-    buf = io.BytesIO()
-    np.save(buf, points, allow_pickle=False)
-    return buf.getvalue()
+def _post(gw: Gateway, url: str, name: str, body: bytes, media: str):  # type: ignore[no-untyped-def]
+    return gw.client.post(
+        url, params={"name": name}, content=body, headers=gw.headers(**{"Content-Type": media})
+    )
 
 
-def test_blade_model_upload_list_get_download(gateway: Gateway) -> None:
-    data = _npy(np.random.default_rng(0).normal(size=(500, 3)) * 50)
-    h = gateway.headers(**{"Content-Type": "application/vnd.grindcell.npy"})
-    r = gateway.client.post("/v1/blade-models", params={"name": "blade-A"}, content=data, headers=h)
+def test_blade_model_upload_list_get_download(gateway: Gateway, files: tuple[bytes, bytes]) -> None:
+    stl, _ = files
+    r = _post(gateway, "/v1/blade-models", "blade-A", stl, STL)
     assert r.status_code == 201, r.text
     art = r.json()
-    assert art["summary"]["points"] == 500 and r.headers["Location"] == art["href"]
-    again = gateway.client.post("/v1/blade-models", params={"name": "blade-A"}, content=data, headers=h)
+    assert art["summary"]["faces"] > 100 and r.headers["Location"] == art["href"]
+    again = _post(gateway, "/v1/blade-models", "blade-A", stl, STL)
     assert again.status_code == 200 and again.json()["id"] == art["id"]
-    other = _npy(np.ones((10, 3)))
-    clash = gateway.client.post("/v1/blade-models", params={"name": "blade-A"}, content=other, headers=h)
+    clash = _post(gateway, "/v1/blade-models", "blade-A", stl + b"\n", STL)
     assert clash.status_code == 409
     listed = gateway.client.get("/v1/blade-models", headers=gateway.headers("read")).json()["items"]
     assert [a["name"] for a in listed] == ["blade-A"]
-    got = gateway.client.get(f"{art['href']}/content", headers=gateway.headers("read"))
-    assert got.content == data
+    assert gateway.client.get(f"{art['href']}/content", headers=gateway.headers("read")).content == stl
 
 
-def test_bad_uploads_are_refused_and_store_nothing(gateway: Gateway) -> None:
-    url = "/v1/blade-models"
+def test_path_upload(gateway: Gateway, files: tuple[bytes, bytes]) -> None:
+    _, csv = files
+    r = _post(gateway, "/v1/paths", "raster-1", csv, CSV)
+    assert r.status_code == 201, r.text
+    assert r.json()["summary"]["waypoints"] > 2 and r.json()["summary"]["strips"] == 2
+
+
+def test_bad_uploads_are_refused_and_store_nothing(gateway: Gateway, files: tuple[bytes, bytes]) -> None:
+    stl, csv = files
+    header = csv.splitlines()[0]
     cases = [
-        (b"1,2,3\n" * 50_000, CSV, 413),  # over the 200 kB test limit
-        (b"x,y,z\nnot,a,number\n", CSV, 422),  # malformed
-        (b"\x89PNG....", "image/png", 415),  # wrong type
-        (b"", CSV, 422),  # empty
-        (b"1,2,nan\n", CSV, 422),  # non-finite
+        ("/v1/blade-models", b"solid x\n" * 40_000, STL, 413),  # over the 200 kB test limit
+        ("/v1/blade-models", b"solid nothing\nendsolid\n", STL, 422),  # no triangles
+        ("/v1/blade-models", stl, "image/png", 415),  # wrong type
+        ("/v1/blade-models", b"", STL, 422),  # empty
+        ("/v1/paths", header + b"\n1,2,3\n", CSV, 422),  # short row
+        ("/v1/paths", b"x,y\n1,2\n", CSV, 422),  # missing columns
+        ("/v1/paths", b"{", "application/json", 422),  # not JSON
+        ("/v1/paths", csv, "application/xml", 415),  # wrong type
     ]
-    for body, media, status in cases:
-        h = gateway.headers(**{"Content-Type": media})
-        r = gateway.client.post(url, params={"name": "b"}, content=body, headers=h)
-        assert r.status_code == status, (media, r.text)
+    for url, body, media, status in cases:
+        r = _post(gateway, url, "b", body, media)
+        assert r.status_code == status, (url, media, r.text)
         assert r.headers["content-type"] == "application/problem+json" and r.json()["detail"]
-    bad_name = gateway.client.post(
-        url, params={"name": "../x"}, content=b"1,2,3\n", headers=gateway.headers(**{"Content-Type": CSV})
-    )
-    assert bad_name.status_code == 422
+    assert _post(gateway, "/v1/paths", "../x", csv, CSV).status_code == 422
     assert _stored(gateway) == []
-    assert gateway.client.get(url, headers=gateway.headers("read")).json()["items"] == []
-
-
-def test_path_upload_validates_frames(gateway: Gateway) -> None:
-    good = {"blade": "blade-A", "T_W_P": [np.eye(4).tolist(), np.eye(4).tolist()]}
-    h = gateway.headers(**{"Content-Type": "application/json"})
-    r = gateway.client.post("/v1/paths", params={"name": "p1"}, content=json.dumps(good), headers=h)
-    assert r.status_code == 201 and r.json()["summary"]["frames"] == 2
-    skew = np.eye(4)
-    skew[0, 1] = 0.5
-    for body, fragment in (
-        ({**good, "T_W_P": [skew.tolist()]}, "orthonormal"),
-        ({**good, "extra": 1}, "extra"),
-        ({"blade": "b", "T_W_P": [[[1, 0, 0], [0, 1, 0]]]}, "T_W_P"),
-    ):
-        bad = gateway.client.post("/v1/paths", params={"name": "p2"}, content=json.dumps(body), headers=h)
-        assert bad.status_code == 422 and fragment.lower() in bad.json()["detail"].lower(), bad.text
-    not_json = gateway.client.post("/v1/paths", params={"name": "p2"}, content=b"{", headers=h)
-    assert not_json.status_code == 422
-    wrong = gateway.client.post(
-        "/v1/paths",
-        params={"name": "p2"},
-        content=b"x",
-        headers=gateway.headers(**{"Content-Type": "text/plain"}),
-    )
-    assert wrong.status_code == 415
-    assert len(_stored(gateway)) == 1
+    for url in ("/v1/blade-models", "/v1/paths"):
+        assert gateway.client.get(url, headers=gateway.headers("read")).json()["items"] == []

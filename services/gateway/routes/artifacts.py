@@ -8,11 +8,10 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import JSONResponse, Response
-from pydantic import ValidationError
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from services.gateway.api_models import Artifact, ArtifactList, GrindingPathDocument
+from services.gateway.api_models import Artifact, ArtifactList
 from services.gateway.auth import Principal, require
 from services.gateway.blobs import BlobStore
 from services.gateway.db import Artifact as ArtifactRow
@@ -20,11 +19,14 @@ from services.gateway.deps import API, settings_of
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
 from services.gateway.uploads import (
-    CLOUD_MEDIA_TYPES,
-    blade_model_summary,
-    media_type,
+    MESH_MEDIA_TYPES,
+    PATH_MEDIA_TYPES,
+    load_mesh,
+    load_path,
+    mesh_summary,
     path_summary,
     read_limited,
+    require_media,
 )
 
 router = APIRouter(prefix=API, tags=["blade models and paths"])
@@ -101,31 +103,27 @@ _UPLOAD_RESPONSES = {
 }
 
 
+def _upload_doc(media_types: dict[str, str]) -> dict[str, Any]:
+    content = {m: {"schema": {"type": "string", "format": "binary"}} for m in media_types}
+    return {"requestBody": {"required": True, "content": content}}
+
+
 @router.post(
     "/blade-models",
     operation_id="uploadBladeModel",
     status_code=201,
-    summary="Upload a blade model (a point cloud in {W}, mm)",
+    summary="Upload a blade model (a triangle mesh in {W}, mm: STL, PLY or OBJ)",
     responses=_UPLOAD_RESPONSES,
-    openapi_extra={
-        "requestBody": {
-            "required": True,
-            "content": {m: {"schema": {"type": "string", "format": "binary"}} for m in CLOUD_MEDIA_TYPES},
-        }
-    },
+    openapi_extra=_upload_doc(MESH_MEDIA_TYPES),
 )
 async def upload_blade_model(
     request: Request, name: NameQuery, principal: Annotated[Principal, Depends(require("operate"))]
 ) -> JSONResponse:
     """The body is the file; its Content-Type names the format. Oversized (413), wrong type (415)
     or unreadable (422) uploads are refused and nothing is stored."""
-    media = media_type(request)
-    if media not in CLOUD_MEDIA_TYPES:
-        raise ProblemError(
-            "unsupported-media-type", 415, f"Content-Type: expected one of {sorted(CLOUD_MEDIA_TYPES)}"
-        )
+    media = require_media(request, MESH_MEDIA_TYPES)
     data = await read_limited(request, settings_of(request).gateway_max_upload_bytes)
-    summary = blade_model_summary(data, media)
+    summary = mesh_summary(load_mesh(data, media))
     return _store(request, principal, "blade-model", name, data, media, summary)
 
 
@@ -133,34 +131,19 @@ async def upload_blade_model(
     "/paths",
     operation_id="uploadPath",
     status_code=201,
-    summary="Upload a grinding path (grindcell.grinding-path/1)",
+    summary="Upload a grinding path (CSV or JSON waypoints in {W}, mm)",
     responses=_UPLOAD_RESPONSES,
-    openapi_extra={
-        "requestBody": {
-            "required": True,
-            "content": {"application/json": {"schema": GrindingPathDocument.model_json_schema()}},
-        }
-    },
+    openapi_extra=_upload_doc(PATH_MEDIA_TYPES),
 )
 async def upload_path(
     request: Request, name: NameQuery, principal: Annotated[Principal, Depends(require("operate"))]
 ) -> JSONResponse:
-    """Contact frames ``T_W_P`` (K, 4, 4) of a blade model, each a proper rigid transform (mm)."""
-    if media_type(request) != "application/json":
-        raise ProblemError("unsupported-media-type", 415, "Content-Type: expected application/json")
+    """Waypoints (contact point, outward normal, strip axis, feed mm/s, strip, side), each a proper
+    contact frame; refused like a blade model otherwise."""
+    media = require_media(request, PATH_MEDIA_TYPES)
     data = await read_limited(request, settings_of(request).gateway_max_upload_bytes)
-    try:
-        doc = GrindingPathDocument.model_validate_json(data)
-    except ValidationError as exc:
-        errors = [
-            {"loc": [str(p) for p in e["loc"]], "msg": e["msg"], "type": e["type"]} for e in exc.errors()
-        ]
-        first = errors[0]
-        raise ProblemError(
-            "invalid-path", 422, f"{'.'.join(first['loc'])}: {first['msg']}", errors=errors
-        ) from None
-    summary = path_summary(doc)
-    return _store(request, principal, "path", name, data, "application/json", summary)
+    summary = path_summary(load_path(data, media))
+    return _store(request, principal, "path", name, data, media, summary)
 
 
 def _lister(kind: str) -> Callable[..., dict[str, Any]]:
