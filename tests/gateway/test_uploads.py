@@ -16,13 +16,16 @@ CSV = "text/csv"
 
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory: pytest.TempPathFactory) -> tuple[bytes, bytes]:
+def files(tmp_path_factory: pytest.TempPathFactory) -> tuple[bytes, bytes, bytes]:
     """A small built-in blade as STL and a raster path over it as CSV."""
     tmp = tmp_path_factory.mktemp("files")
     blade = named_blade("nuclear-900", BladeSettings(blade_n_span=20, blade_n_chord=12))
     write_mesh(tmp / "b.stl", blade.mesh)
+    write_mesh(
+        tmp / "coarse.stl", named_blade("nuclear-900", BladeSettings(blade_n_span=10, blade_n_chord=6)).mesh
+    )
     write_path(tmp / "p.csv", raster_path(blade.spec, strips_per_side=1, spacing=50.0))
-    return (tmp / "b.stl").read_bytes(), (tmp / "p.csv").read_bytes()
+    return (tmp / "b.stl").read_bytes(), (tmp / "p.csv").read_bytes(), (tmp / "coarse.stl").read_bytes()
 
 
 def _stored(gw: Gateway) -> list[Path]:
@@ -36,30 +39,32 @@ def _post(gw: Gateway, url: str, name: str, body: bytes, media: str):  # type: i
     )
 
 
-def test_blade_model_upload_list_get_download(gateway: Gateway, files: tuple[bytes, bytes]) -> None:
-    stl, _ = files
+def test_blade_model_upload_list_get_download(gateway: Gateway, files: tuple[bytes, bytes, bytes]) -> None:
+    stl, _, coarse = files
     r = _post(gateway, "/v1/blade-models", "blade-A", stl, STL)
     assert r.status_code == 201, r.text
     art = r.json()
     assert art["summary"]["faces"] > 100 and r.headers["Location"] == art["href"]
     again = _post(gateway, "/v1/blade-models", "blade-A", stl, STL)
     assert again.status_code == 200 and again.json()["id"] == art["id"]
-    clash = _post(gateway, "/v1/blade-models", "blade-A", stl + b"\n", STL)
+    clash = _post(gateway, "/v1/blade-models", "blade-A", coarse, STL)
     assert clash.status_code == 409
     listed = gateway.client.get("/v1/blade-models", headers=gateway.headers("read")).json()["items"]
     assert [a["name"] for a in listed] == ["blade-A"]
     assert gateway.client.get(f"{art['href']}/content", headers=gateway.headers("read")).content == stl
 
 
-def test_path_upload(gateway: Gateway, files: tuple[bytes, bytes]) -> None:
-    _, csv = files
+def test_path_upload(gateway: Gateway, files: tuple[bytes, bytes, bytes]) -> None:
+    _, csv, _ = files
     r = _post(gateway, "/v1/paths", "raster-1", csv, CSV)
     assert r.status_code == 201, r.text
     assert r.json()["summary"]["waypoints"] > 2 and r.json()["summary"]["strips"] == 2
 
 
-def test_bad_uploads_are_refused_and_store_nothing(gateway: Gateway, files: tuple[bytes, bytes]) -> None:
-    stl, csv = files
+def test_bad_uploads_are_refused_and_store_nothing(
+    gateway: Gateway, files: tuple[bytes, bytes, bytes]
+) -> None:
+    stl, csv, _ = files
     header = csv.splitlines()[0]
     cases = [
         ("/v1/blade-models", b"solid x\n" * 40_000, STL, 413),  # over the 200 kB test limit
