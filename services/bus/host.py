@@ -19,13 +19,17 @@ import zenoh
 from schemas.topics import Service, Topics
 from services.bus.rpc import QUEUE_DEPTH, Route, drain, serve
 from services.bus.session import undeclare_all
+from services.logs import LogFormat, setup_logging
 
 log = logging.getLogger(__name__)
 
 
-def configure_logging(level: str) -> None:
-    """One line per record on stderr: time, level, logger, message."""
-    logging.basicConfig(level=level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+def configure_logging(level: str, fmt: LogFormat = "auto") -> None:
+    """One line per record on stderr: JSON with job and correlation ids, or text at a terminal.
+
+    See :func:`services.logs.setup_logging`.
+    """
+    setup_logging(level, fmt)
 
 
 class ServiceHost:

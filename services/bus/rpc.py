@@ -9,6 +9,7 @@ the caller waiting until its timeout).
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 from collections.abc import Callable, Mapping, Sequence
@@ -28,6 +29,7 @@ from services.bus.errors import (
     RequestTimeout,
     ServiceUnavailable,
 )
+from services.logs import CONTEXT_IDS, current_context, log_context
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +71,7 @@ def request(
         timeout=timeout_s,
         congestion_control=zenoh.CongestionControl.BLOCK,
         cancellation_token=cancel,
+        attachment=_context_attachment(),
     )
     for reply in replies:
         if reply.ok is not None:
@@ -82,6 +85,27 @@ def request(
             raise ServiceUnavailable(key, timeout_s) from None
         raise RemoteError(key, error)
     raise ServiceUnavailable(key, timeout_s)
+
+
+def _context_attachment() -> bytes | None:
+    """The caller's log ids (:func:`services.logs.current_context`) as JSON, if any are set."""
+    ids = current_context()
+    return json.dumps(ids).encode() if ids else None
+
+
+def _received_context(attachment: zenoh.ZBytes | None, message: BusMessage) -> dict[str, str | None]:
+    """The log ids of a request: those it was sent with, else its own ``job_id``/``request_id``."""
+    ids: dict[str, str | None] = {
+        "job_id": getattr(message, "job_id", None),
+        "correlation_id": getattr(message, "request_id", None),
+    }
+    try:
+        sent = json.loads(attachment.to_bytes()) if attachment is not None else {}
+    except ValueError:
+        sent = {}
+    if isinstance(sent, dict):
+        ids.update({k: str(v) for k, v in sent.items() if k in CONTEXT_IDS and v is not None})
+    return ids
 
 
 def _error(code: ErrorCode, message: str, request_id: str | None = None) -> bytes:
@@ -105,27 +129,34 @@ def answer(query: zenoh.Query, request_types: Sequence[type[BusMessage]], handle
             log.warning("%s: rejected a request: %s", key, exc)
             query.reply_err(_error("bad-request", str(exc)))
             return
-        rid = getattr(frame.message, "request_id", None)
-        try:
-            message, arrays = handle(frame)
-            payload = encode(message, arrays)
-        except Refused as exc:
-            log.info("%s: refused %s: %s", key, rid, exc)
-            query.reply_err(_error("refused", str(exc), rid))
-            return
-        except BusError as exc:
-            log.warning("%s: could not serve %s: %s", key, rid, exc)
-            query.reply_err(_error("unavailable", str(exc), rid))
-            return
-        except Exception as exc:
-            log.exception("%s: handler failed on %s", key, rid)
-            query.reply_err(_error("internal", f"{type(exc).__name__}: {exc}", rid))
-            return
-        query.reply(query.key_expr, payload)
+        with log_context(**_received_context(query.attachment, frame.message)):
+            _reply(query, frame, handle)
     except zenoh.ZError as exc:
         log.warning("%s: could not reply: %s", key, exc)
     finally:
         query.drop()
+
+
+def _reply(query: zenoh.Query, frame: Frame[Any], handle: Handler) -> None:
+    """Handle a decoded request and reply with its result or the error it raised (see :func:`answer`)."""
+    key = str(query.key_expr)
+    rid = getattr(frame.message, "request_id", None)
+    try:
+        message, arrays = handle(frame)
+        payload = encode(message, arrays)
+    except Refused as exc:
+        log.info("%s: refused %s: %s", key, rid, exc)
+        query.reply_err(_error("refused", str(exc), rid))
+        return
+    except BusError as exc:
+        log.warning("%s: could not serve %s: %s", key, rid, exc)
+        query.reply_err(_error("unavailable", str(exc), rid))
+        return
+    except Exception as exc:
+        log.exception("%s: handler failed on %s", key, rid)
+        query.reply_err(_error("internal", f"{type(exc).__name__}: {exc}", rid))
+        return
+    query.reply(query.key_expr, payload)
 
 
 @dataclass(frozen=True)
@@ -165,4 +196,9 @@ def serve(session: zenoh.Session, route: Route) -> tuple[zenoh.Queryable, thread
 
 def publish(session: zenoh.Session, key: str, message: BusMessage) -> None:
     """Publish an event reliably (``CongestionControl.BLOCK``: never dropped)."""
-    session.put(key, encode(message), congestion_control=zenoh.CongestionControl.BLOCK)
+    session.put(
+        key,
+        encode(message),
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        attachment=_context_attachment(),
+    )

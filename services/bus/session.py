@@ -17,7 +17,7 @@ log = logging.getLogger(__name__)
 
 
 def zenoh_config(settings: BusSettings) -> zenoh.Config:
-    """The Zenoh configuration of ``settings``: mode, endpoints, scouting, lease, shared memory."""
+    """The Zenoh configuration of ``settings``: mode, endpoints, scouting, lease, shared memory, security."""
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(settings.mode))
     conf.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
@@ -31,7 +31,21 @@ def zenoh_config(settings: BusSettings) -> zenoh.Config:
         conf.insert_json5(
             "transport/shared_memory/transport_optimization/pool_size", str(settings.shm_pool_bytes)
         )
+    _secure(conf, settings)
     return conf
+
+
+def _secure(conf: zenoh.Config, settings: BusSettings) -> None:
+    """Username/password authentication and (mutual) TLS towards the router, where configured."""
+    if settings.username is not None and settings.password is not None:
+        conf.insert_json5("transport/auth/usrpwd/user", json.dumps(settings.username))
+        conf.insert_json5("transport/auth/usrpwd/password", json.dumps(settings.password.get_secret_value()))
+    if settings.tls_root_ca is not None:
+        conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(settings.tls_root_ca)))
+    if settings.tls_certificate is not None and settings.tls_private_key is not None:
+        conf.insert_json5("transport/link/tls/enable_mtls", "true")
+        conf.insert_json5("transport/link/tls/connect_certificate", json.dumps(str(settings.tls_certificate)))
+        conf.insert_json5("transport/link/tls/connect_private_key", json.dumps(str(settings.tls_private_key)))
 
 
 def undeclare_all(entities: list[Any]) -> None:

@@ -9,9 +9,10 @@ from __future__ import annotations
 from libcal.simulation import paper_cell
 from schemas.jobs import CancelCalibration, StartCalibration
 from schemas.topics import Topics
-from services.bus import Route, ServiceHost, bus_session, configure_logging
+from services.bus import Route, ServiceHost, bus_session
 from services.calibration_solver.runner import JobRunner
 from services.calibration_solver.settings import SolverSettings
+from services.config import startup
 
 #: Of the 5 s a service has to exit after SIGTERM, what a running job gets to publish its end.
 JOB_STOP_TIMEOUT_S = 1.5
@@ -19,8 +20,7 @@ JOB_STOP_TIMEOUT_S = 1.5
 
 def main() -> None:
     """Serve jobs until SIGTERM; the prior is the seed paper's nominal cell."""
-    settings = SolverSettings()
-    configure_logging(settings.log_level)
+    settings = startup(SolverSettings, "calibration_solver")
     topics = Topics(settings.cell_id)
     _, nominal = paper_cell()
     with bus_session(settings) as session, ServiceHost(session, topics, "calibration_solver") as host:

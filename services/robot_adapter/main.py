@@ -7,7 +7,8 @@ import numpy as np
 from libcal.simulation import paper_cell
 from schemas.motion import MoveRequest, StateRequest
 from schemas.topics import Topics
-from services.bus import Route, ServiceHost, bus_session, configure_logging
+from services.bus import Route, ServiceHost, bus_session
+from services.config import startup
 from services.robot_adapter.driver import SimulatedRobot
 from services.robot_adapter.handlers import move, read_state
 from services.robot_adapter.settings import RobotAdapterSettings
@@ -15,8 +16,7 @@ from services.robot_adapter.settings import RobotAdapterSettings
 
 def main() -> None:
     """Serve ``robot/state`` and ``robot/move`` until SIGTERM."""
-    settings = RobotAdapterSettings()
-    configure_logging(settings.log_level)
+    settings = startup(RobotAdapterSettings, "robot_adapter")
     true, nominal = paper_cell()
     driver = SimulatedRobot(
         true,
