@@ -222,6 +222,100 @@ class ArtifactList(BaseModel):
     items: list[Artifact]
 
 
+class RasterSpec(RequestBody):
+    """A raster path over a built-in blade (``libcal.blade.raster_path``)."""
+
+    strips_per_side: int = Field(default=8, ge=1, le=100)
+    spacing: float = Field(default=2.0, gt=0.0, le=200.0, description="Waypoint spacing, mm.")
+    feed: float = Field(default=20.0, gt=0.0, le=1000.0, description="Contact feed, mm/s.")
+
+
+class BladeRegistrationCreate(MesIdentifiers):
+    """Scan the clamped blade, register it to its model on a calibration, and plan the path.
+
+    The model is a built-in blade (``blade``) or an uploaded mesh (``blade_model_id``); the path
+    a raster over a built-in blade (``raster``) or an uploaded path (``path_id``). An uploaded
+    mesh needs an uploaded path and the scan poses.
+    """
+
+    model_config = ConfigDict(
+        extra="forbid",
+        frozen=True,
+        json_schema_extra={
+            "examples": [
+                {
+                    "job_order": "WO-2026-00417",
+                    "equipment": "GRIND-CELL-03",
+                    "blade_serial": "BLD-88231-A",
+                    "blade": "nuclear-900",
+                    "raster": {"strips_per_side": 4, "spacing": 20.0},
+                }
+            ]
+        },
+    )
+
+    blade: str | None = Field(default=None, min_length=1, max_length=64, description="A built-in blade.")
+    blade_model_id: str | None = Field(default=None, max_length=64, description="An uploaded blade model.")
+    path_id: str | None = Field(default=None, max_length=64, description="An uploaded path.")
+    raster: RasterSpec | None = Field(default=None, description="Raster over the built-in blade.")
+    calibration: str | None = Field(
+        default=None, max_length=100, description="A calibration id (e.g. cell1:v3); default the active one."
+    )
+    scan_poses: list[Annotated[list[FiniteFloat], Field(min_length=6, max_length=6)]] | None = Field(
+        default=None, min_length=1, max_length=50, description="Joint targets of the scan views, rad."
+    )
+    views_per_side: int = Field(default=2, ge=1, le=10, description="Planned views per side (built-in).")
+    rapid_mode: Literal["joints", "robtargets"] = "joints"
+
+    @model_validator(mode="after")
+    def _sources(self) -> BladeRegistrationCreate:
+        if (self.blade is None) == (self.blade_model_id is None):
+            raise ValueError("give either blade (built-in) or blade_model_id (uploaded), not both or neither")
+        if self.path_id is not None and self.raster is not None:
+            raise ValueError("give either path_id or raster, not both")
+        if self.blade_model_id is not None and (self.path_id is None or self.scan_poses is None):
+            raise ValueError("an uploaded blade model needs path_id and scan_poses")
+        return self
+
+
+RegistrationStatus = Literal["queued", "running", "succeeded", "refused", "failed"]
+
+
+class BladeRegistration(BaseModel):
+    """A blade registration resource."""
+
+    id: str
+    href: str
+    cell_id: str
+    status: RegistrationStatus
+    job_order: str
+    equipment: str
+    blade_serial: str | None
+    request: dict[str, Any]
+    calibration: CalibrationRefOut
+    attempts: int
+    message: str
+    outcome: dict[str, Any] | None = Field(
+        description="Registration figures (T_E_W, fitness, inlier RMSE, overlap, …), scan, path feasibility."
+    )
+    targets: dict[str, str] | None = Field(
+        description="Download links of the robot targets: rapid, csv, json."
+    )
+    error: dict[str, Any] | None
+    idempotency_key: str | None
+    created_at: datetime
+    started_at: datetime | None
+    updated_at: datetime
+    finished_at: datetime | None
+
+
+class BladeRegistrationPage(BaseModel):
+    """One page of registrations, newest first."""
+
+    items: list[BladeRegistration]
+    next_cursor: str | None
+
+
 class ApiKeyCreate(RequestBody):
     """A new API key."""
 

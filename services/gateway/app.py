@@ -15,7 +15,8 @@ from services.gateway.db import Database
 from services.gateway.jobs import JobEngine
 from services.gateway.metrics import Metrics
 from services.gateway.problems import Problem
-from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys
+from services.gateway.registrations import RegistrationEngine
+from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys, registrations
 from services.gateway.settings import GatewaySettings
 from services.store import CalibrationStore
 
@@ -28,8 +29,13 @@ document. Authenticate with an API key in `X-API-Key` (scopes `read` < `operate`
 Units: mm and rad."""
 
 
+def zenoh_bus(settings: GatewaySettings) -> CellBus:
+    """The production bus of ``settings``."""
+    return ZenohCellBus(settings, settings.gateway_transform_timeout_s)
+
+
 def create_app(
-    settings: GatewaySettings, bus_factory: Callable[[GatewaySettings], CellBus] = ZenohCellBus
+    settings: GatewaySettings, bus_factory: Callable[[GatewaySettings], CellBus] = zenoh_bus
 ) -> FastAPI:
     """The gateway app for ``settings``; ``bus_factory`` opens the bus (a fake in unit tests)."""
 
@@ -45,12 +51,17 @@ def create_app(
         engine = JobEngine(
             db, bus, store, interval_s=settings.gateway_dispatch_interval_s, kfold=settings.gateway_kfold
         )
+        blobs = BlobStore(data / "blobs")
+        regs = RegistrationEngine(db, bus, store, blobs, engine, settings.gateway_dispatch_interval_s)
+        engine.busy = regs.busy
         app.state.db, app.state.bus, app.state.store, app.state.engine = db, bus, store, engine
-        app.state.blobs = BlobStore(data / "blobs")
+        app.state.blobs, app.state.registrations = blobs, regs
         engine.start(settings.gateway_recovery_wait_s)
+        regs.start()
         try:
             yield
         finally:
+            regs.stop()
             engine.stop()
             bus.close()
             db.dispose()
@@ -66,7 +77,7 @@ def create_app(
     app.state.metrics = Metrics()
     problems.install(app)
     app.state.metrics.install(app)
-    for module in (jobs, calibrations, artifacts, cell, keys, health):
+    for module in (jobs, calibrations, registrations, artifacts, cell, keys, health):
         app.include_router(module.router)
     _register_problem_schema(app)
     return app

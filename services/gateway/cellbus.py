@@ -10,14 +10,16 @@ from __future__ import annotations
 import logging
 import queue
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import numpy as np
 import zenoh
 
 from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, ResultEvent, StartCalibration
 from schemas.motion import RobotState, StateRequest
+from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.topics import Topics
 from services.bus import BusSettings, CodecError, decode, request, zenoh_config
 from services.bus.rpc import QUEUE_DEPTH, drain
@@ -48,6 +50,12 @@ class CellBus(Protocol):
         """Ask the solver to stop ``job_id``."""
         ...
 
+    def transform(
+        self, message: PathTransformRequest, arrays: Mapping[str, np.ndarray]
+    ) -> PathTransformReply:
+        """Ask the path transformer for a registration and path (``BusError``/``RemoteError``)."""
+        ...
+
     def live_services(self) -> list[str]:
         """The services present now, sorted."""
         ...
@@ -68,8 +76,9 @@ class CellBus(Protocol):
 class ZenohCellBus:
     """:class:`CellBus` over a Zenoh session opened from ``settings``."""
 
-    def __init__(self, settings: BusSettings) -> None:
+    def __init__(self, settings: BusSettings, transform_timeout_s: float = 300.0) -> None:
         self._settings = settings
+        self._transform_timeout_s = transform_timeout_s
         self._topics = Topics(settings.cell_id)
         self._session = zenoh.open(zenoh_config(settings))
         self._entities: list[Any] = []
@@ -92,6 +101,15 @@ class ZenohCellBus:
         )
         ack: JobAck = reply.message
         return ack
+
+    def transform(
+        self, message: PathTransformRequest, arrays: Mapping[str, np.ndarray]
+    ) -> PathTransformReply:
+        key = self._topics.path_transform
+        timeout = self._transform_timeout_s
+        reply = request(self._session, key, message, (PathTransformReply,), timeout, arrays=arrays)
+        answer: PathTransformReply = reply.message
+        return answer
 
     def live_services(self) -> list[str]:
         with self._lock:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import base64
+import binascii
 from typing import Any
 
 from fastapi import Request
@@ -81,3 +83,20 @@ def job_out(job: CalibrationJob) -> dict[str, Any]:
 def is_final(job: CalibrationJob) -> bool:
     """Whether ``job`` has ended."""
     return job.status in FINAL_STATUSES
+
+
+def encode_cursor(seq: int) -> str:
+    """An opaque cursor after row ``seq``."""
+    return base64.urlsafe_b64encode(f"seq:{seq}".encode()).decode().rstrip("=")
+
+
+def decode_cursor(cursor: str) -> int:
+    """The row ``seq`` of a cursor (400 problem if it is not one)."""
+    try:
+        text = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
+        kind, _, value = text.partition(":")
+        if kind != "seq" or not value.isdigit():
+            raise ValueError(text)
+        return int(value)
+    except (ValueError, binascii.Error, UnicodeDecodeError):
+        raise ProblemError("bad-cursor", 400, "cursor: not a cursor this API returned") from None

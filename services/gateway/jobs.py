@@ -13,6 +13,7 @@ import logging
 import threading
 import time
 import uuid
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -80,7 +81,10 @@ class JobEngine:
         self._stop = threading.Event()
         self._kick = threading.Event()
         self._thread: threading.Thread | None = None
-        self._lock = threading.Lock()
+        #: Held while deciding what drives the robot next (a job or a registration).
+        self.cell_lock = threading.RLock()
+        #: Whether something else holds the cell (set by the registration engine): its reason.
+        self.busy: Callable[[Session], str | None] = lambda s: None
 
     # -- lifecycle -------------------------------------------------------------------------
     def start(self, recovery_wait_s: float) -> None:
@@ -117,7 +121,7 @@ class JobEngine:
     def recover(self) -> None:
         """Resume or fail the jobs a previous gateway left running or cancelling."""
         solver_here = SOLVER in self.bus.live_services()
-        with self._lock, self.db.session() as s:
+        with self.cell_lock, self.db.session() as s:
             for job in _active(s):
                 if not solver_here:
                     fail(
@@ -135,8 +139,8 @@ class JobEngine:
         """Hand the oldest queued job to the solver if none is active and the solver is present."""
         if SOLVER not in self.bus.live_services():
             return
-        with self._lock, self.db.session() as s:
-            if _active(s):
+        with self.cell_lock, self.db.session() as s:
+            if _active(s) or self.busy(s) is not None:
                 return
             job = s.scalar(
                 select(CalibrationJob).where(CalibrationJob.status == "queued").order_by(CalibrationJob.seq)
@@ -169,6 +173,12 @@ class JobEngine:
         job.started_at = job.started_at or now
         _touch(job, "resumed after a gateway restart: measuring again from the first pose" if resumed else "")
 
+    @staticmethod
+    def active_job(s: Session) -> CalibrationJob | None:
+        """The job the solver holds, if any."""
+        active = _active(s)
+        return active[0] if active else None
+
     def _send_cancel(self, job: CalibrationJob) -> None:
         try:
             self.bus.cancel(job.id)
@@ -185,7 +195,7 @@ class JobEngine:
 
     def cancel(self, job_id: str) -> CalibrationJob | None:
         """Cancel a queued job at once, or ask the solver to stop an active one."""
-        with self._lock, self.db.session() as s:
+        with self.cell_lock, self.db.session() as s:
             job = _by_id(s, job_id)
             if job is None or job.status in FINAL_STATUSES or job.status == "cancelling":
                 return job
@@ -213,7 +223,7 @@ class JobEngine:
             self._result(event)
 
     def _solver_lost(self) -> None:
-        with self._lock, self.db.session() as s:
+        with self.cell_lock, self.db.session() as s:
             for job in _active(s):
                 fail(job, "solver-lost", "the calibration solver left the bus (killed, crashed or frozen)")
 

@@ -32,6 +32,9 @@ class GatewaySettings(BusSettings):
     gateway_recovery_wait_s: PositiveFloat = Field(
         default=1.5, description="At start, how long to wait for the services' liveliness tokens, s."
     )
+    gateway_transform_timeout_s: PositiveFloat = Field(
+        default=300.0, description="Longest wait for the path transformer's reply, s."
+    )
     gateway_kfold: PositiveInt = Field(default=5, description="Folds of the verification of a new result.")
     gateway_retry_after_s: PositiveInt = Field(default=2, description="Retry-After of an accepted job, s.")
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -13,6 +13,13 @@ from libcal.simulation import paper_cell
 from schemas.bus import BusMessage, ErrorReply
 from schemas.jobs import JobAck, StartCalibration
 from schemas.motion import RobotState
+from schemas.path_transform import (
+    PathOutputs,
+    PathTransformReply,
+    PathTransformRequest,
+    RegistrationFigures,
+    ScanSummary,
+)
 from services.bus import RemoteError, ServiceUnavailable
 from services.calibration_solver.handlers import JobControl, run_job
 from services.gateway.cellbus import BusEvent, Presence
@@ -20,7 +27,7 @@ from services.robot_adapter.driver import SimulatedRobot
 from services.robot_adapter.handlers import read_state, robot_state
 from services.scanner_adapter.handlers import sphere_scan
 
-SERVICES = ["calibration_solver", "robot_adapter", "scanner_adapter"]
+SERVICES = ["calibration_solver", "path_transformer", "robot_adapter", "scanner_adapter"]
 
 
 class LocalCell:
@@ -52,6 +59,7 @@ class FakeBus:
         self.alive = list(SERVICES if alive is None else alive)
         self.hold = hold
         self.submitted: list[StartCalibration] = []
+        self.transforms: list[tuple[PathTransformRequest, dict[str, np.ndarray]]] = []
         self._on_event: Callable[[BusEvent], None] | None = None
         self._control: JobControl | None = None
         self._thread: threading.Thread | None = None
@@ -86,6 +94,43 @@ class FakeBus:
         if self.hold is not None:
             self.hold.set()
         return JobAck(job_id=job_id, state="cancelled", message="cancelling")
+
+    def transform(
+        self, message: PathTransformRequest, arrays: Mapping[str, np.ndarray]
+    ) -> PathTransformReply:
+        """A canned reply: refused for blade 'refuse-me', else transformed with small outputs."""
+        self.transforms.append((message, dict(arrays)))
+        refused = message.blade == "refuse-me"
+        figures = RegistrationFigures(
+            T_E_W=np.eye(4).tolist(),  # type: ignore[arg-type]
+            accepted=not refused,
+            message="fake",
+            fitness=0.1 if refused else 0.99,
+            inlier_rmse=0.02,
+            overlap=0.8,
+            condition_number=10.0,
+            covariance=None,
+            candidate_scores=(0.99,),
+            n_points=1000,
+            iterations=3,
+            timings={"fine": 0.1},
+        )
+        outputs = (
+            None
+            if refused
+            else PathOutputs(rapid="MODULE GrindPath\nENDMODULE\n", csv="i,q1\n0,0.1\n", json_data={"n": 1})
+        )
+        return PathTransformReply(
+            request_id=message.request_id,
+            state="refused" if refused else "transformed",
+            refusal="fitness 0.1 below 0.5" if refused else None,
+            calibration="inline",
+            scan=ScanSummary(source="scanner", n_poses=4, n_points=1000),
+            registration=figures,
+            n_waypoints=0 if refused else 1,
+            feasible=None if refused else True,
+            outputs=outputs,
+        )
 
     def live_services(self) -> list[str]:
         return sorted(self.alive)

@@ -89,6 +89,6 @@ def test_metrics_health_and_cell(calibrated: tuple[Gateway, list[dict[str, Any]]
     m = gw.client.get("/metrics").text
     assert 'grindcell_jobs{status="succeeded"} 2.0' in m and "grindcell_http_request_seconds_bucket" in m
     svc = gw.client.get("/v1/cells/cell1/services", headers=gw.headers("read")).json()
-    assert "calibration_solver" in svc["present"] and "path_transformer" in svc["missing"]
+    assert "calibration_solver" in svc["present"] and svc["missing"] == []
     state = gw.client.get("/v1/cells/cell1/robot/state", headers=gw.headers("read"))
     assert state.status_code == 200 and len(state.json()["q"]) == 6

@@ -9,6 +9,7 @@ from services.gateway.db.models import (
     IdempotencyRecord,
     JobStatus,
     Observation,
+    Registration,
 )
 
 __all__ = [
@@ -20,5 +21,6 @@ __all__ = [
     "IdempotencyRecord",
     "JobStatus",
     "Observation",
+    "Registration",
     "migrate",
 ]

@@ -1,4 +1,4 @@
-"""SQLAlchemy 2 models of the gateway: jobs, their observations, uploads, API keys, idempotency.
+"""SQLAlchemy 2 models of the gateway: jobs, observations, registrations, uploads, API keys, idempotency.
 
 Timestamps are timezone-aware UTC. Every schema change is an Alembic migration under
 ``services/gateway/db/migrations``; the models and the migrations are checked against each other
@@ -97,6 +97,33 @@ class Observation(Base):
     stamp: Mapped[datetime] = mapped_column(UtcDateTime)
 
     job: Mapped[CalibrationJob] = relationship(back_populates="observations")
+
+
+class Registration(Base):
+    """A blade registration and path transformation requested by the MES, and its outcome."""
+
+    __tablename__ = "registrations"
+
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    id: Mapped[str] = mapped_column(String(64), unique=True, index=True)
+    cell_id: Mapped[str] = mapped_column(String(64))
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    job_order: Mapped[str] = mapped_column(String(128), index=True)
+    equipment: Mapped[str] = mapped_column(String(128), index=True)
+    blade_serial: Mapped[str | None] = mapped_column(String(128), index=True)
+    request: Mapped[dict[str, Any]] = mapped_column(JSON, doc="The REST request, as accepted.")
+    calibration_cell: Mapped[str] = mapped_column(String(64))
+    calibration_version: Mapped[int] = mapped_column(Integer)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    message: Mapped[str] = mapped_column(Text, default="")
+    outcome: Mapped[dict[str, Any] | None] = mapped_column(JSON, doc="Figures, scan, path feasibility.")
+    outputs: Mapped[dict[str, str] | None] = mapped_column(JSON, doc="Output format → blob SHA-256.")
+    error: Mapped[dict[str, Any] | None] = mapped_column(JSON, doc="RFC 9457 problem of a failure.")
+    idempotency_key: Mapped[str | None] = mapped_column(String(255))
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(UtcDateTime)
+    updated_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column(UtcDateTime)
 
 
 class Artifact(Base):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import base64
-import binascii
 from datetime import datetime
 from typing import Annotated, Any
 
@@ -23,7 +21,7 @@ from services.gateway.auth import Principal, require
 from services.gateway.db import CalibrationJob as JobRow
 from services.gateway.db import Observation
 from services.gateway.db.models import JobStatus
-from services.gateway.deps import API, job_out, settings_of
+from services.gateway.deps import API, decode_cursor, encode_cursor, job_out, settings_of
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.jobs import JobEngine, new_job_id
 from services.gateway.problems import ProblemError, problem_responses
@@ -118,21 +116,6 @@ def get_job(
         return job_out(_load(s, job_id))
 
 
-def _encode_cursor(seq: int) -> str:
-    return base64.urlsafe_b64encode(f"seq:{seq}".encode()).decode().rstrip("=")
-
-
-def _decode_cursor(cursor: str) -> int:
-    try:
-        text = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
-        kind, _, value = text.partition(":")
-        if kind != "seq" or not value.isdigit():
-            raise ValueError(text)
-        return int(value)
-    except (ValueError, binascii.Error, UnicodeDecodeError):
-        raise ProblemError("bad-cursor", 400, "cursor: not a cursor this API returned") from None
-
-
 @router.get(
     "",
     operation_id="listCalibrationJobs",
@@ -171,11 +154,11 @@ def list_jobs(
                 raise ProblemError("bad-timestamp", 400, "created_after/created_before need a time zone")
             query = query.where(JobRow.created_at > bound if after else JobRow.created_at < bound)
     if cursor is not None:
-        query = query.where(JobRow.seq < _decode_cursor(cursor))
+        query = query.where(JobRow.seq < decode_cursor(cursor))
     with request.app.state.db.session() as s:
         rows = list(s.scalars(query))
     page = rows[:limit]
-    next_cursor = _encode_cursor(page[-1].seq) if len(rows) > limit else None
+    next_cursor = encode_cursor(page[-1].seq) if len(rows) > limit else None
     return {"items": [job_out(j) for j in page], "next_cursor": next_cursor}
 
 

@@ -1,0 +1,249 @@
+"""Blade registrations between the database and the path transformer.
+
+A registration is a row before its ``202``. One worker thread hands the oldest queued one to the
+path transformer when the cell is free (no calibration job active: both drive the robot), with
+the blade model, path and calibration carried in the request; the reply's figures are recorded
+and its robot targets (RAPID, CSV, JSON) stored as content-addressed files. A registration the
+gateway was waiting on when it stopped is queued again at start (it scans anew).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import uuid
+from typing import Any
+
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from schemas.path_transform import (
+    CarriedCalibration,
+    CarriedPath,
+    PathTransformReply,
+    PathTransformRequest,
+    RasterPath,
+    ScanNow,
+)
+from services.bus import BusError
+from services.gateway.blobs import BlobStore
+from services.gateway.cellbus import CellBus
+from services.gateway.db import Artifact, Database, Registration
+from services.gateway.db.models import utcnow
+from services.gateway.jobs import JobEngine
+from services.gateway.problems import ProblemError, problem
+from services.gateway.uploads import load_mesh, load_path
+from services.store import CalibrationStore
+
+log = logging.getLogger(__name__)
+
+TRANSFORMER = "path_transformer"
+#: Output format → (field of the reply's outputs, media type).
+OUTPUTS = {"rapid": "text/plain", "csv": "text/csv", "json": "application/json"}
+
+
+def new_registration_id() -> str:
+    """A fresh registration id."""
+    return f"br-{uuid.uuid4().hex[:20]}"
+
+
+def _artifact(s: Session, kind: str, artifact_id: str) -> Artifact:
+    row = s.scalar(select(Artifact).where(Artifact.kind == kind, Artifact.id == artifact_id))
+    if row is None:
+        raise ProblemError("not-found", 404, f"no {kind} {artifact_id!r}")
+    return row
+
+
+def transform_request(
+    reg: Registration, s: Session, store: CalibrationStore, blobs: BlobStore
+) -> tuple[PathTransformRequest, dict[str, np.ndarray]]:
+    """The path-transformer request of ``reg`` and its frame arrays (mesh and path when uploaded)."""
+    body = reg.request
+    arrays: dict[str, np.ndarray] = {}
+    if body.get("blade_model_id"):
+        model = _artifact(s, "blade-model", body["blade_model_id"])
+        mesh = load_mesh(blobs.get(model.sha256), model.media_type)
+        arrays |= {"mesh_vertices": mesh.vertices, "mesh_faces": mesh.faces.astype(np.int64)}
+    path: RasterPath | CarriedPath
+    if body.get("path_id"):
+        row = _artifact(s, "path", body["path_id"])
+        grinding = load_path(blobs.get(row.sha256), row.media_type)
+        arrays |= {
+            "path_T_W_P": grinding.T_W_P,
+            "path_feed": grinding.feed,
+            "path_strip": grinding.strip.astype(np.int64),
+            "path_side": grinding.side.astype(np.int64),
+        }
+        path = CarriedPath()
+    else:
+        path = RasterPath(**(body.get("raster") or {}))
+    poses = body.get("scan_poses")
+    scan = ScanNow(
+        poses=None if poses is None else tuple(tuple(p) for p in poses), views_per_side=body["views_per_side"]
+    )
+    doc = store.load(reg.calibration_cell, reg.calibration_version).document
+    message = PathTransformRequest(
+        request_id=reg.id,
+        blade=body.get("blade"),
+        scan=scan,
+        path=path,
+        calibration=CarriedCalibration(document=doc),
+        rapid_mode=body["rapid_mode"],
+    )
+    return message, arrays
+
+
+def outcome_of(reply: PathTransformReply) -> dict[str, Any]:
+    """What a reply says, as recorded on the registration (outputs are stored apart)."""
+    return reply.model_dump(
+        mode="json",
+        include={
+            "state",
+            "refusal",
+            "calibration",
+            "scan",
+            "registration",
+            "n_waypoints",
+            "branch",
+            "feasible",
+            "problems",
+        },
+    )
+
+
+class RegistrationEngine:
+    """Runs queued registrations one at a time when the cell is free."""
+
+    def __init__(
+        self,
+        db: Database,
+        bus: CellBus,
+        store: CalibrationStore,
+        blobs: BlobStore,
+        jobs: JobEngine,
+        interval_s: float,
+    ) -> None:
+        self.db, self.bus, self.store, self.blobs, self.jobs = db, bus, store, blobs, jobs
+        self.interval_s = interval_s
+        self._stop = threading.Event()
+        self._kick = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def busy(self, s: Session) -> str | None:
+        """Why the cell is not free for a calibration job (a registration runs), or None."""
+        running = s.scalar(select(Registration.id).where(Registration.status == "running"))
+        return None if running is None else f"registration {running} is running"
+
+    def start(self) -> None:
+        """Queue again what a previous gateway left running; start the worker."""
+        with self.db.session() as s:
+            for reg in s.scalars(select(Registration).where(Registration.status == "running")):
+                reg.status, reg.message, reg.updated_at = (
+                    "queued",
+                    "queued again after a gateway restart",
+                    utcnow(),
+                )
+        self._thread = threading.Thread(target=self._loop, name="gateway-registrations", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the worker after the request in flight (if any)."""
+        self._stop.set()
+        self._kick.set()
+        if self._thread is not None:
+            self._thread.join(10.0)
+
+    def kick(self) -> None:
+        """Look for work now."""
+        self._kick.set()
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                while self.run_next():
+                    pass
+            except Exception:
+                log.exception("registration worker failed")
+            self._kick.wait(self.interval_s)
+            self._kick.clear()
+
+    def _claim(self) -> str | None:
+        """Mark the oldest queued registration running if the cell is free; its id."""
+        with self.jobs.cell_lock, self.db.session() as s:
+            if self.jobs.active_job(s) is not None:
+                return None
+            reg = s.scalar(
+                select(Registration).where(Registration.status == "queued").order_by(Registration.seq)
+            )
+            if reg is None:
+                return None
+            now = utcnow()
+            reg.status, reg.attempts, reg.started_at, reg.updated_at = "running", reg.attempts + 1, now, now
+            reg.message = "scanning, registering and planning"
+            return reg.id
+
+    def run_next(self) -> bool:
+        """Run one queued registration to its end; False if there was none to run."""
+        if TRANSFORMER not in self.bus.live_services():
+            return False
+        reg_id = self._claim()
+        if reg_id is None:
+            return False
+        try:
+            with self.db.session() as s:
+                reg = s.scalar(select(Registration).where(Registration.id == reg_id))
+                assert reg is not None
+                message, arrays = transform_request(reg, s, self.store, self.blobs)
+            reply = self.bus.transform(message, arrays)
+        except (BusError, ProblemError, ValueError, OSError) as exc:
+            self._end(reg_id, "failed", error=("transform-failed", f"{exc}"))
+            return True
+        outputs = None
+        if reply.outputs is not None:
+            texts = {
+                "rapid": reply.outputs.rapid,
+                "csv": reply.outputs.csv,
+                "json": json.dumps(reply.outputs.json_data),
+            }
+            outputs = {fmt: self.blobs.put(text.encode()) for fmt, text in texts.items()}
+        if reply.state == "refused":
+            self._end(
+                reg_id,
+                "refused",
+                outcome_of(reply),
+                error=("registration-refused", reply.refusal or "refused"),
+            )
+        else:
+            self._end(reg_id, "succeeded", outcome_of(reply), outputs)
+        return True
+
+    def _end(
+        self,
+        reg_id: str,
+        status: str,
+        outcome: dict[str, Any] | None = None,
+        outputs: dict[str, str] | None = None,
+        error: tuple[str, str] | None = None,
+    ) -> None:
+        with self.db.session() as s:
+            reg = s.scalar(select(Registration).where(Registration.id == reg_id))
+            assert reg is not None
+            now = utcnow()
+            reg.status, reg.outcome, reg.outputs, reg.finished_at, reg.updated_at = (
+                status,
+                outcome,
+                outputs,
+                now,
+                now,
+            )
+            if error is not None:
+                kind, detail = error
+                reg.error = problem(
+                    kind, 422 if status == "refused" else 500, detail, f"/v1/blade-registrations/{reg_id}"
+                )
+                reg.message = detail
+            else:
+                reg.message = "transformed"
+        self.jobs.kick()

@@ -1,0 +1,130 @@
+"""Blade registrations through REST (path transformer faked; the real one is in tests/integration)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import Gateway, open_gateway
+from fake_bus import FakeBus
+from test_calibrations import poses
+
+from libcal.blade import raster_path
+from services.cell.blades import BladeSettings, named_blade
+from services.io.blade_files import write_mesh, write_path
+
+REG = {"job_order": "WO-5", "equipment": "CELL-03", "blade_serial": "BS-9", "blade": "nuclear-900"}
+
+
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Gateway]:
+    tmp = tmp_path_factory.mktemp("reg")
+    for gw in open_gateway(tmp, FakeBus(tmp / "runs")):
+        body = {"job_order": "WO-1", "equipment": "CELL-03", "poses": poses(20, 1), "seed": 1}
+        job = gw.client.post("/v1/calibration-jobs", json=body, headers=gw.headers()).json()
+        done = gw.wait_job(job["id"], lambda j: j["status"] in ("succeeded", "failed"))
+        assert done["status"] == "succeeded", done["error"]
+        yield gw
+
+
+def _wait(gw: Gateway, href: str) -> dict[str, Any]:
+    for _ in range(400):
+        reg: dict[str, Any] = gw.client.get(href, headers=gw.headers("read")).json()
+        if reg["status"] not in ("queued", "running"):
+            return reg
+        time.sleep(0.05)
+    raise AssertionError(reg)
+
+
+def _upload(gw: Gateway, url: str, file: Path, media: str) -> str:
+    headers = gw.headers(**{"Content-Type": media})
+    r = gw.client.post(url, params={"name": file.stem}, content=file.read_bytes(), headers=headers)
+    assert r.status_code == 201, r.text
+    return str(r.json()["id"])
+
+
+def test_needs_a_calibration(calibrated: Gateway) -> None:
+    r = calibrated.client.post("/v1/blade-registrations", json=REG, headers=calibrated.headers())
+    assert r.status_code == 409 and r.json()["type"].endswith("/no-active-calibration")
+    bad = calibrated.client.post(
+        "/v1/blade-registrations", json={**REG, "calibration": "cell1:v7"}, headers=calibrated.headers()
+    )
+    assert bad.status_code == 404
+
+
+def test_registration_targets_downloadable(calibrated: Gateway) -> None:
+    gw = calibrated
+    body = {**REG, "calibration": "cell1:v1", "raster": {"strips_per_side": 2, "spacing": 30.0}}
+    h = gw.headers(**{"Idempotency-Key": "reg-1"})
+    r = gw.client.post("/v1/blade-registrations", json=body, headers=h)
+    assert r.status_code == 202 and r.headers["Location"] == r.json()["href"]
+    assert gw.client.post("/v1/blade-registrations", json=body, headers=h).json()["id"] == r.json()["id"]
+    reg = _wait(gw, r.json()["href"])
+    assert reg["status"] == "succeeded" and reg["outcome"]["registration"]["fitness"] == 0.99
+    assert reg["blade_serial"] == "BS-9" and reg["calibration"]["id"] == "cell1:v1"
+    rapid = gw.client.get(reg["targets"]["rapid"], headers=gw.headers("read"))
+    assert rapid.status_code == 200 and rapid.text.startswith("MODULE GrindPath")
+    assert (
+        gw.client.get(reg["targets"]["csv"], headers=gw.headers("read"))
+        .headers["content-type"]
+        .startswith("text/csv")
+    )
+    message, _ = gw.bus.transforms[-1]
+    assert (
+        message.calibration.kind == "inline"
+        and message.path.kind == "raster"
+        and message.blade == "nuclear-900"
+    )
+    listed = gw.client.get(
+        "/v1/blade-registrations", params={"blade_serial": "BS-9"}, headers=gw.headers("read")
+    )
+    assert reg["id"] in [i["id"] for i in listed.json()["items"]]
+
+
+def test_refused_registration_keeps_figures_and_has_no_targets(calibrated: Gateway) -> None:
+    gw = calibrated
+    r = gw.client.post(
+        "/v1/blade-registrations",
+        json={**REG, "blade": "refuse-me", "calibration": "cell1:v1"},
+        headers=gw.headers(),
+    )
+    reg = _wait(gw, r.json()["href"])
+    assert reg["status"] == "refused" and "fitness" in reg["error"]["detail"]
+    assert reg["outcome"]["registration"]["fitness"] == 0.1 and reg["targets"] is None
+    assert gw.client.get(f"{reg['href']}/targets", headers=gw.headers("read")).status_code == 409
+
+
+def test_uploaded_model_and_path_travel_in_the_frame(calibrated: Gateway, tmp_path: Path) -> None:
+    gw = calibrated
+    blade = named_blade("nuclear-900", BladeSettings(blade_n_span=20, blade_n_chord=12))
+    write_mesh(tmp_path / "b.stl", blade.mesh)
+    write_path(tmp_path / "p.csv", raster_path(blade.spec, strips_per_side=1, spacing=50.0))
+    model_id = _upload(gw, "/v1/blade-models", tmp_path / "b.stl", "model/stl")
+    path_id = _upload(gw, "/v1/paths", tmp_path / "p.csv", "text/csv")
+    body = {
+        **REG,
+        "blade": None,
+        "blade_model_id": model_id,
+        "path_id": path_id,
+        "scan_poses": poses(2, 3),
+        "calibration": "cell1:v1",
+    }
+    r = gw.client.post("/v1/blade-registrations", json=body, headers=gw.headers())
+    assert r.status_code == 202, r.text
+    assert _wait(gw, r.json()["href"])["status"] == "succeeded"
+    message, arrays = gw.bus.transforms[-1]
+    assert message.blade is None and message.path.kind == "inline"
+    assert arrays["mesh_faces"].shape[1] == 3 and arrays["path_T_W_P"].shape[1:] == (4, 4)
+    np.testing.assert_array_equal(arrays["mesh_faces"].dtype, np.int64)
+    missing = gw.client.post(
+        "/v1/blade-registrations", json={**body, "path_id": "p-none"}, headers=gw.headers()
+    )
+    assert missing.status_code == 404
+    both = gw.client.post(
+        "/v1/blade-registrations", json={**body, "blade": "nuclear-900"}, headers=gw.headers()
+    )
+    assert both.status_code == 422
