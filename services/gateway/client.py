@@ -9,7 +9,7 @@ from typing import Any
 
 import httpx
 
-FINAL = ("succeeded", "failed", "cancelled")
+FINAL = ("succeeded", "failed", "cancelled", "refused")
 
 
 class GatewayError(RuntimeError):

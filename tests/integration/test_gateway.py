@@ -80,6 +80,24 @@ def test_mes_job_progress_result_activation(gateway: tuple[GatewayProcess, MesCl
     assert report.headers["content-type"].startswith("text/html") and "plot-centres" in report.text
     again = mes.submit_calibration(body, key="mes-77")
     assert again["id"] == job["id"]
+
+    # The blade: scanned by the path transformer through the adapters, registered on the active
+    # calibration, the raster path turned into robot targets; the MES downloads the RAPID module.
+    reg_body = {
+        "job_order": "WO-77",
+        "equipment": "CELL-IT",
+        "blade_serial": "BS-1",
+        "blade": "nuclear-900",
+        "raster": {"strips_per_side": 2, "spacing": 40.0},
+    }
+    reg = mes.post("/v1/blade-registrations", reg_body).json()
+    assert reg["calibration"]["id"] == cal["id"]
+    reg = mes.wait(reg["href"], 120.0, poll_s=0.2)
+    assert reg["status"] == "succeeded", (reg["error"], reg["message"])
+    assert reg["outcome"]["registration"]["accepted"] and reg["outcome"]["scan"]["source"] == "scanner"
+    rapid = mes.get(reg["targets"]["rapid"])
+    assert rapid.text.startswith("MODULE GrindPath") and "attachment" in rapid.headers["content-disposition"]
+    assert mes.get(reg["targets"]["csv"]).text.count("\n") >= reg["outcome"]["n_waypoints"]
     state = mes.get("/v1/cells/it/robot/state").json()
     assert len(state["q"]) == 6
 
