@@ -8,7 +8,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 
 from services.gateway import problems
-from services.gateway.auth import register_key
+from services.gateway.auth import KeyCache, register_key
 from services.gateway.blobs import BlobStore
 from services.gateway.cellbus import CellBus, ZenohCellBus
 from services.gateway.db import Database
@@ -75,6 +75,7 @@ def create_app(
     )
     app.state.settings = settings
     app.state.metrics = Metrics()
+    app.state.keys = KeyCache()
     problems.install(app)
     app.state.metrics.install(app)
     for module in (jobs, calibrations, registrations, artifacts, cell, keys, health):

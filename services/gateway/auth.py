@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import hashlib
 import secrets
+import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, get_args
@@ -28,6 +30,10 @@ _IMPLIED: dict[str, frozenset[str]] = {
     "admin": frozenset(SCOPES),
 }
 KEY_PREFIX = "gck_"
+#: How long a key lookup is reused, s.
+KEY_CACHE_S = 5.0
+#: Most keys remembered (unknown ones included) before the cache starts over.
+KEY_CACHE_SIZE = 10_000
 
 api_key_header = APIKeyHeader(name="X-API-Key", auto_error=False, description="An API key of the gateway.")
 
@@ -78,17 +84,53 @@ def register_key(db: Database, name: str, scopes: list[str], key: str | None = N
     return row, secret
 
 
+class KeyCache:
+    """Recently seen keys by digest, for :data:`KEY_CACHE_S`; cleared when a key changes.
+
+    A key revoked through this gateway stops working at once; one revoked in the database by
+    another process within :data:`KEY_CACHE_S`.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._seen: dict[str, tuple[float, Principal | None]] = {}
+
+    def lookup(self, db: Database, digest: str) -> Principal | None:
+        """The principal of ``digest`` (None: unknown or revoked)."""
+        now = time.monotonic()
+        with self._lock:
+            hit = self._seen.get(digest)
+        if hit is not None and now - hit[0] < KEY_CACHE_S:
+            return hit[1]
+        with db.session() as s:
+            row = s.scalar(select(ApiKey).where(ApiKey.key_sha256 == digest))
+            found = (
+                None
+                if row is None or row.revoked
+                else Principal(row.id, row.name, effective_scopes(row.scopes))
+            )
+        with self._lock:
+            if len(self._seen) > KEY_CACHE_SIZE:
+                self._seen.clear()
+            self._seen[digest] = (now, found)
+        return found
+
+    def clear(self) -> None:
+        """Forget every key (after a key was created or revoked)."""
+        with self._lock:
+            self._seen.clear()
+
+
 def authenticate(request: Request, key: str | None) -> Principal:
     """The principal of ``key`` (raises the 401 problem)."""
     challenge = {"WWW-Authenticate": 'ApiKey header="X-API-Key"'}
     if not key:
         raise ProblemError("unauthenticated", 401, "an API key is required in X-API-Key", challenge)
-    db: Database = request.app.state.db
-    with db.session() as s:
-        row = s.scalar(select(ApiKey).where(ApiKey.key_sha256 == key_digest(key)))
-        if row is None or row.revoked:
-            raise ProblemError("unauthenticated", 401, "the API key is unknown or revoked", challenge)
-        return Principal(row.id, row.name, effective_scopes(row.scopes))
+    cache: KeyCache = request.app.state.keys
+    principal = cache.lookup(request.app.state.db, key_digest(key))
+    if principal is None:
+        raise ProblemError("unauthenticated", 401, "the API key is unknown or revoked", challenge)
+    return principal
 
 
 def require(scope: Scope) -> Callable[..., Principal]:

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Awaitable, Callable
 
-from fastapi import FastAPI, Request, Response
+from fastapi import FastAPI
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
 from sqlalchemy import func, select
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from schemas.topics import SERVICES
 from services.gateway.cellbus import CellBus
@@ -51,14 +51,33 @@ class Metrics:
             self.services.labels(service).set(1 if service in present else 0)
 
     def install(self, app: FastAPI) -> None:
-        """Count and time every request of ``app`` by its route template."""
+        """Count and time every request of ``app`` by its route template (a plain ASGI middleware)."""
+        app.add_middleware(_Observe, metrics=self)
 
-        @app.middleware("http")
-        async def observe(request: Request, call_next: Callable[[Request], Awaitable[Response]]) -> Response:
-            start = time.perf_counter()
-            response = await call_next(request)
-            route = request.scope.get("route")
-            template = getattr(route, "path", "unmatched")
-            self.latency.labels(request.method, template).observe(time.perf_counter() - start)
-            self.requests.labels(request.method, template, str(response.status_code)).inc()
-            return response
+
+class _Observe:
+    """ASGI middleware recording each HTTP request's status and latency in :class:`Metrics`."""
+
+    def __init__(self, app: ASGIApp, metrics: Metrics) -> None:
+        self.app = app
+        self.metrics = metrics
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        start = time.perf_counter()
+        status = [500]
+
+        async def sending(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                status[0] = int(message["status"])
+            await send(message)
+
+        try:
+            await self.app(scope, receive, sending)
+        finally:
+            route = getattr(scope.get("route"), "path", "unmatched")
+            method = scope["method"]
+            self.metrics.latency.labels(method, route).observe(time.perf_counter() - start)
+            self.metrics.requests.labels(method, route, str(status[0])).inc()

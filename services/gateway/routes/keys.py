@@ -85,6 +85,7 @@ def revoke_key(
         if row is None:
             raise ProblemError("not-found", 404, f"no API key {key_id!r}")
         row.revoked = True
+        request.app.state.keys.clear()
         return Created(200, key_out(row))
 
     return run_once(request, principal, body_digest(key_id.encode()), create)
