@@ -34,7 +34,8 @@ VERBS: Final[Mapping[Verb, Mapping[Flow, tuple[str, ...]]]] = {
     "call": {"ingress": ("query",), "egress": ("declare_queryable", "reply")},
     "publish": {"ingress": ("put", "delete"), "egress": ("declare_subscriber",)},
     "subscribe": {"ingress": ("declare_subscriber",), "egress": ("put", "delete")},
-    "token": {"ingress": ("liveliness_token",), "egress": ()},
+    # A service also looks up its own token: the container healthcheck.
+    "token": {"ingress": ("liveliness_token", "liveliness_query"), "egress": ("liveliness_token", "reply")},
     "watch": {
         "ingress": ("declare_liveliness_subscriber", "liveliness_query"),
         "egress": ("liveliness_token", "reply"),
@@ -112,8 +113,6 @@ def access_control(variant: Variant) -> dict[str, Any]:
         for verb in dict.fromkeys(g.verb for g in grants):
             keys = [g.key for g in grants if g.verb == verb]
             for flow, messages in VERBS[verb].items():
-                if not messages:
-                    continue
                 rule_id = f"{identity}/{verb}/{flow}"
                 rules.append(
                     {

@@ -17,6 +17,7 @@ from pydantic import SecretStr
 from schemas.topics import Topics
 from services.bus import BusSettings, zenoh_config
 from services.bus.acl import POLICY
+from services.healthcheck import token_present
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
 CELL = Topics("line3")
@@ -140,3 +141,19 @@ def test_the_gateway_sees_the_services_tokens(login: Client, robot: list[bytes])
 def test_a_wrong_password_is_refused(login: Client) -> None:
     with pytest.raises(zenoh.ZError):
         login("calibration_solver", "not-the-password")
+
+
+def test_the_healthcheck_finds_the_robot_adapter_with_its_own_identity(
+    router: str, robot: list[bytes], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    for name, value in {
+        "CELL_ID": CELL.cell_id,
+        "MODE": "client",
+        "CONNECT": json.dumps([router]),
+        "USERNAME": "robot_adapter",
+        "PASSWORD": PASSWORDS["robot_adapter"],
+        "SHARED_MEMORY": "false",
+    }.items():
+        monkeypatch.setenv(f"GRINDCELL_{name}", value)
+    assert token_present("robot_adapter")
+    assert not token_present("scanner_adapter"), "no scanner adapter is up"

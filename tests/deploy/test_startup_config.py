@@ -10,7 +10,8 @@ import pytest
 from pydantic import SecretStr
 
 from services.bus import BusSettings, zenoh_config
-from services.config import EXIT_CONFIG, check, effective, load, startup
+from services.config import EXIT_CONFIG, SETTINGS, check, effective, load, startup
+from services.healthcheck import service_of_command
 from services.robot_adapter.settings import RobotAdapterSettings
 
 
@@ -56,6 +57,12 @@ def test_check_config_prints_settings_without_secrets(
         assert secret not in out
 
 
+def test_every_service_checks_its_configuration(capsys: pytest.CaptureFixture[str]) -> None:
+    for service in SETTINGS:
+        assert check(service) == 0, service
+        assert json.loads(capsys.readouterr().out)["service"] == service
+
+
 def test_secret_files_are_read_and_the_environment_wins(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
@@ -91,3 +98,10 @@ def test_credentials_and_mutual_tls_reach_the_zenoh_config(tmp_path: Path) -> No
 def test_a_tls_endpoint_needs_the_ca() -> None:
     with pytest.raises(ValueError, match="tls_root_ca"):
         BusSettings(mode="client", connect=("tls/router:7447",))
+
+
+def test_the_healthcheck_reads_the_service_from_the_command_line() -> None:
+    assert service_of_command(b"/usr/bin/tini\0--\0grindcell-path_transformer\0") == "path_transformer"
+    assert service_of_command(b"python\0-m\0services.gateway\0") == "gateway"
+    with pytest.raises(ValueError, match="no grindcell service"):
+        service_of_command(b"/bin/sh\0")

@@ -1,0 +1,104 @@
+"""deploy/ agrees with the code: every variable a service reads is in .env.example, compose runs
+every service with its own identity, every key expression of the router's access control is a
+key of schemas/topics.py, and the router image is the wheel's Zenoh minor."""
+
+from __future__ import annotations
+
+import re
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from schemas.topics import SERVICES, Topics
+from services.bus.acl import FILES, POLICY, Variant, router_config, wildcard
+from services.bus.settings import SECRETS_DIR_VARIABLE
+from services.config import SETTINGS, env_name, settings_class
+from services.store import DATA_DIR_ENV
+
+DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
+#: Read outside the settings classes: the secrets folder, and the lifecycle store's folder.
+EXTRA_VARIABLES = {SECRETS_DIR_VARIABLE, DATA_DIR_ENV}
+
+
+def _documented() -> set[str]:
+    text = (DEPLOY / ".env.example").read_text(encoding="utf-8")
+    return set(re.findall(r"^#?(GRINDCELL_[A-Z0-9_]+)=", text, flags=re.MULTILINE))
+
+
+def _compose() -> dict[str, Any]:
+    loaded: dict[str, Any] = yaml.safe_load((DEPLOY / "compose.yaml").read_text(encoding="utf-8"))
+    return loaded
+
+
+def test_every_variable_a_service_reads_is_documented() -> None:
+    read = {env_name(cls, f) for cls in map(settings_class, SETTINGS) for f in cls.model_fields}
+    missing = (read | EXTRA_VARIABLES) - _documented()
+    assert not missing, f"add to deploy/.env.example: {sorted(missing)}"
+
+
+def test_every_documented_variable_is_read_or_used_by_compose() -> None:
+    read = {env_name(cls, f) for cls in map(settings_class, SETTINGS) for f in cls.model_fields}
+    compose_text = (DEPLOY / "compose.yaml").read_text(encoding="utf-8")
+    used_by_compose = set(re.findall(r"\$\{(GRINDCELL_[A-Z0-9_]+)", compose_text))
+    unknown = _documented() - read - EXTRA_VARIABLES - used_by_compose
+    assert not unknown, f"documented but read by nothing: {sorted(unknown)}"
+
+
+def test_compose_runs_every_service_as_its_own_bus_identity() -> None:
+    services = _compose()["services"]
+    for name in (*SERVICES, "gateway"):
+        service = services[name]
+        assert service["command"] == [f"grindcell-{name}"]
+        assert service["environment"]["GRINDCELL_USERNAME"] == name
+        assert name in POLICY
+        assert {"source": f"{name}_password", "target": "grindcell_password"} in service["secrets"]
+        assert service["depends_on"]["router"] == {"condition": "service_healthy"}
+    assert services["gateway"]["depends_on"]["calibration_solver"] == {"condition": "service_healthy"}
+
+
+def test_compose_mounts_the_generated_router_config() -> None:
+    compose = _compose()
+    assert compose["configs"]["router_config"]["file"] == f"./{FILES['tcp']}"
+    users = router_config("tcp")["transport"]["auth"]["usrpwd"]["dictionary_file"]
+    target = compose["services"]["router"]["secrets"][0]["target"]
+    assert users == f"/run/secrets/{target}"
+
+
+def test_make_secrets_makes_a_password_for_every_identity() -> None:
+    script = (DEPLOY / "make-secrets.sh").read_text(encoding="utf-8")
+    identities = re.search(r"^identities=\(([^)]*)\)", script, flags=re.MULTILINE)
+    assert identities is not None and set(identities.group(1).split()) == set(POLICY)
+
+
+def _topic_keys(cell: Topics) -> set[str]:
+    keys = {getattr(cell, name) for name in dir(Topics) if isinstance(getattr(Topics, name), property)}
+    return keys | {cell.alive(s) for s in SERVICES}
+
+
+@pytest.mark.parametrize("variant", list(FILES))
+def test_every_acl_key_expression_is_a_key_of_the_topics_module(variant: Variant) -> None:
+    known = {wildcard(k) for k in _topic_keys(Topics("any"))}
+    used = {k for rule in router_config(variant)["access_control"]["rules"] for k in rule["key_exprs"]}
+    assert used and used <= known, f"not in schemas/topics.py: {sorted(used - known)}"
+    assert all(k.startswith("cell/*/") for k in used)
+
+
+def test_the_router_image_is_the_wheels_zenoh_minor() -> None:
+    image = _compose()["services"]["router"]["image"]
+    tag = image.rsplit(":", 1)[1]
+    wheel = version("eclipse-zenoh")
+    assert image.split(":")[0].endswith("eclipse/zenoh")
+    assert tag.split(".")[:2] == wheel.split(".")[:2], f"router {tag}, wheel {wheel}"
+
+
+def test_the_image_is_pinned_non_root_exec_form_with_open3ds_libraries() -> None:
+    dockerfile = (DEPLOY / "Dockerfile").read_text(encoding="utf-8")
+    base = re.search(r"^ARG BASE_IMAGE=(\S+)$", dockerfile, flags=re.MULTILINE)
+    assert base is not None and re.search(r":\d+\.\d+-slim$", base.group(1)), "pin the base by version"
+    assert re.search(r"^USER grindcell$", dockerfile, flags=re.MULTILINE)
+    assert re.search(r'^ENTRYPOINT \[".+"\]$', dockerfile, flags=re.MULTILINE), "exec form"
+    assert "HEALTHCHECK" in dockerfile and "services.healthcheck" in dockerfile
+    assert "libusb-1.0-0" in dockerfile and "libgomp1" in dockerfile
