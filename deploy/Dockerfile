@@ -25,9 +25,11 @@ RUN /opt/grindcell/bin/pip install .
 
 FROM ${BASE_IMAGE}
 ENV DEBIAN_FRONTEND=noninteractive
-# open3d needs libusb-1.0-0 and libgomp1 at import; tini forwards SIGTERM and reaps children.
+# open3d links libusb-1.0-0, libgomp1 and the GL dispatch libraries (libEGL, libGL) at import,
+# even headless; tini forwards SIGTERM and reaps children.
 RUN apt-get update \
- && apt-get install -y --no-install-recommends python3 libusb-1.0-0 libgomp1 tini ca-certificates \
+ && apt-get install -y --no-install-recommends python3 libusb-1.0-0 libgomp1 libegl1 libgl1 \
+    tini ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 RUN useradd --system --uid 10001 --user-group --home-dir /var/lib/grindcell --create-home grindcell
 COPY --from=build /opt/grindcell /opt/grindcell

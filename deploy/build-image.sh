@@ -40,7 +40,9 @@ fi
 host_pip() { python3 -m pip config get "global.$1" 2>/dev/null || true; }
 build_opts=()
 cert=${PIP_CERT:-$(host_pip cert)}
-if [ -n "$cert" ]; then build_opts+=(--volume "$cert:$cert:ro" --build-arg "PIP_CERT=$cert"); fi
+# (mounted aside: every RUN step sees the volumes, and the image's own CA bundle must stay writable)
+lent_ca=/run/grindcell-build/ca.crt
+if [ -n "$cert" ]; then build_opts+=(--volume "$cert:$lent_ca:ro" --build-arg "PIP_CERT=$lent_ca"); fi
 links=${PIP_FIND_LINKS:-$(host_pip find-links)}
 for dir in $links; do [ -d "$dir" ] && build_opts+=(--volume "$dir:$dir:ro"); done
 if [ -n "$links" ]; then build_opts+=(--build-arg "PIP_FIND_LINKS=$links"); fi
@@ -53,7 +55,8 @@ done
 if [ -n "$extra" ]; then build_opts+=(--build-arg "PIP_EXTRA_INDEX_URL=$extra"); fi
 
 step "building $TAG from $BASE"
-podman build --isolation chroot "${build_opts[@]}" -f deploy/Dockerfile -t "$TAG" .
+# Docker format: the OCI format has no HEALTHCHECK.
+podman build --isolation chroot --format docker "${build_opts[@]}" -f deploy/Dockerfile -t "$TAG" .
 
 step "checking $TAG inside the image (buildah run, no container started)"
 box=$(buildah from --pull=never "$TAG")
@@ -62,6 +65,10 @@ run() { buildah run --isolation chroot --user grindcell "$@"; }
 run "$box" -- grindcell --version
 bus=(--env GRINDCELL_MODE=client --env 'GRINDCELL_CONNECT=["tcp/router:7447"]' --env GRINDCELL_LOG_FORMAT=json)
 for service in "${SERVICES[@]}"; do
+    run "${bus[@]}" "$box" -- python -m services.config "$service" >/dev/null
+    echo "python -m services.config $service: ok"
+done
+for service in robot_adapter scanner_adapter calibration_solver; do # the mains that take the flag
     run "${bus[@]}" "$box" -- "grindcell-$service" --check-config >/dev/null
     echo "grindcell-$service --check-config: ok"
 done

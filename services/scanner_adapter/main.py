@@ -21,9 +21,10 @@ from libcal.simulation import (
 from schemas.motion import RobotState, StateRequest
 from schemas.scan import ScanRequest
 from schemas.topics import Topics
-from services.bus import Frame, Route, ServiceHost, bus_session, configure_logging, request
+from services.bus import Frame, Route, ServiceHost, bus_session, request
 from services.bus.rpc import Reply
 from services.cell.blades import named_blade
+from services.config import startup
 from services.scanner_adapter.handlers import ReplayScanner, blade_scan, scan_reply, sphere_scan
 from services.scanner_adapter.settings import ScannerAdapterSettings
 
@@ -67,8 +68,7 @@ def _replay(settings: ScannerAdapterSettings) -> Any:
 
 def main() -> None:
     """Serve ``scanner/scan`` until SIGTERM."""
-    settings = ScannerAdapterSettings()
-    configure_logging(settings.log_level)
+    settings = startup(ScannerAdapterSettings, "scanner_adapter")
     topics = Topics(settings.cell_id)
     with bus_session(settings) as session, ServiceHost(session, topics, "scanner_adapter") as host:
         simulated = settings.scanner_mode == "simulated"

@@ -101,4 +101,4 @@ def test_the_image_is_pinned_non_root_exec_form_with_open3ds_libraries() -> None
     assert re.search(r"^USER grindcell$", dockerfile, flags=re.MULTILINE)
     assert re.search(r'^ENTRYPOINT \[".+"\]$', dockerfile, flags=re.MULTILINE), "exec form"
     assert "HEALTHCHECK" in dockerfile and "services.healthcheck" in dockerfile
-    assert "libusb-1.0-0" in dockerfile and "libgomp1" in dockerfile
+    assert all(lib in dockerfile for lib in ("libusb-1.0-0", "libgomp1", "libegl1", "libgl1"))
