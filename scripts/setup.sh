@@ -3,9 +3,17 @@
 # report test), then the package itself with its test tools.
 set -euo pipefail
 PYTHON=${PYTHON:-python3}
-if command -v apt-get >/dev/null 2>&1 && ! ldconfig -p | grep -q libusb-1.0.so.0; then
-    apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 libgomp1 >/dev/null
+# open3d needs libusb at import, and OpenMP, EGL and GL for its rendering modules.
+SYSTEM_PACKAGES="libusb-1.0-0 libgomp1 libgl1 libegl1"
+if command -v apt-get >/dev/null 2>&1; then
+    missing=""
+    for pkg in $SYSTEM_PACKAGES; do
+        dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing="$missing $pkg"
+    done
+    if [ -n "$missing" ]; then
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $missing >/dev/null
+    fi
 fi
 # Headless Chromium renders the calibration report in the tests.
 if command -v apt-get >/dev/null 2>&1 && ! command -v chromium >/dev/null 2>&1; then
