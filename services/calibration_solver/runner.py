@@ -22,11 +22,18 @@ from services.bus.rpc import Reply
 from services.calibration_solver.handlers import JobControl, run_job
 from services.calibration_solver.settings import SolverSettings
 from services.cell.remote import BusCell
+from services.logs import log_context
 
 log = logging.getLogger(__name__)
 
 #: The services a running job depends on.
 NEEDED = ("robot_adapter", "scanner_adapter")
+
+
+def _run_logged(job: StartCalibration, *args: Any) -> None:
+    """:func:`run_job` with every log line of the job's thread carrying its job id."""
+    with log_context(job_id=job.job_id):
+        run_job(job, *args)
 
 
 class JobRunner:
@@ -78,7 +85,7 @@ class JobRunner:
             )
             archive: Path = self._settings.solver_archive_dir
             thread = threading.Thread(
-                target=run_job,
+                target=_run_logged,
                 args=(job, cell, self._prior, archive, self._publish, control),
                 name=f"job-{job.job_id}",
                 daemon=True,

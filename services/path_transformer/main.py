@@ -10,9 +10,10 @@ from typing import Any
 
 from schemas.path_transform import PathTransformRequest
 from schemas.topics import Topics
-from services.bus import Frame, Route, ServiceHost, bus_session, configure_logging
+from services.bus import Frame, Route, ServiceHost, bus_session
 from services.bus.rpc import Reply
 from services.cell.remote import BusCell
+from services.config import startup
 from services.path_transformer.handlers import ModelCache, PathTransformer
 from services.path_transformer.settings import PathTransformerSettings
 from services.store import CalibrationStore, data_dir
@@ -20,8 +21,7 @@ from services.store import CalibrationStore, data_dir
 
 def main() -> None:
     """Serve path transforms until SIGTERM; a scan in progress is cancelled on the way out."""
-    settings = PathTransformerSettings()
-    configure_logging(settings.log_level)
+    settings = startup(PathTransformerSettings, "path_transformer")
     topics = Topics(settings.cell_id)
     with bus_session(settings) as session, ServiceHost(session, topics, "path_transformer") as host:
         cell = BusCell(
