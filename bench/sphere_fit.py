@@ -137,7 +137,9 @@ def bound_grid(seeds: int) -> None:
             row = []
             for frac in (0.0, 0.2):
                 n_in = round(n * (1 - frac))
-                clouds = [cap_cloud(n, phi, np.random.default_rng(10_000 + s), frac) for s in range(seeds)]
+                # Small clouds are cheap: more seeds there keep the ratio's spread near ±3 %.
+                n_seeds = seeds * {1_000: 5, 10_000: 2}.get(n, 1)
+                clouds = [cap_cloud(n, phi, np.random.default_rng(10_000 + s), frac) for s in range(n_seeds)]
                 rms, _, _ = run(ours_fixed, clouds)
                 row.append(rms / (centre_crb(n_in, phi, SIGMA).total * 1e3))
             crb = centre_crb(n, phi, SIGMA).total * 1e3
