@@ -86,6 +86,28 @@ def dataset_to_data(doc: CalibrationDataset) -> CalibrationData:
     )
 
 
+def dataset_document(
+    robot: RobotModel,
+    sphere_diameter: float,
+    observations: list[dict[str, Any]],
+    metadata: Mapping[str, Any],
+    prior: CellModel | None,
+    pairs: list[list[str]] | None = None,
+) -> CalibrationDataset:
+    """A validated dataset document from its parts (observations already as plain mappings)."""
+    document: dict[str, Any] = {
+        "robot": robot.to_dict(),
+        "sphere_diameter": sphere_diameter,
+        "observations": observations,
+        "metadata": dict(metadata),
+    }
+    if pairs is not None:
+        document["pairs"] = pairs
+    if prior is not None:
+        document["prior"] = pose_fields(prior)
+    return CalibrationDataset.model_validate(document)
+
+
 def data_to_dataset(data: CalibrationData) -> CalibrationDataset:
     """The dataset document of ``data`` (pairs by observation id)."""
     obs = data.observations
@@ -98,17 +120,8 @@ def data_to_dataset(data: CalibrationData) -> CalibrationDataset:
         if obs.centre_cov is not None:
             entry["centre_cov"] = obs.centre_cov[i].tolist()
         observations.append(entry)
-    document: dict[str, Any] = {
-        "robot": data.robot.to_dict(),
-        "sphere_diameter": data.sphere_diameter,
-        "observations": observations,
-        "metadata": dict(data.metadata),
-    }
-    if obs.pairs is not None:
-        document["pairs"] = [[data.ids[int(a)], data.ids[int(b)]] for a, b in obs.pairs]
-    if data.prior is not None:
-        document["prior"] = pose_fields(data.prior)
-    return CalibrationDataset.model_validate(document)
+    pairs = None if obs.pairs is None else [[data.ids[int(a)], data.ids[int(b)]] for a, b in obs.pairs]
+    return dataset_document(data.robot, data.sphere_diameter, observations, data.metadata, data.prior, pairs)
 
 
 def load_dataset(path: Path) -> tuple[CalibrationData, str]:

@@ -20,7 +20,8 @@ from pydantic import JsonValue
 from libcal import CellModel, RobotModel
 from libcal._validation import FloatArray
 from schemas.calibration import CalibrationDataset
-from services.io._cell import cell_from_pose, pose_fields, robot_from_spec
+from services.io._cell import cell_from_pose, robot_from_spec
+from services.io._dataset import dataset_document
 from services.io._documents import read_document, save_document
 from services.io._errors import DocumentError
 from services.io.pointclouds import read_cloud, write_cloud
@@ -152,15 +153,7 @@ def scans_to_dataset(data: ScanData) -> CalibrationDataset:
         if data.T_B_E is not None:
             entry["T_B_E"] = data.T_B_E[i].tolist()
         observations.append(entry)
-    document: dict[str, Any] = {
-        "robot": data.robot.to_dict(),
-        "sphere_diameter": data.sphere_diameter,
-        "observations": observations,
-        "metadata": dict(data.metadata),
-    }
-    if data.prior is not None:
-        document["prior"] = pose_fields(data.prior)
-    return CalibrationDataset.model_validate(document)
+    return dataset_document(data.robot, data.sphere_diameter, observations, data.metadata, data.prior)
 
 
 def save_scan_dataset(path: Path, data: ScanData) -> str:
