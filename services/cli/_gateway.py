@@ -1,4 +1,4 @@
-"""``grindcell report`` (a calibration's HTML report to a file) and ``grindcell gateway`` (the API)."""
+"""``grindcell report`` (HTML report), ``grindcell gateway`` (the REST API), ``grindcell cell-demo``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import typer
 from services.cli._failures import exit_on_bad_input
 from services.cli._options import ResultArg
 from services.cli._report import note
+from services.gateway.demo import run_demo
 from services.gateway.main import main as serve_gateway
 from services.gateway.report import render_report
 from services.gateway.verification import load_scans, repeatability_of
@@ -41,3 +42,14 @@ def gateway_command() -> None:
     """Serve the MES gateway (settings from GRINDCELL_* environment variables, e.g.
     GRINDCELL_GATEWAY_PORT, GRINDCELL_GATEWAY_DATA_DIR, GRINDCELL_GATEWAY_DATABASE_URL)."""
     serve_gateway()
+
+
+def cell_demo_command(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Folder of the report and RAPID.")] = Path(
+        "out/cell-demo"
+    ),
+    poses: Annotated[int, typer.Option("--poses", min=20, max=200, help="Planned calibration poses.")] = 24,
+) -> None:
+    """The whole simulated cell as an MES drives it: start every process and the gateway, run a
+    calibration job and a blade registration through REST, print the figures, stop everything."""
+    run_demo(output, typer.echo, poses)

@@ -23,7 +23,7 @@ from schemas.truth import PoseSet
 from services.cli._cell import cell_app
 from services.cli._export import correct_command, export_command
 from services.cli._failures import exit_on_bad_input
-from services.cli._gateway import gateway_command, report_command
+from services.cli._gateway import cell_demo_command, gateway_command, report_command
 from services.cli._options import JsonOpt, RepOpt, RobotOpt, SeedOpt, SigmaOpt
 from services.cli._planning import plan_command
 from services.cli._report import (
@@ -447,6 +447,7 @@ app.command("export")(export_command)
 app.command("correct")(correct_command)
 app.command("report")(report_command)
 app.command("gateway")(gateway_command)
+app.command("cell-demo")(cell_demo_command)
 app.add_typer(store_app, name="store")
 app.add_typer(cell_app, name="cell")
 

@@ -1,0 +1,163 @@
+"""The whole simulated cell driven as an MES would: every process and the gateway on loopback,
+a calibration job and a blade registration through REST, the figures printed, all stopped."""
+
+from __future__ import annotations
+
+import secrets
+import socket
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from services.cell.launcher import Launcher, endpoints
+from services.gateway.client import MesClient
+from services.gateway.process import GatewayProcess
+
+CELL = "demo"
+#: A fast simulated cell: robot moves 20× faster than real, coarser scans, a small blade mesh.
+CELL_ENV = {
+    "GRINDCELL_LEASE_MS": "1000",
+    "GRINDCELL_ROBOT_TIME_SCALE": "0.05",
+    "GRINDCELL_SCANNER_PITCH_SCALE": "4",
+    "GRINDCELL_BLADE_N_SPAN": "60",
+    "GRINDCELL_BLADE_N_CHORD": "40",
+    "GRINDCELL_SCANNER_BLADE_RAYS": "[200, 120]",
+    "GRINDCELL_TRANSFORMER_MODEL_SPACING": "1.5",
+    "GRINDCELL_LOG_LEVEL": "WARNING",
+}
+
+
+def _free_block(n: int) -> int:
+    while True:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            base = int(s.getsockname()[1])
+        if base + n < 65535 and all(_free(base + i) for i in range(n)):
+            return base
+
+
+def _free(port: int) -> bool:
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def _wait_ready(mes: MesClient, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while mes.http.get("/readyz").status_code != 200:
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the gateway is not ready: {mes.http.get('/readyz').text}")
+        time.sleep(0.2)
+
+
+def _progress(say: Callable[[str], None]) -> Callable[[dict[str, Any]], None]:
+    def show(job: dict[str, Any]) -> None:
+        p = job["progress"]
+        say(
+            f"  {job['status']:<10} {p['phase'] or '':<10} "
+            f"{p['poses_done']:>3}/{p['poses_total'] or '?'}  {p['message']}"
+        )
+
+    return show
+
+
+def run_demo(out: Path, say: Callable[[str], None], poses: int = 24) -> dict[str, Any]:
+    """Run the demo into ``out``; the figures it printed, as data."""
+    out.mkdir(parents=True, exist_ok=True)
+    base = _free_block(5)
+    env = {
+        **CELL_ENV,
+        "GRINDCELL_SOLVER_ARCHIVE_DIR": str(out / "runs"),
+        "GRINDCELL_TRANSFORMER_ARCHIVE_DIR": str(out / "transforms"),
+        "GRINDCELL_DATA_DIR": str(out / "store"),
+    }
+    launcher = Launcher(CELL, base, extra_env=env, max_restarts=0)
+    key = "gck_" + secrets.token_urlsafe(24)
+    gateway = GatewayProcess(
+        CELL,
+        base + 4,
+        out / "gateway",
+        endpoints(base),
+        key,
+        {"GRINDCELL_LEASE_MS": "1000", "GRINDCELL_LOG_LEVEL": "WARNING"},
+    )
+    say(f"starting the cell (robot, scanner, solver, path transformer) and the gateway on {gateway.url}")
+    launcher.start()
+    try:
+        gateway.start()
+        mes = MesClient(gateway.url, key)
+        try:
+            _wait_ready(mes)
+            return _mes_session(mes, gateway.url, out, say, poses)
+        finally:
+            mes.close()
+    finally:
+        say("stopping the gateway and the cell")
+        gateway.stop()
+        launcher.stop()
+
+
+def _mes_session(
+    mes: MesClient, url: str, out: Path, say: Callable[[str], None], poses: int
+) -> dict[str, Any]:
+    say(f"services present: {', '.join(mes.get(f'/v1/cells/{CELL}/services').json()['present'])}")
+    body = {
+        "job_order": "WO-DEMO-1",
+        "equipment": "GRIND-CELL-DEMO",
+        "blade_serial": "BLD-0001",
+        "plan": poses,
+        "seed": 1,
+    }
+    job = mes.submit_calibration(body, key="demo-calibration-1")
+    say(f"POST /v1/calibration-jobs → 202, Location {job['href']}")
+    job = mes.wait(job["href"], 300.0, on_change=_progress(say), poll_s=0.5)
+    if job["status"] != "succeeded":
+        raise RuntimeError(f"calibration job {job['status']}: {job['error']}")
+    cal = mes.get(job["result"]["href"]).json()
+    doc = mes.get(f"{job['result']['href']}/document").json()
+    kfold = (doc.get("holdout") or {}).get("kfold") or {}
+    verdict = cal["verdict"]
+    say(
+        f"calibration {cal['id']}: {len(cal['identified'])} of "
+        f"{len(cal['identified']) + len(cal['fixed'])} parameters, "
+        f"fit RMS {cal['residual_rms_mm']:.4f} mm, condition number {cal['condition_number']:.0f}"
+    )
+    if kfold:
+        say(
+            f"  k-fold held-out: RMS {kfold['rms']:.4f} mm, max {kfold['max']:.4f} mm over {kfold['n']} poses"
+        )
+    forced = not (verdict and verdict["accepted"])
+    say(f"  verdict: {'NO-GO, failed ' + str(verdict and verdict['failed']) if forced else 'GO'}")
+    activation = mes.post(cal["links"]["activate"], {"force": forced}).json()
+    say(f"activated version {activation['version']}{' (forced)' if forced else ''}")
+    report = out / "calibration-report.html"
+    report.write_text(mes.get(job["report"]).text)
+    say(f"report: {report}  (also {url}{job['report']})")
+    reg_body = {
+        "job_order": "WO-DEMO-1",
+        "equipment": "GRIND-CELL-DEMO",
+        "blade_serial": "BLD-0001",
+        "blade": "nuclear-900",
+        "raster": {"strips_per_side": 2, "spacing": 40.0},
+    }
+    reg = mes.post("/v1/blade-registrations", reg_body, key="demo-registration-1").json()
+    say(f"POST /v1/blade-registrations → 202, Location {reg['href']}")
+    reg = mes.wait(reg["href"], 300.0, poll_s=0.5)
+    figures: dict[str, Any] = {"calibration": cal, "registration": reg}
+    if reg["status"] != "succeeded":
+        say(f"registration {reg['status']}: {reg['error'] and reg['error']['detail']}")
+        return figures
+    r = reg["outcome"]["registration"]
+    say(
+        f"registration: fitness {r['fitness']:.3f}, inlier RMSE {r['inlier_rmse']:.4f} mm, "
+        f"overlap {r['overlap']:.2f}, "
+        f"{reg['outcome']['n_waypoints']} waypoints, feasible {reg['outcome']['feasible']}"
+    )
+    rapid = out / "GrindPath.mod"
+    rapid.write_text(mes.get(reg["targets"]["rapid"]).text)
+    say(f"robot targets: {rapid} (RAPID); CSV and JSON at {url}{reg['href']}/targets")
+    return figures
