@@ -10,7 +10,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(PYTHON) -m services.cli.main demo
+	$(PYTHON) -m services.cli.main cell-demo
 
 test: $(STAMP)
 	$(PYTHON) -m pytest
