@@ -102,6 +102,16 @@ def test_list_filters_and_cursor_pagination(tmp_path: Path) -> None:
             "/v1/calibration-jobs", params={"status": "queued"}, headers=gw.headers("read")
         )
         assert len(queued.json()["items"]) == 5
+        for params, n in (
+            ({"created_after": "2000-01-01T00:00:00Z"}, 5),
+            ({"created_before": "2000-01-01T00:00Z"}, 0),
+        ):
+            page = gw.client.get("/v1/calibration-jobs", params=params, headers=gw.headers("read")).json()
+            assert len(page["items"]) == n
+        naive = gw.client.get(
+            "/v1/calibration-jobs", params={"created_after": "0.5"}, headers=gw.headers("read")
+        )
+        assert naive.status_code == 422
         bad = gw.client.get("/v1/calibration-jobs", params={"cursor": "zz"}, headers=gw.headers("read"))
         assert bad.status_code == 400
 

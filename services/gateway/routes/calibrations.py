@@ -161,7 +161,7 @@ def get_document(
     operation_id="activateCalibration",
     response_model=Activation,
     summary="Activate a calibration",
-    responses=problem_responses(401, 403, 404, 409, 422),
+    responses=problem_responses(400, 401, 403, 404, 409, 422),
 )
 def activate(
     calibration_id: str,

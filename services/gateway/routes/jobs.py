@@ -116,6 +116,18 @@ def get_job(
         return job_out(_load(s, job_id))
 
 
+#: An ISO 8601 timestamp with a zone (``Z`` or ``±hh:mm``).
+ISO_ZONED = r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}(:\d{2}(\.\d{1,6})?)?(Z|[+-]\d{2}:\d{2})$"
+
+
+def _zoned(text: str) -> datetime:
+    """``text`` (matching :data:`ISO_ZONED`) as an aware datetime (400 problem if it is no date)."""
+    try:
+        return datetime.fromisoformat(text)
+    except ValueError:
+        raise ProblemError("bad-timestamp", 400, f"{text!r} is not a valid timestamp") from None
+
+
 @router.get(
     "",
     operation_id="listCalibrationJobs",
@@ -130,8 +142,12 @@ def list_jobs(
     job_order: Annotated[str | None, Query(max_length=128)] = None,
     equipment: Annotated[str | None, Query(max_length=128)] = None,
     blade_serial: Annotated[str | None, Query(max_length=128)] = None,
-    created_after: Annotated[datetime | None, Query(description="ISO 8601 with a zone.")] = None,
-    created_before: Annotated[datetime | None, Query(description="ISO 8601 with a zone.")] = None,
+    created_after: Annotated[
+        str | None, Query(pattern=ISO_ZONED, description="ISO 8601 with a zone.")
+    ] = None,
+    created_before: Annotated[
+        str | None, Query(pattern=ISO_ZONED, description="ISO 8601 with a zone.")
+    ] = None,
     limit: Annotated[int, Query(ge=1, le=100)] = 20,
     cursor: Annotated[
         str | None, Query(max_length=200, description="next_cursor of the previous page.")
@@ -148,10 +164,9 @@ def list_jobs(
     ):
         if value is not None:
             query = query.where(column == value)
-    for bound, after in ((created_after, True), (created_before, False)):
-        if bound is not None:
-            if bound.tzinfo is None:
-                raise ProblemError("bad-timestamp", 400, "created_after/created_before need a time zone")
+    for text, after in ((created_after, True), (created_before, False)):
+        if text is not None:
+            bound = _zoned(text)
             query = query.where(JobRow.created_at > bound if after else JobRow.created_at < bound)
     if cursor is not None:
         query = query.where(JobRow.seq < decode_cursor(cursor))

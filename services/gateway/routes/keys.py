@@ -33,7 +33,7 @@ def key_out(row: ApiKey) -> dict[str, Any]:
     status_code=201,
     response_model=ApiKeyOut,
     summary="Create an API key",
-    responses=problem_responses(401, 403, 422),
+    responses=problem_responses(400, 401, 403, 422),
 )
 def create_key(
     body: ApiKeyCreate, request: Request, principal: Annotated[Principal, Depends(require("admin"))]

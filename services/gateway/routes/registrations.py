@@ -99,7 +99,7 @@ def _check_uploads(s: Session, body: BladeRegistrationCreate) -> None:
                 "Retry-After": {"schema": {"type": "integer"}, "description": "Seconds until a useful poll."},
             },
         },
-        **problem_responses(401, 403, 404, 409, 422),
+        **problem_responses(400, 401, 403, 404, 409, 422),
     },
 )
 def create_registration(
