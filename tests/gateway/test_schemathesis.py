@@ -59,6 +59,13 @@ if ENABLED:
     schema = schemathesis.openapi.from_asgi("/openapi.json", next(_running)).exclude(path="/readyz")
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _stop_app() -> Iterator[None]:
+    """Leave the app's lifespan at the end (its portal thread would keep the process alive)."""
+    yield
+    _running.close()
+
+
 if schema is not None:
 
     @schema.parametrize()
