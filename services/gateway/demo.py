@@ -4,13 +4,13 @@ a calibration job and a blade registration through REST, the figures printed, al
 from __future__ import annotations
 
 import secrets
-import socket
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from services.cell.launcher import Launcher, endpoints
+from services.cell.ports import free_base_port
 from services.gateway.client import MesClient
 from services.gateway.process import GatewayProcess
 
@@ -26,24 +26,6 @@ CELL_ENV = {
     "GRINDCELL_TRANSFORMER_MODEL_SPACING": "1.5",
     "GRINDCELL_LOG_LEVEL": "WARNING",
 }
-
-
-def _free_block(n: int) -> int:
-    while True:
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            base = int(s.getsockname()[1])
-        if base + n < 65535 and all(_free(base + i) for i in range(n)):
-            return base
-
-
-def _free(port: int) -> bool:
-    with socket.socket() as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
 
 
 def _wait_ready(mes: MesClient, timeout_s: float = 30.0) -> None:
@@ -68,7 +50,7 @@ def _progress(say: Callable[[str], None]) -> Callable[[dict[str, Any]], None]:
 def run_demo(out: Path, say: Callable[[str], None], poses: int = 24) -> dict[str, Any]:
     """Run the demo into ``out``; the figures it printed, as data."""
     out.mkdir(parents=True, exist_ok=True)
-    base = _free_block(5)
+    base = free_base_port(5)
     env = {
         **CELL_ENV,
         "GRINDCELL_SOLVER_ARCHIVE_DIR": str(out / "runs"),

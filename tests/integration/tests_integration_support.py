@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import socket
-
 import numpy as np
 
 from libcal import MeasurementVolume
 from libcal.simulation import paper_cell, physical_poses
+from services.cell.ports import free_base_port
+
+__all__ = ["BLADE_MESH", "CELL", "MODEL_SPACING", "free_base_port", "joint_targets"]
 
 #: The cell id of the integration cell.
 CELL = "it"
@@ -24,20 +25,3 @@ def joint_targets(n: int, seed: int) -> tuple[tuple[float, ...], ...]:
     return tuple(tuple(float(x) for x in row) for row in q)
 
 
-def free_base_port(n: int = 4) -> int:
-    """A port p such that p..p+n-1 were free on 127.0.0.1 just now."""
-    while True:
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            base = int(s.getsockname()[1])
-        if base + n < 65535 and all(_free(base + i) for i in range(n)):
-            return base
-
-
-def _free(port: int) -> bool:
-    with socket.socket() as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
