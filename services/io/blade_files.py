@@ -1,10 +1,12 @@
-"""Blade files: CAD meshes (STL, PLY, OBJ via Open3D), grinding paths (CSV, JSON), path outputs.
+"""Blade files: CAD meshes (STL, PLY, OBJ via Open3D), grinding paths (CSV, JSON), blade scans
+(NPZ), registrations and transforms (JSON), path outputs.
 
 Meshes are in mm in the blade's CAD frame {W}; a file in metres (or ×1000 off) is refused with
 that said (:class:`libcal.blade.Mesh` checks). A path file holds, per waypoint, the contact point
 and outward normal in {W} (mm), the strip axis, the feed (mm/s), the strip index and the side
-(+1 suction, −1 pressure, 0 unknown). Every reader raises :class:`DocumentError` naming the file
-and the problem; writes are atomic.
+(+1 suction, −1 pressure, 0 unknown). A blade scan is a NumPy ``.npz`` archive with the keys of
+:data:`SCAN_KEYS` (:class:`BladeScanFile`); the path transformer archives its scans in it. Every
+reader raises :class:`DocumentError` naming the file and the problem; writes are atomic.
 """
 
 from __future__ import annotations
@@ -14,16 +16,22 @@ import csv
 import io
 import os
 import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from zipfile import BadZipFile
 
 import numpy as np
 import open3d as o3d
+from pydantic import TypeAdapter, ValidationError
 
 from libcal.blade import GrindingPath, Mesh, contact_frames
 from libcal.kinematics import RobotModel
 from libcal.path import JointPath, path_to_csv, path_to_dict, rapid_module
-from services.io._errors import DocumentError
+from schemas.geometry import Transform
+from schemas.path_transform import RegistrationFigures
+from services.io._errors import DocumentError, describe_validation_error
 from services.io._files import format_json, read_json, write_text
 
 MESH_SUFFIXES = (".stl", ".ply", ".obj")
@@ -64,12 +72,19 @@ def write_mesh(path: Path, mesh: Mesh) -> None:
         o3d.utility.Vector3iVector(mesh.faces.astype(np.int32)),
     )
     out.compute_triangle_normals()
+    with _replacing(path, suffix) as tmp:
+        if not o3d.io.write_triangle_mesh(tmp, out, write_ascii=False):
+            raise DocumentError(path, "Open3D could not write the mesh")
+
+
+@contextlib.contextmanager
+def _replacing(path: Path, suffix: str) -> Iterator[Path]:
+    """A temporary file beside ``path`` for the block to write; moved over ``path`` if it succeeds."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=suffix)
     os.close(fd)
     try:
-        if not o3d.io.write_triangle_mesh(Path(tmp), out, write_ascii=False):
-            raise DocumentError(path, "Open3D could not write the mesh")
+        yield Path(tmp)
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
@@ -182,3 +197,154 @@ def write_joint_path(
             raise DocumentError(path, str(exc)) from exc
     else:
         raise DocumentError(path, f"unknown output format {path.suffix!r}; use .json, .csv or .mod")
+
+
+#: The arrays of a blade-scan archive (``.npz``).
+SCAN_KEYS = ("points_S", "pose_index", "q")
+
+
+@dataclass(frozen=True, eq=False)
+class BladeScanFile:
+    """A multi-pose scan of the blade the robot holds, as stored in a ``.npz`` archive.
+
+    Attributes
+    ----------
+    points_S : (M, 3) float32 mm in {S}, the clouds of all poses concatenated in pose order.
+    pose_index : (M,) int64 in [0, K), the pose each point was measured at.
+    q : (K, n) float64, the joint readings reported at the poses, rad (these map the scan).
+    """
+
+    points_S: np.ndarray
+    pose_index: np.ndarray
+    q: np.ndarray
+
+
+def write_blade_scan(path: Path, points_S: np.ndarray, pose_index: np.ndarray, q: np.ndarray) -> None:
+    """Write a blade scan as ``.npz`` (:data:`SCAN_KEYS`: float32 mm {S}, int64, float64 rad), atomically."""
+    if path.suffix.lower() != ".npz":
+        raise DocumentError(path, f"a blade scan is a .npz archive, not {path.suffix or 'no suffix'!r}")
+    with _replacing(path, ".npz") as tmp, tmp.open("wb") as fh:
+        np.savez(
+            fh,
+            points_S=np.asarray(points_S, dtype=np.float32),
+            pose_index=np.asarray(pose_index, dtype=np.int64),
+            q=np.asarray(q, dtype=np.float64),
+        )
+
+
+def read_blade_scan(path: Path) -> BladeScanFile:
+    """Load a blade scan written by :func:`write_blade_scan` (or archived by the path transformer).
+
+    Checks the keys, shapes, dtypes and values: finite points and readings, pose indices within
+    the readings' rows. Raises :class:`DocumentError` naming the file and the array.
+    """
+    if not path.is_file():
+        raise DocumentError(path, "no such file")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            missing = [k for k in SCAN_KEYS if k not in npz.files]
+            if missing:
+                raise DocumentError(
+                    path, f"missing arrays {missing}; a blade scan holds {', '.join(SCAN_KEYS)}"
+                )
+            p, index, q = (np.asarray(npz[k]) for k in SCAN_KEYS)
+    except (BadZipFile, OSError, ValueError, EOFError) as exc:
+        raise DocumentError(path, f"not a NumPy .npz archive ({exc})") from exc
+    floats = np.issubdtype(p.dtype, np.floating) and np.issubdtype(q.dtype, np.floating)
+    checks = (
+        (
+            p.ndim == 2 and p.shape[1:] == (3,) and len(p) > 0,
+            f"points_S: expected (M, 3), M ≥ 1, got {p.shape}",
+        ),
+        (q.ndim == 2 and len(q) > 0, f"q: expected joint readings (K, n) rad, got shape {q.shape}"),
+        (floats, f"points_S, q: expected floating-point arrays, got {p.dtype}, {q.dtype}"),
+        (
+            floats and np.isfinite(p).all() and np.isfinite(q).all(),
+            "points_S, q: not all finite (NaN or inf)",
+        ),
+        (
+            index.shape == p.shape[:1] and np.issubdtype(index.dtype, np.integer),
+            f"pose_index: expected integers of shape ({len(p)},), got {index.dtype} {index.shape}",
+        ),
+    )
+    for ok, problem in checks:
+        if not ok:
+            raise DocumentError(path, problem)
+    if index.min() < 0 or index.max() >= len(q):
+        raise DocumentError(
+            path,
+            f"pose_index: entries must lie in [0, {len(q) - 1}] (rows of q), got {index.min()}…{index.max()}",
+        )
+    return BladeScanFile(p.astype(np.float32), index.astype(np.int64), q.astype(np.float64))
+
+
+_TRANSFORM: TypeAdapter[Any] = TypeAdapter(Transform)
+
+
+def read_transform(path: Path, key: str) -> np.ndarray:
+    """A rigid transform (4, 4) mm from a JSON file: a bare 4×4 list, or an object with it under ``key``."""
+    doc = read_json(path)
+    value = doc.get(key) if isinstance(doc, dict) else doc
+    where = f"{key}: " if isinstance(doc, dict) else ""
+    if value is None:
+        raise DocumentError(path, f"{key}: missing; expected a 4×4 transform, bare or under {key!r}")
+    try:
+        return np.asarray(_TRANSFORM.validate_python(value), dtype=np.float64)
+    except ValidationError as exc:
+        raise DocumentError(path, where + describe_validation_error(exc)) from exc
+
+
+@dataclass(frozen=True, eq=False)
+class RegistrationRecord:
+    """What a blade registration found, and from what: the file ``grindcell register`` writes.
+
+    Attributes
+    ----------
+    figures : ``T_E_W`` (mm, {W} in the calibrated {E}), fitness, inlier RMSE (mm), overlap, the 6×6
+        covariance (mm, rad), condition number, acceptance and its reason, timings (s).
+    scan, model, calibration : the files it came from, as given.
+    calibration_sha256 : content digest of the calibration that mapped the scan into {E}; ``T_E_W``
+        holds on that calibration only.
+    T_E_W_prior : (4, 4) the starting clamping given, or None (searched without one).
+    """
+
+    figures: RegistrationFigures
+    scan: str
+    model: str
+    calibration: str
+    calibration_sha256: str
+    T_E_W_prior: np.ndarray | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of the file (keys as the attributes, ``registration`` for the figures)."""
+        return {
+            "scan": self.scan,
+            "model": self.model,
+            "calibration": self.calibration,
+            "calibration_sha256": self.calibration_sha256,
+            "T_E_W_prior": None if self.T_E_W_prior is None else self.T_E_W_prior.tolist(),
+            "registration": self.figures.model_dump(mode="json"),
+        }
+
+
+def write_registration(path: Path, record: RegistrationRecord) -> None:
+    """Write ``record`` as JSON, atomically; :func:`read_registration` reads it back."""
+    write_text(path, format_json(record.to_json()) + "\n")
+
+
+def read_registration(path: Path) -> RegistrationRecord:
+    """Load a registration file; the figures are checked as the bus contract checks them."""
+    doc = read_json(path)
+    if not isinstance(doc, dict) or not isinstance(doc.get("registration"), dict):
+        raise DocumentError(path, "registration: missing; not a file written by grindcell register")
+    try:
+        figures = RegistrationFigures.model_validate(doc["registration"])
+        prior = doc.get("T_E_W_prior")
+        T_prior = None if prior is None else np.asarray(_TRANSFORM.validate_python(prior), dtype=np.float64)
+    except ValidationError as exc:
+        raise DocumentError(path, describe_validation_error(exc)) from exc
+    texts = {k: doc.get(k) for k in ("scan", "model", "calibration", "calibration_sha256")}
+    for key, value in texts.items():
+        if not isinstance(value, str):
+            raise DocumentError(path, f"{key}: expected a string, got {value!r}")
+    return RegistrationRecord(figures, T_E_W_prior=T_prior, **texts)  # type: ignore[arg-type]

@@ -9,7 +9,6 @@ service, a fake in tests). Bad input raises :class:`~services.bus.Refused` with 
 
 from __future__ import annotations
 
-import math
 import re
 import time
 from collections.abc import Mapping
@@ -23,21 +22,8 @@ import xxhash
 from libcal import CellModel
 from libcal._validation import FloatArray
 from libcal.blade import Blade, GrindingPath, Mesh, raster_path
-from libcal.path import (
-    default_belt_frame,
-    path_to_csv,
-    path_to_dict,
-    plan_joint_path,
-    rapid_module,
-    tool_in_base,
-)
-from libcal.registration import (
-    RegistrationModel,
-    RegistrationResult,
-    RegistrationSettings,
-    prepare_model,
-    register_scan,
-)
+from libcal.path import path_to_csv, path_to_dict, rapid_module
+from libcal.registration import RegistrationModel, RegistrationSettings, prepare_model, register_scan
 from libcal.simulation import blade_scan_poses, nominal_blade_clamping
 from schemas.calibration import CalibrationResultDocument
 from schemas.motion import RobotState
@@ -49,7 +35,6 @@ from schemas.path_transform import (
     PathTransformReply,
     PathTransformRequest,
     RasterPath,
-    RegistrationFigures,
     ScanNow,
     ScanSummary,
 )
@@ -57,9 +42,10 @@ from schemas.scan import ScanTarget
 from services.bus import Refused
 from services.cell.blades import named_blade
 from services.io import DocumentError, cell_from_spec, result_content_sha256
-from services.io.blade_files import read_mesh
+from services.io.blade_files import read_mesh, write_blade_scan
 from services.path_transformer.settings import PathTransformerSettings
 from services.store import CalibrationStore
+from services.workflows.blade import plan_blade_path, registration_figures
 
 #: A reply and its frame arrays.
 TransformReply = tuple[PathTransformReply, dict[str, np.ndarray]]
@@ -219,9 +205,8 @@ def acquire(cell: BladeCell, poses: FloatArray, settle_s: float) -> tuple[np.nda
 
 def archive_scan(folder: Path, points_S: np.ndarray, pose_index: np.ndarray, q: FloatArray) -> Path:
     """Save a scan as ``folder/scan.npz`` (``points_S`` float32 mm {S}, ``pose_index``, ``q`` rad)."""
-    folder.mkdir(parents=True, exist_ok=True)
     path = folder / "scan.npz"
-    np.savez(path, points_S=points_S, pose_index=pose_index, q=q)
+    write_blade_scan(path, points_S, pose_index, q)
     return path
 
 
@@ -249,29 +234,6 @@ class ModelCache:
                 self._models.pop(next(iter(self._models)))
             self._models[key] = model
         return model
-
-
-def _finite(x: float) -> float | None:
-    return x if math.isfinite(x) else None
-
-
-def registration_figures(res: RegistrationResult) -> RegistrationFigures:
-    """The bus form of a registration result (non-finite figures become null)."""
-    cov = np.asarray(res.covariance)
-    return RegistrationFigures(
-        T_E_W=np.asarray(res.T_E_W).tolist(),
-        accepted=res.accepted,
-        message=res.message,
-        fitness=res.fitness,
-        inlier_rmse=_finite(res.inlier_rmse),
-        overlap=res.overlap,
-        condition_number=_finite(res.condition_number),
-        covariance=cov.tolist() if np.all(np.isfinite(cov)) else None,
-        candidate_scores=tuple(float(s) for s in res.candidate_scores),
-        n_points=res.n_points,
-        iterations=res.iterations,
-        timings=dict(res.timings),
-    )
 
 
 def transform(
@@ -311,10 +273,9 @@ def transform(
     }
     if not res.accepted:
         return PathTransformReply(state="refused", refusal=res.message, **common), {}  # type: ignore[arg-type]
-    T_T_S = default_belt_frame() if request.T_T_S is None else np.asarray(request.T_T_S)
-    T_T_B = tool_in_base(T_T_S, cal.calibrated)
+    T_T_S = None if request.T_T_S is None else np.asarray(request.T_T_S)
+    plan = plan_blade_path(cal.calibrated, cal.nominal, path, res.T_E_W, T_T_S)
     nominal = cal.nominal.robot
-    plan = plan_joint_path(cal.calibrated.robot, path, res.T_E_W, T_T_B, nominal=nominal)
     outputs = PathOutputs(
         rapid=rapid_module(
             path, plan, mode=request.rapid_mode, nominal=nominal, module_name=request.module_name
