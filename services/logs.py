@@ -4,7 +4,8 @@ The ids live in context variables: :func:`log_context` sets them for a block (a 
 a job), every record logged inside carries them, and the bus forwards them with each request
 (a Zenoh attachment, see :mod:`services.bus.rpc`), so the gateway's request, the solver's job and
 the adapters' moves and scans share one ``correlation_id``. :class:`CorrelationMiddleware` takes
-an HTTP request's ``X-Correlation-ID`` (or makes one) and echoes it.
+an HTTP request's ``X-Correlation-ID`` (or makes one), runs the request in its context (so the
+bus requests the request makes carry it) and echoes it.
 
 ``format="auto"`` writes JSON unless stderr is a terminal (then plain text for people).
 """
@@ -13,9 +14,10 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 import sys
 import uuid
-from collections.abc import Awaitable, Callable, Iterator, MutableMapping
+from collections.abc import Awaitable, Callable, Iterable, Iterator, MutableMapping
 from contextlib import contextmanager
 from contextvars import ContextVar
 from datetime import UTC, datetime
@@ -28,6 +30,7 @@ CONTEXT_IDS: Final = ("job_id", "correlation_id")
 _IDS: Final[dict[str, ContextVar[str | None]]] = {n: ContextVar(n, default=None) for n in CONTEXT_IDS}
 #: The HTTP header carrying the correlation id in and out of the gateway.
 CORRELATION_HEADER: Final = "x-correlation-id"
+_log = logging.getLogger(__name__)
 
 
 def current_context() -> dict[str, str]:
@@ -118,11 +121,27 @@ ASGIApp = Callable[
 ]
 
 
-class CorrelationMiddleware:
-    """ASGI middleware: each HTTP request runs in :func:`log_context` with its correlation id.
+#: A correlation id taken from a request: visible ASCII, at most 128 characters; others are replaced.
+_GIVEN_ID: Final = re.compile(rb"[\x21-\x7e]{1,128}")
 
-    The id is the request's ``X-Correlation-ID`` header or a new UUID, and is echoed in the
-    response's header; ``app.add_middleware(CorrelationMiddleware)`` wires it.
+
+def correlation_id_of(headers: Iterable[tuple[bytes, bytes]]) -> str:
+    """The request's ``X-Correlation-ID`` if it is a usable id, else a new one (32 hex digits)."""
+    given = [value.strip() for name, value in headers if name.lower() == CORRELATION_HEADER.encode()]
+    if given and _GIVEN_ID.fullmatch(given[-1]):
+        return given[-1].decode("ascii")
+    return uuid.uuid4().hex
+
+
+class CorrelationMiddleware:
+    """Pure ASGI middleware: each HTTP request runs in :func:`log_context` with its correlation id.
+
+    The id is the request's ``X-Correlation-ID`` header (:func:`correlation_id_of`) or a new one,
+    and is echoed in the response's header. Pure ASGI (not ``BaseHTTPMiddleware``), so streamed
+    bodies pass through untouched and the context reaches the endpoint, sync endpoints in the
+    thread pool included. An exception escaping the app is logged here, with the id, before it
+    propagates. ``app.add_middleware(CorrelationMiddleware)`` wires it (the gateway wraps its
+    whole stack, see :func:`services.gateway.app.create_app`).
     """
 
     def __init__(self, app: ASGIApp) -> None:
@@ -138,15 +157,18 @@ class CorrelationMiddleware:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        given = dict(scope.get("headers") or []).get(CORRELATION_HEADER.encode())
-        correlation_id = given.decode("latin-1")[:128] if given else uuid.uuid4().hex
+        correlation_id = correlation_id_of(scope.get("headers") or [])
+        header = (CORRELATION_HEADER.encode(), correlation_id.encode("ascii"))
 
         async def send_with_id(message: Any) -> None:
             if message["type"] == "http.response.start":
-                headers = list(message.get("headers", []))
-                headers.append((CORRELATION_HEADER.encode(), correlation_id.encode("latin-1")))
-                message = {**message, "headers": headers}
+                headers = [h for h in message.get("headers", []) if h[0].lower() != header[0]]
+                message = {**message, "headers": [*headers, header]}
             await send(message)
 
         with log_context(correlation_id=correlation_id):
-            await self.app(scope, receive, send_with_id)
+            try:
+                await self.app(scope, receive, send_with_id)
+            except Exception:
+                _log.exception("%s %s failed", scope.get("method", ""), scope.get("path", ""))
+                raise

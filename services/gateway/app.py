@@ -6,6 +6,7 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+from starlette.types import ASGIApp
 
 from services.gateway import problems
 from services.gateway.auth import KeyCache, register_key
@@ -18,6 +19,7 @@ from services.gateway.problems import Problem
 from services.gateway.registrations import RegistrationEngine
 from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys, registrations
 from services.gateway.settings import GatewaySettings
+from services.logs import CorrelationMiddleware
 from services.store import CalibrationStore
 
 DESCRIPTION = """REST API of a grindcell cell for an MES.
@@ -26,7 +28,8 @@ Calibration jobs are accepted with `202` and a `Location` to poll; they are stor
 answer and survive gateway restarts. Every error is an RFC 9457 `application/problem+json`
 document. Authenticate with an API key in `X-API-Key` (scopes `read` < `operate` < `admin`):
 `401` without a valid key, `403` without the scope. Every POST takes an `Idempotency-Key`.
-Units: mm and rad."""
+Units: mm and rad. Send an `X-Correlation-ID` (visible ASCII, up to 128 characters) to find a
+request in the cell's logs; every answer carries the id used (yours, or a new one)."""
 
 
 def zenoh_bus(settings: GatewaySettings) -> CellBus:
@@ -81,7 +84,22 @@ def create_app(
     for module in (jobs, calibrations, registrations, artifacts, cell, keys, health):
         app.include_router(module.router)
     _register_problem_schema(app)
+    _outermost_correlation(app)
     return app
+
+
+def _outermost_correlation(app: FastAPI) -> None:
+    """Run every request in its correlation id's log context, outside even Starlette's error handler.
+
+    ``add_middleware`` would put :class:`CorrelationMiddleware` inside ``ServerErrorMiddleware``,
+    so a 500 would leave without the ``X-Correlation-ID`` header and its log line without the id.
+    """
+    build = app.build_middleware_stack
+
+    def stack() -> ASGIApp:
+        return CorrelationMiddleware(build())
+
+    app.build_middleware_stack = stack  # type: ignore[method-assign]
 
 
 def _register_problem_schema(app: FastAPI) -> None:

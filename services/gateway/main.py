@@ -1,23 +1,30 @@
-"""``python -m services.gateway``: the gateway under uvicorn (settings from ``GRINDCELL_*``)."""
+"""``python -m services.gateway``: the gateway under uvicorn (settings from ``GRINDCELL_*``).
+
+``--check-config`` prints the effective settings (secrets masked) and exits 0, or names each bad
+variable and exits 2, as every service does (:func:`services.config.startup`).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import uvicorn
 
-from services.bus import configure_logging
+from services.config import startup
 from services.gateway.app import create_app
 from services.gateway.settings import GatewaySettings
 
 
-def main() -> None:
+def main(argv: Sequence[str] | None = None) -> None:
     """Serve the gateway on ``GRINDCELL_GATEWAY_HOST``:``GRINDCELL_GATEWAY_PORT`` until SIGTERM."""
-    settings = GatewaySettings()
-    configure_logging(settings.log_level)
+    settings = startup(GatewaySettings, "gateway", argv)
     uvicorn.run(
         create_app(settings),
         host=settings.gateway_host,
         port=settings.gateway_port,
         log_level=settings.log_level.lower(),
+        # uvicorn's own loggers go through the root handler of setup_logging (JSON, with the ids).
+        log_config=None,
         timeout_graceful_shutdown=3,
     )
 
