@@ -43,21 +43,29 @@ class PosePlan:
     travel: float
 
 
-def _scaled_blocks(cell: CellModel, q: FloatArray, cols: np.ndarray, scale: FloatArray) -> FloatArray:
-    _, J = sphere_centre_jacobian(cell.robot, q, cell.T_S_B, cell.c_E)
+def _scaled_blocks(
+    cell: CellModel, q: FloatArray, cols: np.ndarray, scale: FloatArray, points_E: FloatArray | None = None
+) -> FloatArray:
+    _, J = sphere_centre_jacobian(cell.robot, q, cell.T_S_B, cell.c_E if points_E is None else points_E)
     return np.asarray(J[:, :, cols] / scale)
 
 
 def predicted_holdout_rms(
-    cell: CellModel, q_fit: FloatArray, q_eval: FloatArray, sigma: float, cols: np.ndarray
+    cell: CellModel,
+    q_fit: FloatArray,
+    q_eval: FloatArray,
+    sigma: float,
+    cols: np.ndarray,
+    points_E: FloatArray | None = None,
 ) -> float:
-    """Held-out centre RMS (mm) predicted from the covariance at ``q_fit`` ``(N, n)`` rad.
+    """Held-out RMS (mm) of a flange point predicted from the covariance at ``q_fit`` ``(N, n)`` rad.
 
-    ``sqrt(mean_k trace(J_k (JᵀJ)⁻¹ J_kᵀ)) · σ`` over the poses ``q_eval`` with the parameters
-    ``cols`` estimated and noise ``sigma`` mm per axis — what the efficient estimator attains.
+    ``sqrt(mean_k trace(J_k (JᵀJ)⁻¹ J_kᵀ)) · σ`` over the poses ``q_eval`` ``(K, n)`` with the
+    parameters ``cols`` estimated and noise ``sigma`` mm per axis — what the efficient estimator
+    attains — for the sphere centre, or for ``points_E`` ``(K, 3)`` mm in {E} (one per pose).
     """
     _, J = sphere_centre_jacobian(cell.robot, q_fit, cell.T_S_B, cell.c_E)
-    _, Je = sphere_centre_jacobian(cell.robot, q_eval, cell.T_S_B, cell.c_E)
+    _, Je = sphere_centre_jacobian(cell.robot, q_eval, cell.T_S_B, cell.c_E if points_E is None else points_E)
     A = J[:, :, cols].reshape(-1, len(cols))
     info_inv = np.linalg.inv(A.T @ A)
     Jk = Je[:, :, cols]
@@ -78,6 +86,7 @@ def plan_poses(
     stem_cone_deg: float = 60.0,
     link_radius: float = 120.0,
     q_workspace: FloatArray | None = None,
+    workspace_points_E: FloatArray | None = None,
 ) -> PosePlan:
     """Plan ``n_poses`` calibration poses that make the identifiable parameters most observable.
 
@@ -99,6 +108,9 @@ def plan_poses(
     q_workspace : (K, n) rad, the poses where accuracy matters (e.g. a grinding path's joint
         targets); the I-criterion and ``predicted_rms`` then average over them instead of over
         the candidates, so the plan informs the directions the work will use.
+    workspace_points_E : (K, 3) mm in {E}, with ``q_workspace``: the point whose accuracy matters
+        at each of those poses (e.g. a waypoint's contact point on the clamped blade, often far
+        further out than the sphere, so flange orientation weighs more); default the sphere centre.
 
     Raises
     ------
@@ -129,7 +141,8 @@ def plan_poses(
     scale = np.linalg.norm(J[:, :, cols].reshape(-1, len(cols)), axis=0)
     Jc = _scaled_blocks(nominal, q_all, cols, scale)
     q_eval = q_all if q_workspace is None else as_batch(q_workspace, (nominal.robot.n_joints,), "q_workspace")
-    Jw = Jc if q_workspace is None else _scaled_blocks(nominal, q_eval, cols, scale)
+    p_eval = None if workspace_points_E is None else as_batch(workspace_points_E, (3,), "workspace_points_E")
+    Jw = Jc if q_workspace is None else _scaled_blocks(nominal, q_eval, cols, scale, p_eval)
     S = np.einsum("kij,kil->jl", Jw, Jw) / len(Jw)  # mean outer product over the workspace
     chosen = select_design(Jc, n_poses, S, criterion)
     q_plan = q_all[chosen]
@@ -141,7 +154,7 @@ def plan_poses(
         q=q_plan,
         criterion=criterion,
         criterion_value=criterion_value(M, S, criterion),
-        predicted_rms=predicted_holdout_rms(nominal, q_plan, q_eval, sigma, cols),
+        predicted_rms=predicted_holdout_rms(nominal, q_plan, q_eval, sigma, cols, p_eval),
         sigma=sigma,
         identified=tuple(names[i] for i in cols),
         n_candidates=len(q_all),

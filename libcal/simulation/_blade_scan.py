@@ -15,7 +15,7 @@ from libcal._open3d import add_mesh, raycasting_scene, tensor
 from libcal._validation import FloatArray, as_batch, as_transform
 from libcal.blade import Blade, BladeSpec, Mesh, box_mesh
 from libcal.cell import CellModel
-from libcal.frames import invert, make_transform, matrix_to_rotvec, rot_x, rot_z, rotvec_to_matrix
+from libcal.frames import invert, make_transform, matrix_to_rotvec, rot_x, rot_y, rot_z, rotvec_to_matrix
 from libcal.kinematics import forward_kinematics, inverse_kinematics
 from libcal.noise import repeatability_sigma
 from libcal.volume import MeasurementVolume
@@ -134,13 +134,21 @@ def blade_scan_poses(
     views_per_side: int = 2,
     depth: float = 850.0,
     tilt_deg: float = 20.0,
+    pitch_deg: float = 30.0,
+    q_near: FloatArray | None = None,
 ) -> FloatArray:
     """Joint readings ``(K, n)`` rad that show each blade side to the scanner, planned on ``nominal``.
 
     For each side, ``views_per_side`` views along the span: the span lies across the field of
     view (along ±x_S), the side's mean normal faces the scanner tilted by ±``tilt_deg`` about the
-    span, and the view's span station sits ``depth`` mm in front of the scanner. A view is spun
-    180° about z_S when that reaches and the first spin does not.
+    span, and the view's span station sits ``depth`` mm in front of the scanner. Every view is
+    pitched by ``pitch_deg`` about y_S so that the faces normal to the span (the tip cap and the
+    root block's top face, normal +z_W) face the scanner at 90° − ``pitch_deg`` incidence: without
+    them nothing pins the blade along a near-symmetry of a twisted airfoil (a screw along the span),
+    and calibration errors of a tenth of a millimetre between the views slide the registration by
+    millimetres along it. A view is spun 180° about z_S when that reaches and the first spin does
+    not, or, given ``q_near`` ``(n,)`` rad (e.g. the grinding path's joints), the spin whose
+    solution lies nearest it.
 
     Raises
     ------
@@ -161,18 +169,22 @@ def blade_scan_poses(
             # Rows are x_S, y_S, z_S in {W}: the span along x_S, the side normal towards the scanner.
             R_view = np.stack([z_W, np.cross(-n_W, z_W), -n_W])
             tilt = rot_x(np.deg2rad(tilt_deg * (1 if k % 2 == 0 else -1)))
-            found = None
+            pitch = rot_y(np.deg2rad(pitch_deg))
+            reached = []
             for spin in (0.0, np.pi):
-                R_S_W = rot_z(np.array(spin)) @ tilt @ R_view
+                R_S_W = rot_z(np.array(spin)) @ pitch @ tilt @ R_view
                 t = np.array([0.0, 0.0, depth]) - R_S_W @ centre_W
                 T_S_E = make_transform(R_S_W, t) @ invert(T_E_W)
-                sol = inverse_kinematics(nominal.robot, T_B_S @ T_S_E)
+                sol = inverse_kinematics(nominal.robot, T_B_S @ T_S_E, q_near=q_near)
                 if sol.converged[0]:
-                    found = sol.q[0]
-                    break
-            if found is None:
+                    reached.append(sol.q[0])
+                    if q_near is None:
+                        break
+            if not reached:
                 raise ValueError(f"blade_scan_poses: view side {side:+.0f} station {s:.2f} is out of reach")
-            poses.append(found)
+            poses.append(
+                reached[0] if q_near is None else min(reached, key=lambda q: np.abs(q - q_near).max())
+            )
     return np.asarray(poses)
 
 

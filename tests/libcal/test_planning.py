@@ -112,3 +112,24 @@ def test_planning_for_a_workspace_informs_it_better(paper, volume) -> None:
     cols = np.array([nominal.parameter_names().index(n) for n in generic.identified])
     at_far = predicted_holdout_rms(nominal, generic.q, far, generic.sigma, cols)
     assert focused.predicted_rms < at_far
+
+
+def test_planning_for_points_far_out_on_the_flange_informs_them_better(paper, volume) -> None:
+    _, nominal = paper
+    # A tool point 900 mm out along z_E weighs the flange's orientation far more than the sphere.
+    far = physical_poses(nominal, volume, 20, np.random.default_rng(5))
+    tip = np.broadcast_to([0.0, 0.0, 900.0], (len(far), 3))
+    sphere = plan_poses(nominal, volume, 30, np.random.default_rng(6), n_candidates=400, q_workspace=far)
+    pointed = plan_poses(
+        nominal,
+        volume,
+        30,
+        np.random.default_rng(6),
+        n_candidates=400,
+        q_workspace=far,
+        workspace_points_E=tip,
+    )
+    cols = np.array([nominal.parameter_names().index(n) for n in sphere.identified])
+    at_tip = predicted_holdout_rms(nominal, sphere.q, far, sphere.sigma, cols, tip)
+    assert pointed.predicted_rms < at_tip
+    assert pointed.predicted_rms > predicted_holdout_rms(nominal, pointed.q, far, sphere.sigma, cols)

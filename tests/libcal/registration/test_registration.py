@@ -158,3 +158,34 @@ def test_settings_and_inputs_are_checked(blade_model: RegistrationModel) -> None
         register_points(blade_model, np.zeros((10, 3)))
     with pytest.raises(ValueError, match="T_E_W_prior: rotation block"):
         register_points(blade_model, np.zeros((200, 3)), T_E_W_prior=2 * np.eye(4))
+
+
+def test_pitched_views_pin_the_span_against_calibration_error(
+    paper: tuple[CellModel, CellModel],
+    blade: Blade,
+    blade_model: RegistrationModel,
+    small_scanner: BladeScanner,
+) -> None:
+    # Joint offsets 0.05 mrad wrong make the views disagree by about a tenth of a millimetre. Views
+    # square to the sides leave the twisted blade nearly free to screw along its span, and the
+    # registration slides by millimetres; views that also see the tip cap and the root block's top
+    # face (the default pitch) hold it several times closer.
+    true, nominal = paper
+    n = true.robot.n_joints
+    errors: dict[float, list[float]] = {0.0: [], 30.0: []}
+    for pitch_deg, errs in errors.items():
+        q = blade_scan_poses(nominal, blade, nominal_blade_clamping(), pitch_deg=pitch_deg)
+        for seed in range(4):
+            delta = np.zeros(4 * n)
+            delta[3 * n :] = np.random.default_rng(seed).normal(0.0, 5e-5, n)
+            wrong = CellModel(true.robot.with_errors(delta), true.T_S_B, true.c_E)
+            rng = np.random.default_rng(10 + seed)
+            T_true = random_clamping(nominal_blade_clamping(), rng)
+            scan = scan_blade(
+                true, q, blade.mesh, T_true, rng, scanner=small_scanner, fixture_E=clamp_fixture(blade.spec)
+            )
+            res = register_scan(blade_model, wrong, scan.points_S, scan.pose_index, scan.q)
+            errs.append(_rms(blade, res.T_E_W, T_true))
+    square, pitched = np.median(errors[0.0]), np.median(errors[30.0])
+    assert square > 1.0
+    assert pitched < 0.25 * square
