@@ -71,7 +71,8 @@ def write_mesh(path: Path, mesh: Mesh) -> None:
         o3d.utility.Vector3dVector(mesh.vertices.copy()),
         o3d.utility.Vector3iVector(mesh.faces.astype(np.int32)),
     )
-    out.compute_triangle_normals()
+    if suffix != ".obj":  # STL carries face normals; OBJ cannot, and Open3D warns on stdout about them
+        out.compute_triangle_normals()
     with _replacing(path, suffix) as tmp:
         if not o3d.io.write_triangle_mesh(tmp, out, write_ascii=False):
             raise DocumentError(path, "Open3D could not write the mesh")
@@ -79,12 +80,18 @@ def write_mesh(path: Path, mesh: Mesh) -> None:
 
 @contextlib.contextmanager
 def _replacing(path: Path, suffix: str) -> Iterator[Path]:
-    """A temporary file beside ``path`` for the block to write; moved over ``path`` if it succeeds."""
+    """A temporary file beside ``path`` for the block to write; moved over ``path`` if it succeeds.
+
+    The file gets the usual permissions (0666 minus the umask), not the temporary's 0600.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=suffix)
     os.close(fd)
     try:
         yield Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):

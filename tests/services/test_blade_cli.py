@@ -1,0 +1,205 @@
+"""``grindcell blade``, ``scan-blade``, ``register`` and ``path`` end to end on files.
+
+The blade is meshed coarsely and scanned with a small ray grid so the module runs in seconds;
+the calibration is the run's result with its calibrated cell replaced by the simulated truth, so
+the registered clamping can be compared with the true one (a calibration from sphere centres fixes
+{E} only up to its gauge) and the planned joints can be run on the true robot.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import open3d as o3d
+import pytest
+from cli_helpers import RunFiles, run_cli
+
+from libcal.kinematics import forward_kinematics
+from libcal.path import default_belt_frame
+from libcal.simulation import clamping_error
+from schemas.calibration import CalibrationResultDocument
+from services.io import cell_to_spec, load_document, result_with, save_document
+from services.io.blade_files import read_mesh, read_path, read_registration
+from services.workflows import SimulatedRun
+
+MESH = ("--n-span", "60", "--n-chord", "40")
+RAYS = ("--rays-x", "200", "--rays-y", "120")
+SAMPLING = ("--model-spacing", "1.5")
+
+
+@dataclass(frozen=True)
+class BladeFiles:
+    """The nuclear blade and its path, a scan of it, the truth-calibrated result and its registration."""
+
+    blade_dir: Path
+    scan: Path
+    calibration: Path
+    registration: Path
+
+    @property
+    def mesh(self) -> Path:
+        return self.blade_dir / "blade.stl"
+
+
+@pytest.fixture(scope="module")
+def files(
+    tmp_path_factory: pytest.TempPathFactory, run_files: RunFiles, small_run: SimulatedRun
+) -> BladeFiles:
+    d = tmp_path_factory.mktemp("blade")
+    out = BladeFiles(d / "nuclear", d / "scan.npz", d / "perfect.json", d / "registration.json")
+    code, _, stderr = run_cli("blade", out.blade_dir, *MESH, "--strips-per-side", 2, "--spacing", 40)
+    assert code == 0, stderr
+    code, _, stderr = run_cli("scan-blade", out.scan, "--model", out.mesh, "--seed", 4, *RAYS)
+    assert code == 0, stderr
+    doc = load_document(run_files.result, CalibrationResultDocument)
+    save_document(out.calibration, result_with(doc, calibrated=cell_to_spec(small_run.true)))
+    code, stdout, stderr = run_cli(
+        "register", out.scan, "--model", out.mesh, "--calibration", out.calibration,
+        "--out", out.registration, *SAMPLING,
+    )  # fmt: skip
+    assert code == 0, stderr
+    assert stdout.startswith("registration accepted: registered: fitness")
+    return out
+
+
+def test_blade_writes_a_mesh_and_a_path_that_read_back(files: BladeFiles, tmp_path: Path) -> None:
+    mesh = read_mesh(files.mesh)
+    path_json, path_csv = read_path(files.blade_dir / "path.json"), read_path(files.blade_dir / "path.csv")
+    assert len(path_json) == len(path_csv) and set(path_json.strip.tolist()) == {0, 1, 2, 3}
+    np.testing.assert_allclose(path_json.T_W_P, path_csv.T_W_P, atol=1e-6)
+    assert mesh.vertices[:, 2].min() >= 0.0 and mesh.vertices[:, 2].max() == pytest.approx(900.0)
+
+    code, stdout, stderr = run_cli(
+        "blade", tmp_path, "--kind", "aviation", "--mesh-format", "obj", *MESH, "--json"
+    )
+    assert code == 0, stderr
+    out = json.loads(stdout)
+    assert out["blade"] == "aviation-320" and out["length_mm"] == 320.0 and out["strips"] == 16
+    assert len(read_mesh(tmp_path / "blade.obj").faces) == out["faces"]
+    assert len(read_path(tmp_path / "path.csv")) == out["waypoints"]
+    assert "[1/2] generating the aviation blade" in stderr
+
+
+def test_scan_register_path_round_trip(files: BladeFiles, small_run: SimulatedRun, tmp_path: Path) -> None:
+    truth = json.loads(files.scan.with_name("scan.clamping.json").read_text(encoding="utf-8"))
+    T_true = np.array(truth["T_E_W_true"])
+    record = read_registration(files.registration)
+    assert record.figures.accepted and record.figures.covariance is not None
+    assert record.scan == str(files.scan) and record.T_E_W_prior is None
+    dt, dr = clamping_error(np.array(record.figures.T_E_W), T_true)
+    assert dt < 0.05 and dr < 1e-4
+
+    code, stdout, stderr = run_cli(
+        "path", files.blade_dir / "path.json", "--registration", files.registration,
+        "--calibration", files.calibration, "--out-dir", tmp_path, "--rapid",
+    )  # fmt: skip
+    assert code == 0, stderr
+    assert "arm branch" in stdout and "feasible" in stdout
+    joints = json.loads((tmp_path / "joints.json").read_text(encoding="utf-8"))
+    assert joints["feasible"] and all(w["ok"] for w in joints["waypoints"])
+    rows = list(csv.DictReader((tmp_path / "joints.csv").open(encoding="utf-8")))
+    assert len(rows) == len(joints["waypoints"])
+    rapid = (tmp_path / "GrindPath.mod").read_text(encoding="utf-8")
+    assert rapid.startswith("MODULE GrindPath") and rapid.count("MoveAbsJ") == len(rows)
+    # Run the joint targets on the true robot holding the truly clamped blade: every contact
+    # point of the path lands on the belt's contact point (the origin of {T}).
+    path = read_path(files.blade_dir / "path.json")
+    q = np.array([w["q_rad"] for w in joints["waypoints"]])
+    true = small_run.true
+    T_T_P = default_belt_frame() @ true.T_S_B @ forward_kinematics(true.robot, q) @ T_true @ path.T_W_P
+    assert np.linalg.norm(T_T_P[:, :3, 3], axis=1).max() < 0.05
+
+
+def test_a_registration_holds_on_its_own_calibration_only(files: BladeFiles, run_files: RunFiles) -> None:
+    code, _, stderr = run_cli(
+        "path", files.blade_dir / "path.csv", "--registration", files.registration,
+        "--calibration", run_files.result, "--out-dir", files.blade_dir / "other",
+    )  # fmt: skip
+    assert code == 2 and f"{files.registration}: calibration_sha256" in stderr
+    assert not (files.blade_dir / "other").exists()
+
+
+def test_unreachable_waypoints_are_reported_not_clipped(files: BladeFiles, tmp_path: Path) -> None:
+    far = default_belt_frame()
+    far[2, 3] -= 1500.0  # the belt 1.5 m further from the scanner: out of reach with this blade
+    belt = tmp_path / "belt.json"
+    belt.write_text(json.dumps({"T_T_S": far.tolist()}), encoding="utf-8")
+    code, stdout, stderr = run_cli(
+        "path", files.blade_dir / "path.json", "--registration", files.registration,
+        "--calibration", files.calibration, "--belt", belt, "--out-dir", tmp_path, "--rapid",
+    )  # fmt: skip
+    assert code == 1 and "unreachable" in stdout
+    assert "waypoint 0 (strip 0): unreachable: no solution" in stderr
+    assert "no RAPID module written" in stderr and not (tmp_path / "GrindPath.mod").exists()
+    joints = json.loads((tmp_path / "joints.json").read_text(encoding="utf-8"))
+    assert not joints["feasible"] and not joints["waypoints"][0]["ok"]
+
+
+def test_a_scan_of_the_wrong_blade_is_refused(files: BladeFiles, tmp_path: Path) -> None:
+    code, _, stderr = run_cli("blade", tmp_path / "aviation", "--kind", "aviation", *MESH)
+    assert code == 0, stderr
+    out = tmp_path / "wrong.json"
+    code, stdout, stderr = run_cli(
+        "register", files.scan, "--model", tmp_path / "aviation" / "blade.stl",
+        "--calibration", files.calibration, "--out", out, *SAMPLING,
+    )  # fmt: skip
+    assert code == 1 and stdout.startswith("registration REFUSED")
+    assert "registration refused: fitness" in stderr
+    assert not read_registration(out).figures.accepted  # the refusal is on record
+    code, _, stderr = run_cli(
+        "path", tmp_path / "aviation" / "path.json", "--registration", out, "--calibration", files.calibration
+    )
+    assert code == 2 and f"{out}: registration.accepted: false" in stderr
+
+
+def _write_mesh(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
+    mesh = o3d.geometry.TriangleMesh(
+        o3d.utility.Vector3dVector(vertices), o3d.utility.Vector3iVector(faces.astype(np.int32))
+    )
+    assert o3d.io.write_triangle_mesh(path, mesh)
+
+
+def test_bad_mesh_files_exit_2_naming_the_file(files: BladeFiles, tmp_path: Path) -> None:
+    good = read_mesh(files.mesh)
+    metres, empty = tmp_path / "metres.ply", tmp_path / "empty.obj"
+    _write_mesh(metres, good.vertices / 1000.0, good.faces)
+    empty.write_text("# no geometry\n", encoding="utf-8")
+    cases = [
+        (metres, "factor of 1000"),
+        (empty, "no triangles"),
+        (tmp_path / "blade.step", "unknown mesh format"),
+    ]
+    for mesh, problem in cases:
+        out = tmp_path / "reg.json"
+        code, _, stderr = run_cli(
+            "register", files.scan, "--model", mesh, "--calibration", files.calibration, "--out", out
+        )
+        assert code == 2, stderr
+        assert stderr.startswith(f"grindcell: error: {mesh}: ") and problem in stderr
+        assert not out.exists()
+
+
+def test_bad_scan_files_exit_2_naming_the_file_and_array(files: BladeFiles, tmp_path: Path) -> None:
+    with np.load(files.scan) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    bad_index = {**arrays, "pose_index": arrays["pose_index"] + 10}
+    five_joints = {**arrays, "q": arrays["q"][:, :5]}
+    no_q = {k: v for k, v in arrays.items() if k != "q"}
+    cases = [
+        (bad_index, "pose_index: entries must lie in [0, 3]"),
+        (five_joints, "q: 5 readings per pose; the robot of"),
+        (no_q, "missing arrays ['q']"),
+    ]
+    for i, (content, problem) in enumerate(cases):
+        scan = tmp_path / f"scan{i}.npz"
+        np.savez(scan, **content)
+        code, _, stderr = run_cli("register", scan, "--model", files.mesh, "--calibration", files.calibration)
+        assert code == 2 and stderr.startswith(f"grindcell: error: {scan}: ") and problem in stderr, stderr
+    text = tmp_path / "scan.npz"
+    text.write_text("not an archive", encoding="utf-8")
+    code, _, stderr = run_cli("register", text, "--model", files.mesh, "--calibration", files.calibration)
+    assert code == 2 and f"{text}: not a NumPy .npz archive" in stderr
