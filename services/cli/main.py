@@ -168,9 +168,7 @@ def simulate_command(
     ] = None,
     robot: RobotOpt = "abb-irb6650s",
     poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
-    pose_set: Annotated[PoseSet, typer.Option("--pose-set", help="How poses are drawn.")] = (
-        "physical"
-    ),
+    pose_set: Annotated[PoseSet, typer.Option("--pose-set", help="How poses are drawn.")] = ("physical"),
     centre_sigma: SigmaOpt = 0.015,
     repeatability: RepOpt = 0.11,
     seed: SeedOpt = 0,
@@ -199,9 +197,7 @@ def simulate_command(
     with exit_on_bad_input():
         steps = Steps(2)
         if plan is None:
-            settings = SimulationSettings(
-                robot, poses, pose_set, centre_sigma, repeatability, seed, holdout
-            )
+            settings = SimulationSettings(robot, poses, pose_set, centre_sigma, repeatability, seed, holdout)
         else:
             settings = _planned_settings(plan, centre_sigma, repeatability, seed, holdout)
         s = settings
@@ -242,9 +238,7 @@ def calibrate_command(
     dataset: Annotated[Path, typer.Argument(help="Calibration dataset file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Result file to write.")],
     method: Annotated[CalibrationMethod, typer.Option("--method")] = "identified",
-    robust: Annotated[
-        Robust, typer.Option("--robust", help="Robust loss (identified only).")
-    ] = "none",
+    robust: Annotated[Robust, typer.Option("--robust", help="Robust loss (identified only).")] = "none",
     fix: Annotated[
         list[str] | None,
         typer.Option("--fix", help="Hold this parameter at the prior (repeatable)."),
@@ -351,9 +345,7 @@ def evaluate_command(
 def compare_command(
     seed: SeedOpt = 0,
     robot: RobotOpt = "abb-irb6650s",
-    poses: Annotated[
-        int, typer.Option("--poses", min=4, help="Training poses (equal-posture pairs).")
-    ] = 100,
+    poses: Annotated[int, typer.Option("--poses", min=4, help="Training poses (equal-posture pairs).")] = 100,
     holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 50,
     centre_sigma: SigmaOpt = 0.015,
     repeatability: RepOpt = 0.11,
@@ -364,9 +356,7 @@ def compare_command(
         steps = Steps(4)
         steps(f"simulating {poses} paper-pairs poses + {holdout} held out on {robot}, seed {seed}")
         run = simulate(
-            SimulationSettings(
-                robot, poses, "paper-pairs", centre_sigma, repeatability, seed, holdout
-            )
+            SimulationSettings(robot, poses, "paper-pairs", centre_sigma, repeatability, seed, holdout)
         )
         rows = compare_methods(run, steps)
     if as_json:
@@ -400,9 +390,9 @@ def compare_command(
 
 @app.command("demo")
 def demo_command(
-    output_dir: Annotated[
-        Path, typer.Option("--output-dir", help="Where the files are written.")
-    ] = Path("out/demo"),
+    output_dir: Annotated[Path, typer.Option("--output-dir", help="Where the files are written.")] = Path(
+        "out/demo"
+    ),
     robot: RobotOpt = "abb-irb6650s",
     poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
     holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 40,
