@@ -21,7 +21,8 @@ COPY pyproject.toml README.md ./
 COPY libcal libcal
 COPY schemas schemas
 COPY services services
-RUN /opt/grindcell/bin/pip install .
+# The postgres extra: psycopg 3 with its own libpq (psycopg-binary), for postgresql+psycopg:// URLs.
+RUN /opt/grindcell/bin/pip install '.[postgres]'
 
 FROM ${BASE_IMAGE}
 ENV DEBIAN_FRONTEND=noninteractive

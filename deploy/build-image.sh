@@ -68,13 +68,20 @@ for service in "${SERVICES[@]}"; do
     run "${bus[@]}" "$box" -- python -m services.config "$service" >/dev/null
     echo "python -m services.config $service: ok"
 done
-for service in robot_adapter scanner_adapter calibration_solver; do # the mains that take the flag
+for service in "${SERVICES[@]}"; do # each service's own main() answers the flag
     run "${bus[@]}" "$box" -- "grindcell-$service" --check-config >/dev/null
     echo "grindcell-$service --check-config: ok"
 done
-if run --env GRINDCELL_ROBOT_SPEED=-1 "$box" -- grindcell-robot_adapter --check-config 2>/dev/null; then
-    echo "build-image: an invalid setting passed the check" >&2
-    exit 1
-fi
-echo "grindcell-robot_adapter --check-config with GRINDCELL_ROBOT_SPEED=-1: refused (exit 2)"
+refused() { # VARIABLE=VALUE SERVICE: the service's check must refuse the value with exit code 2
+    local rc=0
+    run --env "$1" "$box" -- "grindcell-$2" --check-config >/dev/null 2>&1 || rc=$?
+    if [ "$rc" -ne 2 ]; then
+        echo "build-image: grindcell-$2 --check-config with $1 exited $rc, not 2" >&2
+        exit 1
+    fi
+    echo "grindcell-$2 --check-config with $1: refused (exit 2)"
+}
+refused GRINDCELL_ROBOT_SPEED=-1 robot_adapter
+refused GRINDCELL_GATEWAY_PORT=0 gateway
+run "$box" -- python -c 'import psycopg; print("psycopg", psycopg.__version__, psycopg.pq.__impl__)'
 step "done: $TAG ($(podman image inspect --format '{{.Size}}' "$TAG") bytes)"
