@@ -1,16 +1,21 @@
 """deploy/ agrees with the code: every variable a service reads is in .env.example, compose runs
 every service with its own identity, every key expression of the router's access control is a
-key of schemas/topics.py, and the router image is the wheel's Zenoh minor."""
+key of schemas/topics.py, the router image is the wheel's Zenoh minor; and one cell of several
+on a shared router (compose.cell.yaml, make-secrets.sh CELL_ID) logs in as router_cells.py's
+per-cell identities."""
 
 from __future__ import annotations
 
 import re
+import shutil
+import subprocess
 from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
 import pytest
 import yaml
+from deploy_scripts import router_cells
 
 from schemas.topics import SERVICES, Topics
 from services.bus.acl import FILES, POLICY, Variant, router_config, wildcard
@@ -102,3 +107,56 @@ def test_the_image_is_pinned_non_root_exec_form_with_open3ds_libraries() -> None
     assert re.search(r'^ENTRYPOINT \[".+"\]$', dockerfile, flags=re.MULTILINE), "exec form"
     assert "HEALTHCHECK" in dockerfile and "services.healthcheck" in dockerfile
     assert all(lib in dockerfile for lib in ("libusb-1.0-0", "libgomp1", "libegl1", "libgl1"))
+
+
+# -- one cell of several on a shared router: compose.cell.yaml, make-secrets.sh CELL_ID ------------
+class _ComposeLoader(yaml.SafeLoader):
+    """YAML with Compose's merge tags, kept as ``{"tag": ..., "value": ...}``."""
+
+
+def _tagged(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
+    value = (
+        loader.construct_sequence(node)
+        if isinstance(node, yaml.SequenceNode)
+        else loader.construct_mapping(node, deep=True)
+    )
+    return {"tag": node.tag, "value": value}
+
+
+for _tag in ("!reset", "!override"):
+    _ComposeLoader.add_constructor(_tag, _tagged)
+
+
+def test_compose_cell_runs_each_service_as_its_cells_identity() -> None:
+    identities = router_cells.identities(["line3"])
+    text = (DEPLOY / "compose.cell.yaml").read_text(encoding="utf-8")
+    services = yaml.load(text, Loader=_ComposeLoader)["services"]
+    assert services["router"]["profiles"], "the shared router runs elsewhere: not started"
+    base = _compose()["services"]
+    for name in (*SERVICES, "gateway"):
+        username = services[name]["environment"]["GRINDCELL_USERNAME"]
+        # Compose's ${VAR} or ${VAR:?message}, with the cell id put in
+        interpolated = re.sub(r"^\$\{GRINDCELL_CELL_ID(:\?[^}]*)?\}", "line3", username)
+        assert interpolated == f"line3.{name}" and interpolated in identities, username
+        assert "router" in base[name]["depends_on"]
+        depends = services[name]["depends_on"]
+        if name == "gateway":
+            solver = {"calibration_solver": base[name]["depends_on"]["calibration_solver"]}
+            assert depends == {"tag": "!override", "value": solver}
+        else:
+            assert depends == {"tag": "!reset", "value": []}
+
+
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="make-secrets.sh needs openssl")
+def test_make_secrets_for_a_cell_makes_its_identities_for_the_shared_router(tmp_path: Path) -> None:
+    shutil.copy(DEPLOY / "make-secrets.sh", tmp_path)
+    subprocess.run(["bash", str(tmp_path / "make-secrets.sh"), "line3"], check=True, capture_output=True)
+    lines = (tmp_path / "secrets" / "zenoh-users.txt").read_text(encoding="utf-8").splitlines()
+    users = [line.split(":", 1)[0] for line in lines]
+    assert users == router_cells.identities(["line3"])
+    for line in lines:
+        role = line.split(":", 1)[0].removeprefix("line3.")
+        password = (tmp_path / "secrets" / f"{role}.password").read_text(encoding="utf-8").strip()
+        assert line == f"line3.{role}:{password}"
+    refused = subprocess.run(["bash", str(tmp_path / "make-secrets.sh"), "line/3"], capture_output=True)
+    assert refused.returncode == 2

@@ -1,6 +1,7 @@
 """The deployed router's access control, on a real router: deploy/zenoh-router.json5 in a
 router-mode Zenoh session on loopback (listen endpoint and password file moved to the test's),
-clients logging in with the services' usernames."""
+clients logging in with the services' usernames; and the several-cells configuration of
+deploy/router_cells.py, whose per-cell identities cannot reach another cell's keys."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
+from deploy_scripts import router_cells
 from pydantic import SecretStr
 
 from schemas.topics import Topics
@@ -157,3 +159,99 @@ def test_the_healthcheck_finds_the_robot_adapter_with_its_own_identity(
         monkeypatch.setenv(f"GRINDCELL_{name}", value)
     assert token_present("robot_adapter")
     assert not token_present("scanner_adapter"), "no scanner adapter is up"
+
+
+# -- several cells on one router: deploy/router_cells.py ----------------------------------------
+OTHER = Topics("line4")
+CELLS = (CELL.cell_id, OTHER.cell_id)
+CELL_PASSWORDS = {who: f"pw-{who}-{i}" for i, who in enumerate(router_cells.identities(CELLS))}
+
+
+@pytest.fixture
+def cells_login(tmp_path: Path) -> Iterator[Client]:
+    """A router with the per-cell configuration of line3 and line4; logs in as ``<cell>.<role>``."""
+    users = tmp_path / "zenoh-users.txt"
+    users.write_text("".join(f"{u}:{p}\n" for u, p in CELL_PASSWORDS.items()), encoding="utf-8")
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    conf = zenoh.Config.from_json5(json.dumps(router_cells.router_config("tcp", CELLS)))
+    conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(users)))
+    router_session = zenoh.open(conf)
+    sessions: list[zenoh.Session] = []
+
+    def open_as(identity: str) -> zenoh.Session:
+        settings = BusSettings(
+            mode="client",
+            connect=(endpoint,),
+            username=identity,
+            password=SecretStr(CELL_PASSWORDS.get(identity, "unknown")),
+            shared_memory=False,
+        )
+        sessions.append(zenoh.open(zenoh_config(settings)))
+        return sessions[-1]
+
+    try:
+        yield open_as
+    finally:
+        for session in reversed(sessions):
+            session.close()
+        router_session.close()
+
+
+def _serve_robot(session: zenoh.Session, cell: Topics) -> list[bytes]:
+    received: list[bytes] = []
+
+    def move(query: zenoh.Query) -> None:
+        received.append(query.payload.to_bytes() if query.payload is not None else b"")
+        query.reply(query.key_expr, f"moved {cell.cell_id}".encode())
+
+    session.declare_queryable(cell.robot_move, move)
+    return received
+
+
+def test_a_cells_solver_moves_its_own_robot_and_no_other_cells(cells_login: Client) -> None:
+    robot3 = _serve_robot(cells_login("line3.robot_adapter"), CELL)
+    robot4 = _serve_robot(cells_login("line4.robot_adapter"), OTHER)
+    solver4 = cells_login("line4.calibration_solver")
+    time.sleep(0.3)
+    assert _replies(solver4, OTHER.robot_move) == [b"moved line4"]
+    assert _replies(solver4, CELL.robot_move) == []
+    assert (robot3, robot4) == ([], [b"go"]), "line4's solver reached line3's robot"
+
+
+def test_a_cells_robot_adapter_cannot_serve_another_cells_robot(cells_login: Client) -> None:
+    impostor = cells_login("line4.robot_adapter")
+    impostor.declare_queryable(CELL.robot_move, lambda q: q.reply(q.key_expr, b"fake"))
+    solver3 = cells_login("line3.calibration_solver")
+    time.sleep(0.3)
+    assert _replies(solver3, CELL.robot_move) == []
+
+
+def test_a_cells_gateway_sees_only_its_own_cells_events_and_services(cells_login: Client) -> None:
+    gateway3 = cells_login("line3.gateway")
+    received: list[str] = []
+    for cell in (CELL, OTHER):
+        gateway3.declare_subscriber(cell.calibration_progress, lambda s: received.append(str(s.key_expr)))
+    tokens_held = [  # kept: a dropped token is undeclared
+        cells_login(f"{cell.cell_id}.robot_adapter").liveliness().declare_token(cell.alive("robot_adapter"))
+        for cell in (CELL, OTHER)
+    ]
+    solver3, solver4 = cells_login("line3.calibration_solver"), cells_login("line4.calibration_solver")
+    time.sleep(0.3)
+    solver3.put(CELL.calibration_progress, b"step")
+    solver4.put(OTHER.calibration_progress, b"step")
+    solver4.put(CELL.calibration_progress, b"forged")
+    time.sleep(0.3)
+    assert received == [CELL.calibration_progress]
+
+    def tokens(key: str) -> list[str]:
+        return [str(r.ok.key_expr) for r in gateway3.liveliness().get(key, timeout=1.0) if r.ok]
+
+    assert tokens(CELL.alive_any) == [CELL.alive("robot_adapter")]
+    assert tokens(OTHER.alive_any) == [] and tokens("cell/*/alive/*") == []
+    assert len(tokens_held) == 2
+
+
+def test_role_wide_identities_are_not_on_a_cells_router(cells_login: Client) -> None:
+    with pytest.raises(zenoh.ZError):
+        cells_login("calibration_solver")
