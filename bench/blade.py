@@ -1,15 +1,16 @@
 """Blade benchmark (issue 5): registration accuracy, success rate, 1M-point timing against Open3D's
 pipelines, end-to-end path accuracy with three calibrations, and path inverse-kinematics speed.
 
-Run: ``python bench/blade.py [--trials 100] [--accuracy-trials 5] [--path-seeds 5]``.
+Run: ``python bench/blade.py [--trials 100] [--accuracy-trials 5] [--path-seeds 5] [--only path,ik]``.
 
 Set-up: the seed's cell (IRB6650S with Table II errors, the IV-A scanner pose), the 900 mm nuclear
 blade clamped 60 mm out on the flange with a random error (±3 mm per axis, up to 3°), four views
-(two per side) ray cast by an area scanner at the origin of {S} (σ_z = 0.02 mm along the ray,
-incidence ≤ 75°), the clamping fixture in view as clutter, 0.1 % stray points. "RMS over the blade"
-is the RMS distance between the registered and the true placement of 20k points spread uniformly
-over the blade's surface. Timings are wall clock on whatever else the machine is running; the
-registration model of the CAD mesh is built once per blade (its time is printed, not counted).
+(two per side, pitched 30° so that the tip cap and the root block's top face show) ray cast by an
+area scanner at the origin of {S} (σ_z = 0.02 mm along the ray, incidence ≤ 75°), the clamping
+fixture in view as clutter, 0.1 % stray points. "RMS over the blade" is the RMS distance between
+the registered and the true placement of 20k points spread uniformly over the blade's surface.
+Timings are wall clock on whatever else the machine is running; the registration model of the CAD
+mesh is built once per blade (its time is printed, not counted).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from libcal.identification import Observations, calibrate_identified, calibrate_
 from libcal.kinematics import forward_kinematics
 from libcal.noise import repeatability_sigma
 from libcal.path import T_T_P_CONTACT, default_belt_frame, plan_joint_path, tool_in_base
+from libcal.planning import plan_poses
 from libcal.registration import RegistrationModel, prepare_model, register_scan, scan_to_flange
 from libcal.simulation import (
     BladeScan,
@@ -44,6 +46,7 @@ from libcal.simulation import (
 
 CENTRE_SIGMA = 0.015
 REPEATABILITY = 0.11
+SIGMA_CENTRE_TOTAL = float(np.hypot(CENTRE_SIGMA, repeatability_sigma(REPEATABILITY)))
 BIG = BladeScanner(n_x=1080, n_y=640)  # ≈ 1.0M points over the four views
 SMALL = BladeScanner()  # ≈ 140k points
 
@@ -185,10 +188,25 @@ def peers(true, blade, model: RegistrationModel, q, surface) -> None:
     )
 
 
-def calibrations(true: CellModel, nominal: CellModel, rng: np.random.Generator) -> dict[str, CellModel]:
-    q = physical_poses(nominal, MeasurementVolume(), 80, rng)
-    c = measure_centres(true, q, rng, centre_sigma=CENTRE_SIGMA, repeatability=REPEATABILITY)
-    obs = Observations(q, c)
+def job_workspace(
+    nominal: CellModel, blade: Blade, q_scan: np.ndarray, path
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the job needs accuracy: the scan poses (mid-span point), every 20th path pose (contact)."""
+    T0 = nominal_blade_clamping()
+    plan = plan_joint_path(nominal.robot, path, T0, tool_in_base(default_belt_frame(), nominal))
+    mid = transform_points(T0, np.array([0.0, 0.0, blade.spec.root_height + 0.5 * blade.spec.span]))
+    q = np.concatenate([q_scan, plan.q[::20]])
+    p = np.concatenate(
+        [np.broadcast_to(mid, (len(q_scan), 3)), transform_points(T0, path.T_W_P[::20, :3, 3])]
+    )
+    return q, p
+
+
+def calibrations(
+    true: CellModel, nominal: CellModel, q_cal: np.ndarray, rng, sigma: float, rp: float
+) -> dict[str, CellModel]:
+    c = measure_centres(true, q_cal, rng, centre_sigma=sigma, repeatability=rp)
+    obs = Observations(q_cal, c)
     return {
         "identified": calibrate_identified(obs, nominal).model,
         "paper": calibrate_paper(obs, nominal).model,
@@ -215,40 +233,74 @@ def contact_errors(true, model, blade, model_reg, q_scan, path, rng, repeatabili
     return np.asarray(T_T_P[:, :3, 3] - T_T_P_CONTACT[:3, 3]), res.accepted and plan.feasible
 
 
+def _rms_row(label: str, errs: list[np.ndarray], note: str = "") -> str:
+    e = np.concatenate(errs)
+    d = np.linalg.norm(e, axis=1)
+    return (
+        f"  {label:24s} 3-D RMS {np.sqrt(np.mean(d**2)):.4f} mm, max {d.max():.4f} mm;"
+        f" along the belt normal RMS {np.sqrt(np.mean(e[:, 2] ** 2)):.4f} mm   {note}"
+    )
+
+
+#: (calibration data, centre σ mm, robot RP mm, poses, design) of the path-accuracy rows.
+PATH_CONDITIONS = (
+    ("ideal data (Table III set-up)", 0.0, 0.0, 80, "planned"),
+    ("scanner noise only", CENTRE_SIGMA, 0.0, 80, "planned"),
+    ("scanner noise + robot RP", CENTRE_SIGMA, REPEATABILITY, 80, "physical"),
+    ("scanner noise + robot RP", CENTRE_SIGMA, REPEATABILITY, 80, "planned"),
+    ("scanner noise + robot RP", CENTRE_SIGMA, REPEATABILITY, 450, "planned"),
+)
+
+
 def path_accuracy(true, nominal, blade, model_reg, q_scan, seeds: int) -> None:
     path = raster_path(NUCLEAR_SPEC, strips_per_side=8, spacing=10.0)
     print(
-        f"== Path accuracy end to end: calibrate (80 physical poses, σ {CENTRE_SIGMA} mm,"
-        f" RP {REPEATABILITY} mm)"
-        f" → scan → register → IK → run on the true robot; {len(path)} waypoints, {seeds} seeds =="
+        "== Path accuracy end to end: calibrate → scan → register → IK → run on the true robot;"
+        f" {len(path)} waypoints, {seeds} seeds per row ==\n"
+        "  calibration poses: physical (random, sphere in the volume) or planned for this job (I-optimal"
+        " for the scan poses and the path's contact points); the three methods on the same data"
     )
-    rows: dict[str, list[np.ndarray]] = {"identified": [], "paper": [], "nominal": []}
-    rows_rp: dict[str, list[np.ndarray]] = {"identified": []}
-    accepted = dict.fromkeys(rows, 0)
-    for seed in range(seeds):
-        rng = np.random.default_rng(400 + seed)
-        models = calibrations(true, nominal, rng)
-        for name, model in models.items():
-            e, ok = contact_errors(true, model, blade, model_reg, q_scan, path, rng, 0.0)
-            rows[name].append(e)
-            accepted[name] += int(ok)
-        rows_rp["identified"].append(
-            contact_errors(true, models["identified"], blade, model_reg, q_scan, path, rng, REPEATABILITY)[0]
-        )
+    q_work, p_work = job_workspace(nominal, blade, q_scan, path)
     goals = {"identified": "goal ≤ 0.05 mm RMS", "paper": "", "nominal": "expect > 1 mm"}
-    for name, errs in rows.items():
-        e = np.concatenate(errs)
-        d = np.linalg.norm(e, axis=1)
-        print(
-            f"  {name:10s} 3-D RMS {np.sqrt(np.mean(d**2)):.4f} mm, max {d.max():.4f} mm;"
-            f" along the belt normal RMS {np.sqrt(np.mean(e[:, 2] ** 2)):.4f} mm;"
-            f" accepted {accepted[name]}/{seeds}   {goals[name]}"
-        )
-    e = np.concatenate(rows_rp["identified"])
-    d = np.linalg.norm(e, axis=1)
+    for label, sigma, rp, n_poses, design in PATH_CONDITIONS:
+        rows: dict[str, list[np.ndarray]] = {"identified": [], "paper": [], "nominal": []}
+        accepted = dict.fromkeys(rows, 0)
+        predicted = []
+        for seed in range(seeds):
+            rng = np.random.default_rng(400 + seed)
+            if design == "planned":
+                total = (
+                    float(np.hypot(sigma, repeatability_sigma(rp))) or 0.01
+                )  # any scale: the plan is the same
+                plan = plan_poses(nominal, MeasurementVolume(), n_poses, rng, q_workspace=q_work,
+                                  workspace_points_E=p_work, sigma=total)  # fmt: skip
+                q_cal = plan.q
+                if sigma or rp:
+                    predicted.append(plan.predicted_rms)
+            else:
+                q_cal = physical_poses(nominal, MeasurementVolume(), n_poses, rng)
+            for name, model in calibrations(true, nominal, q_cal, rng, sigma, rp).items():
+                e, ok = contact_errors(true, model, blade, model_reg, q_scan, path, rng, 0.0)
+                rows[name].append(e)
+                accepted[name] += int(ok)
+        extra = f"; planner's predicted point RMS {np.mean(predicted):.4f} mm" if predicted else ""
+        print(f" {label} (σ {sigma} mm, RP {rp} mm), {n_poses} {design} poses{extra}:")
+        for name, errs in rows.items():
+            print(_rms_row(name, errs, f"accepted {accepted[name]}/{seeds}  {goals[name]}"))
+    errs = []
+    for seed in range(seeds):
+        rng = np.random.default_rng(500 + seed)
+        plan = plan_poses(nominal, MeasurementVolume(), 450, rng, q_workspace=q_work,
+                          workspace_points_E=p_work, sigma=SIGMA_CENTRE_TOTAL)  # fmt: skip
+        model = calibrations(true, nominal, plan.q, rng, CENTRE_SIGMA, REPEATABILITY)["identified"]
+        errs.append(contact_errors(true, model, blade, model_reg, q_scan, path, rng, REPEATABILITY)[0])
     print(
-        f"  identified, with the robot's repeatability at the scan poses and on the path: 3-D RMS"
-        f" {np.sqrt(np.mean(d**2)):.4f} mm (RP {REPEATABILITY} mm alone: σ 0.030 mm/axis, 0.053 mm 3-D)\n"
+        _rms_row(
+            "identified, 450 planned, RP also on the scans and the path",
+            errs,
+            f"(RP {REPEATABILITY} mm alone: σ 0.030 mm/axis, 0.053 mm 3-D)",
+        )
+        + "\n"
     )
 
 
@@ -272,7 +324,11 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=100, help="random clampings for the success rate")
     parser.add_argument("--accuracy-trials", type=int, default=5, help="1M-point scans for the accuracy")
     parser.add_argument("--path-seeds", type=int, default=5, help="calibration seeds for the path accuracy")
+    parser.add_argument(
+        "--only", default="accuracy,peers,success,path,ik", help="comma-separated sections to run"
+    )
     args = parser.parse_args()
+    only = set(args.only.split(","))
     true, nominal = paper_cell()
     blade = nuclear_blade()
     t0 = time.perf_counter()
@@ -284,11 +340,16 @@ def main() -> None:
     )
     surface, _ = sample_surface(blade.mesh, 5.0, np.random.default_rng(9))
     q = blade_scan_poses(nominal, blade, nominal_blade_clamping())
-    accuracy(true, blade, model, q, surface, args.accuracy_trials)
-    peers(true, blade, model, q, surface)
-    success(true, blade, model, q, surface, args.trials)
-    path_accuracy(true, nominal, blade, model, q, args.path_seeds)
-    ik_speed(true, nominal)
+    if "accuracy" in only:
+        accuracy(true, blade, model, q, surface, args.accuracy_trials)
+    if "peers" in only:
+        peers(true, blade, model, q, surface)
+    if "success" in only:
+        success(true, blade, model, q, surface, args.trials)
+    if "path" in only:
+        path_accuracy(true, nominal, blade, model, q, args.path_seeds)
+    if "ik" in only:
+        ik_speed(true, nominal)
 
 
 if __name__ == "__main__":
