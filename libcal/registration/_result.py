@@ -28,12 +28,13 @@ class RegistrationSettings:
     distinct_mm : see ``ambiguity_ratio``.
     max_condition : refuse when the fine stage's normal matrix (rotations scaled by the part's size)
         has a larger condition number.
-    num_threads : threads small_gicp may use (1 is fastest on a loaded two-core machine).
+    num_threads : threads small_gicp may use (the reference PC has two cores; 1 is faster when the
+        other core is busy).
     """
 
-    coarse_points: int = 150_000
-    fine_points: int = 60_000
-    final_points: int = 300_000
+    coarse_points: int = 50_000
+    fine_points: int = 30_000
+    final_points: int = 200_000
     trim_distance: float = 3.0
     inlier_distance: float = 0.1
     tukey: float = 4.685
@@ -43,7 +44,7 @@ class RegistrationSettings:
     ambiguity_ratio: float = 0.8
     distinct_mm: float = 5.0
     max_condition: float = 1e6
-    num_threads: int = 1
+    num_threads: int = 2
 
     def __post_init__(self) -> None:
         if min(self.coarse_points, self.fine_points, self.final_points) < 100:
