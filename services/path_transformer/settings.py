@@ -8,6 +8,7 @@ from pydantic import Field, PositiveFloat, PositiveInt
 
 from libcal.registration import RegistrationSettings
 from services.cell.blades import BladeSettings
+from services.workflows.blade import INLIER_DISTANCE
 
 
 class PathTransformerSettings(BladeSettings):
@@ -30,11 +31,10 @@ class PathTransformerSettings(BladeSettings):
     transformer_model_seed: int = Field(default=0, description="Seeds the CAD surface sampling.")
     transformer_threads: PositiveInt = Field(default=1, description="Threads small_gicp may use.")
     transformer_inlier_distance: PositiveFloat = Field(
-        default=0.3,
+        default=INLIER_DISTANCE,
         description=(
-            "A scan point this close to the CAD surface is an inlier, mm. Wider than libcal's 0.1: "
-            "views mapped with a sphere-based calibration and a robot of 0.11 mm repeatability "
-            "disagree by 0.1–0.4 mm in the simulated cell, which a 0.1 mm band counts as misfit."
+            "A scan point this close to the CAD surface is an inlier, mm; wider than libcal's 0.1 "
+            "(see services.workflows.blade.INLIER_DISTANCE)."
         ),
     )
     transformer_move_timeout_s: PositiveFloat = Field(default=60.0, description="Longest wait for a move, s.")
