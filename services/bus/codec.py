@@ -57,14 +57,17 @@ def _checked_array(name: str, array: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<"))
 
 
-def encode(message: BusMessage, arrays: Mapping[str, np.ndarray] | None = None) -> bytes:
-    """The payload of ``message``: its JSON, or a binary frame when ``arrays`` are given.
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    """A frame before it is written: prefix, header and padding, then the arrays' bytes."""
 
-    ``arrays`` maps names to float32/float64/int64 arrays of any shape (a cloud: (M, 3) float32,
-    mm).
-    """
-    if not arrays:
-        return message.model_dump_json().encode()
+    head: bytes
+    arrays: tuple[np.ndarray, ...]
+    size: int
+
+
+def _layout(message: BusMessage, arrays: Mapping[str, np.ndarray]) -> _Layout:
+    """Check ``arrays``, checksum them in place (no copy of C-order little-endian input), build the header."""
     data = {name: _checked_array(name, a) for name, a in arrays.items()}
     digest = CHECKSUMS[CHECKSUM]
     heads = [
@@ -81,9 +84,71 @@ def encode(message: BusMessage, arrays: Mapping[str, np.ndarray] | None = None) 
         separators=(",", ":"),
     ).encode()
     pad = -(_PREFIX.size + len(header)) % _ALIGN
-    parts: list[Any] = [_PREFIX.pack(MAGIC, len(header)), header, b"\0" * pad]
-    parts.extend(a.reshape(-1).view(np.uint8).data for a in data.values())
-    return b"".join(parts)
+    head = _PREFIX.pack(MAGIC, len(header)) + header + b"\0" * pad
+    values = tuple(data.values())
+    return _Layout(head, values, len(head) + sum(a.nbytes for a in values))
+
+
+def encode(message: BusMessage, arrays: Mapping[str, np.ndarray] | None = None) -> bytes:
+    """The payload of ``message``: its JSON, or a binary frame when ``arrays`` are given.
+
+    ``arrays`` maps names to float32/float64/int64 arrays of any shape (a cloud: (M, 3) float32,
+    mm). The bus itself sends frames with :func:`encode_into` (no new ``bytes`` per message).
+    """
+    if not arrays:
+        return message.model_dump_json().encode()
+    layout = _layout(message, arrays)
+    return b"".join([layout.head, *(a.reshape(-1).view(np.uint8).data for a in layout.arrays)])
+
+
+class Scratch:
+    """A bytearray reused across frames of similar size: one per sending thread.
+
+    :meth:`take` hands out a buffer of exactly the requested size, resized in place: a frame
+    up to the buffer's capacity, and down to half of it, costs neither an allocation nor page
+    faults (a fresh 24 MB block can cost 6,000 of them). A much smaller frame gets a fresh
+    buffer, so that the large one stays warm. It keeps as many bytes as its largest frame.
+    """
+
+    def __init__(self) -> None:
+        self._buffer = bytearray()
+
+    @property
+    def capacity(self) -> int:
+        """Bytes the reused buffer holds without reallocating."""
+        return max(self._buffer.__alloc__() - 1, 0)
+
+    def take(self, size: int) -> bytearray:
+        """A buffer of ``size`` bytes (contents undefined), valid until the next call."""
+        if size < self.capacity // 2:
+            return bytearray(size)
+        buffer = self._buffer
+        try:
+            if len(buffer) > size:
+                del buffer[size:]
+            elif len(buffer) < size:
+                buffer.extend(bytes(size - len(buffer)))
+        except BufferError:  # a view of the previous frame is still alive: leave it be
+            buffer = self._buffer = bytearray(size)
+        return buffer
+
+
+def encode_into(message: BusMessage, arrays: Mapping[str, np.ndarray], scratch: Scratch) -> bytearray:
+    """The frame of ``message`` and ``arrays`` (the bytes of :func:`encode`), written into ``scratch``.
+
+    Header and arrays are written once, the arrays straight from their memory (their checksum
+    is computed over that memory, without a copy). The result is valid until the next use of
+    ``scratch``: send it, or copy it into a shared-memory buffer, before encoding again.
+    """
+    layout = _layout(message, arrays)
+    buffer = scratch.take(layout.size)
+    start = len(layout.head)
+    buffer[:start] = layout.head
+    for a in layout.arrays:
+        if a.nbytes:
+            np.frombuffer(buffer, np.uint8, a.nbytes, start)[:] = a.reshape(-1).view(np.uint8)
+        start += a.nbytes
+    return buffer
 
 
 def _message(raw: Any, expected: Sequence[type[M]]) -> M:

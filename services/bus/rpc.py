@@ -29,6 +29,7 @@ from services.bus.errors import (
     RequestTimeout,
     ServiceUnavailable,
 )
+from services.bus.shm import ShmPool, frame_payload, pool_of
 from services.logs import CONTEXT_IDS, current_context, log_context
 
 log = logging.getLogger(__name__)
@@ -52,7 +53,8 @@ def request(
 ) -> Frame[Any]:
     """Send ``message`` to the queryable at ``key`` and decode its one reply.
 
-    Requests and their replies use ``CongestionControl.BLOCK``: a scan is never dropped.
+    Requests and their replies use ``CongestionControl.BLOCK``: a scan is never dropped. A request
+    carrying ``arrays`` goes through the session's shared-memory pool where it has one.
 
     Raises
     ------
@@ -67,7 +69,7 @@ def request(
     """
     replies = session.get(
         key,
-        payload=encode(message, arrays),
+        payload=frame_payload(message, arrays, pool_of(session)),
         timeout=timeout_s,
         congestion_control=zenoh.CongestionControl.BLOCK,
         cancellation_token=cancel,
@@ -112,8 +114,16 @@ def _error(code: ErrorCode, message: str, request_id: str | None = None) -> byte
     return encode(ErrorReply(code=code, message=message, request_id=request_id))
 
 
-def answer(query: zenoh.Query, request_types: Sequence[type[BusMessage]], handle: Handler) -> None:
+def answer(
+    query: zenoh.Query,
+    request_types: Sequence[type[BusMessage]],
+    handle: Handler,
+    *,
+    pool: ShmPool | None = None,
+) -> None:
     """Serve one query: decode, handle, reply (or reply an error), and finalise it.
+
+    A reply carrying arrays is written into shared memory from ``pool`` where it fits.
 
     A malformed or wrong-version request gets a ``bad-request`` reply and a logged reason; a
     :class:`Refused` a ``refused`` reply; a :class:`BusError` (a service the handler needed is
@@ -130,20 +140,20 @@ def answer(query: zenoh.Query, request_types: Sequence[type[BusMessage]], handle
             query.reply_err(_error("bad-request", str(exc)))
             return
         with log_context(**_received_context(query.attachment, frame.message)):
-            _reply(query, frame, handle)
+            _reply(query, frame, handle, pool)
     except zenoh.ZError as exc:
         log.warning("%s: could not reply: %s", key, exc)
     finally:
         query.drop()
 
 
-def _reply(query: zenoh.Query, frame: Frame[Any], handle: Handler) -> None:
+def _reply(query: zenoh.Query, frame: Frame[Any], handle: Handler, pool: ShmPool | None) -> None:
     """Handle a decoded request and reply with its result or the error it raised (see :func:`answer`)."""
     key = str(query.key_expr)
     rid = getattr(frame.message, "request_id", None)
     try:
         message, arrays = handle(frame)
-        payload = encode(message, arrays)
+        payload = frame_payload(message, arrays, pool)
     except Refused as exc:
         log.info("%s: refused %s: %s", key, rid, exc)
         query.reply_err(_error("refused", str(exc), rid))
@@ -188,9 +198,12 @@ def drain(handler: Any, work: Callable[[Any], None], name: str) -> threading.Thr
 
 
 def serve(session: zenoh.Session, route: Route) -> tuple[zenoh.Queryable, threading.Thread]:
-    """Declare ``route``'s queryable and the worker thread that answers it."""
+    """Declare ``route``'s queryable and the worker thread that answers it (with the session's pool)."""
     queryable = session.declare_queryable(route.key, zenoh.handlers.FifoChannel(QUEUE_DEPTH))
-    worker = drain(queryable.handler, lambda q: answer(q, route.request_types, route.handle), route.key)
+    pool = pool_of(session)
+    worker = drain(
+        queryable.handler, lambda q: answer(q, route.request_types, route.handle, pool=pool), route.key
+    )
     return queryable, worker
 
 

@@ -12,6 +12,7 @@ from typing import Any
 import zenoh
 
 from services.bus.settings import BusSettings
+from services.bus.shm import ShmPool, attached
 
 log = logging.getLogger(__name__)
 
@@ -71,9 +72,15 @@ def close_session(session: zenoh.Session, timeout_s: float) -> bool:
 
 @contextmanager
 def bus_session(settings: BusSettings) -> Iterator[zenoh.Session]:
-    """Open a session for ``settings``; on exit close it under ``settings.close_timeout_s``."""
+    """Open a session for ``settings``; on exit close it under ``settings.close_timeout_s``.
+
+    With ``settings.shared_memory`` the session gets a :class:`~services.bus.shm.ShmPool` of
+    ``settings.shm_pool_bytes`` for the frames it sends (:func:`services.bus.shm.pool_of`).
+    """
     session = zenoh.open(zenoh_config(settings))
     try:
-        yield session
+        pool = ShmPool.create(settings.shm_pool_bytes) if settings.shared_memory else None
+        with attached(session, pool):
+            yield session
     finally:
         close_session(session, settings.close_timeout_s)

@@ -48,9 +48,12 @@ class BusSettings(BaseSettings):
     lease_ms: PositiveInt = Field(
         default=10_000, description="Transport lease: a frozen peer is declared gone after it, ms."
     )
-    shared_memory: bool = Field(default=True, description="Zenoh's shared-memory transport.")
+    shared_memory: bool = Field(
+        default=True,
+        description="Zenoh's shared-memory transport, and a pool the frames are written into (same host).",
+    )
     max_cloud_points: PositiveInt = Field(
-        default=2_000_000, description="Largest cloud expected; sizes the shared-memory pool."
+        default=2_000_000, description="Largest cloud expected; sizes the shared-memory pools."
     )
     request_timeout_s: PositiveFloat = Field(default=5.0, description="Default reply timeout, s.")
     close_timeout_s: PositiveFloat = Field(default=2.0, description="Deadline of session close, s.")
@@ -107,7 +110,9 @@ class BusSettings(BaseSettings):
     def shm_pool_bytes(self) -> int:
         """Shared-memory pool: room for ``POOL_FACTOR`` of the largest cloud, whole MiB.
 
-        Messages larger than the pool fall back to fragmented TCP, 2–5× slower (BRIEF §5).
+        The size of the session's frame pool (:class:`services.bus.shm.ShmPool`) and of Zenoh's own
+        transport pool. A frame that does not fit goes without shared memory (copied by Zenoh,
+        fragmented over TCP): same bytes, 2–5× slower (BRIEF §5).
         """
         need = POOL_FACTOR * self.max_cloud_points * BYTES_PER_POINT
         return -(-need // MIB) * MIB

@@ -10,7 +10,7 @@ import pytest
 
 from schemas.scan import ScanReply, ScanRequest
 from services.bus import CodecError, decode, encode
-from services.bus.codec import MAGIC
+from services.bus.codec import MAGIC, Scratch, encode_into
 from services.bus.settings import BusSettings
 
 
@@ -107,3 +107,47 @@ def test_shared_memory_pool_is_sized_from_the_largest_cloud() -> None:
     s = BusSettings(max_cloud_points=2_000_000)
     assert s.shm_pool_bytes >= 2 * 24_000_000
     assert s.shm_pool_bytes % (1 << 20) == 0
+
+
+def _arrays_for(n: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(n)
+    return {"points": rng.normal(size=(n, 3)).astype(np.float32), "T": np.tile(np.eye(4), (2, 1, 1))}
+
+
+def test_encode_into_writes_the_bytes_of_encode_reusing_one_buffer() -> None:
+    message = ScanReply(request_id="r1", source="test", acquired=datetime(2024, 1, 2, tzinfo=UTC))
+    scratch = Scratch()
+    big = encode_into(message, _arrays_for(2000), scratch)
+    capacity = scratch.capacity
+    assert capacity >= len(big)
+    for n in (1200, 2000, 5, 0, 1900):  # shrink a little, back, much smaller, nearly back
+        frame = encode_into(message, _arrays_for(n), scratch)
+        assert bytes(frame) == encode(message, _arrays_for(n)), n
+        assert (frame is big) == (n > 1000), n  # small frames do not shrink the reused buffer
+        assert scratch.capacity == capacity, n
+    decoded = decode(encode_into(message, _arrays_for(1500), scratch), (ScanReply,))
+    assert decoded.arrays["points"].tobytes() == _arrays_for(1500)["points"].tobytes()
+
+
+def test_encode_into_converts_like_encode() -> None:
+    strided_big_endian = np.arange(30, dtype=">f8").reshape(10, 3)[::3]
+    frame = encode_into(_reply(), {"points": strided_big_endian}, Scratch())
+    out = decode(frame, (ScanReply,)).arrays["points"]
+    np.testing.assert_array_equal(out, strided_big_endian)
+    assert out.dtype.str == "<f8"
+
+
+def test_a_scratch_still_viewed_is_replaced_not_resized() -> None:
+    scratch = Scratch()
+    first = encode_into(_reply(), _arrays_for(100), scratch)
+    view = decode(first, (ScanReply,)).arrays["points"]  # keeps a buffer export on ``first``
+    second = encode_into(_reply(), _arrays_for(90), scratch)
+    assert second is not first
+    np.testing.assert_array_equal(view, _arrays_for(100)["points"])  # the old frame is intact
+
+
+def test_a_flipped_byte_in_a_scratch_frame_fails_the_checksum() -> None:
+    frame = encode_into(_reply(), {"points": np.ones((100, 3), np.float32)}, Scratch())
+    frame[-5] ^= 0x01
+    with pytest.raises(CodecError, match="xxh3-128 checksum mismatch"):
+        decode(frame, (ScanReply,))
