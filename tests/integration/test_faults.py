@@ -39,13 +39,15 @@ def test_killed_scanner_fails_the_job_fast_and_a_restart_recovers(cell) -> None:
     follower = JobFollower(cell.session, cell.topics)
     submit(cell.session, cell.topics, StartCalibration(job_id="k1", poses=_poses(40)))
     _wait_progress(follower, "k1")
-    cell.launcher.process("scanner_adapter").kill()
+    scanner = cell.launcher.process("scanner_adapter")
+    scanner.kill()
     t0 = time.monotonic()
     result = follower.wait("k1", timeout_s=5.0)
     assert time.monotonic() - t0 < 2.0
     assert result.state == "failed"
     assert "scanner_adapter" in (result.error or "")
     cell.launcher.max_restarts = 1
+    scanner.wait(timeout=5.0)  # reaped, so the launcher's poll sees the exit however loaded the machine
     assert cell.launcher.check() == ["scanner_adapter exited with -9; restarting"]
     cell.wait_alive()
     submit(cell.session, cell.topics, StartCalibration(job_id="k2", poses=_poses(14)))
