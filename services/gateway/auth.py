@@ -1,7 +1,9 @@
 """API keys with scopes ``read`` < ``operate`` < ``admin``, stored as SHA-256 digests.
 
 A request names its key in ``X-API-Key``. No key, or one the gateway does not know (or revoked),
-is ``401``; a known key without the scope the operation needs is ``403``.
+is ``401``; a known key without the scope the operation needs is ``403``. Keys are 256-bit random,
+so one SHA-256 (not a slow KDF) is their stored form and the cost of checking one; a key's row is
+cached in memory for :data:`KEY_CACHE_S` (at most :data:`KEY_CACHE_SIZE` keys).
 """
 
 from __future__ import annotations
@@ -10,13 +12,14 @@ import hashlib
 import secrets
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
 from typing import Literal, get_args
 
 from fastapi import Depends, Request
 from fastapi.security import APIKeyHeader
 from sqlalchemy import select
+from starlette.concurrency import run_in_threadpool
 
 from services.gateway.db import ApiKey, Database
 from services.gateway.problems import ProblemError
@@ -95,13 +98,21 @@ class KeyCache:
         self._lock = threading.Lock()
         self._seen: dict[str, tuple[float, Principal | None]] = {}
 
-    def lookup(self, db: Database, digest: str) -> Principal | None:
-        """The principal of ``digest`` (None: unknown or revoked)."""
-        now = time.monotonic()
+    def cached(self, digest: str) -> tuple[bool, Principal | None]:
+        """``(True, principal)`` if ``digest`` was looked up less than :data:`KEY_CACHE_S` ago
+        (principal None: unknown or revoked), else ``(False, None)``; no database access."""
         with self._lock:
             hit = self._seen.get(digest)
-        if hit is not None and now - hit[0] < KEY_CACHE_S:
-            return hit[1]
+        if hit is not None and time.monotonic() - hit[0] < KEY_CACHE_S:
+            return True, hit[1]
+        return False, None
+
+    def lookup(self, db: Database, digest: str) -> Principal | None:
+        """The principal of ``digest`` (None: unknown or revoked), from the cache or the database."""
+        known, principal = self.cached(digest)
+        if known:
+            return principal
+        now = time.monotonic()
         with db.session() as s:
             row = s.scalar(select(ApiKey).where(ApiKey.key_sha256 == digest))
             found = (
@@ -121,23 +132,30 @@ class KeyCache:
             self._seen.clear()
 
 
-def authenticate(request: Request, key: str | None) -> Principal:
-    """The principal of ``key`` (raises the 401 problem)."""
+async def authenticate(request: Request, key: str | None) -> Principal:
+    """The principal of ``key`` (raises the 401 problem).
+
+    A key seen within :data:`KEY_CACHE_S` is answered from memory on the event loop; only a
+    cache miss reads the database, in the thread pool.
+    """
     challenge = {"WWW-Authenticate": 'ApiKey header="X-API-Key"'}
     if not key:
         raise ProblemError("unauthenticated", 401, "an API key is required in X-API-Key", challenge)
     cache: KeyCache = request.app.state.keys
-    principal = cache.lookup(request.app.state.db, key_digest(key))
+    digest = key_digest(key)
+    known, principal = cache.cached(digest)
+    if not known:
+        principal = await run_in_threadpool(cache.lookup, request.app.state.db, digest)
     if principal is None:
         raise ProblemError("unauthenticated", 401, "the API key is unknown or revoked", challenge)
     return principal
 
 
-def require(scope: Scope) -> Callable[..., Principal]:
+def require(scope: Scope) -> Callable[..., Awaitable[Principal]]:
     """A dependency that authenticates and checks ``scope`` (403 problem if missing)."""
 
-    def dependency(request: Request, key: str | None = Depends(api_key_header)) -> Principal:
-        principal = authenticate(request, key)
+    async def dependency(request: Request, key: str | None = Depends(api_key_header)) -> Principal:
+        principal = await authenticate(request, key)
         if scope not in principal.scopes:
             raise ProblemError(
                 "forbidden", 403, f"the API key {principal.name!r} lacks the {scope!r} scope", required=scope

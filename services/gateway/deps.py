@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import base64
 import binascii
-from typing import Any
+from datetime import datetime, timedelta
+from typing import Any, Protocol
 
 from fastapi import Request
 
@@ -42,8 +43,44 @@ def calibration_ref(cell_id: str, version: int) -> CalibrationRefOut:
     return CalibrationRefOut(id=cid, cell_id=cell_id, version=version, href=f"{API}/calibrations/{cid}")
 
 
-def job_out(job: CalibrationJob) -> dict[str, Any]:
-    """The JSON representation of a job resource."""
+def iso(stamp: datetime) -> str:
+    """``stamp`` as ISO 8601 the way the response models write it (UTC as ``Z``), so an answer
+    built here reads the same as one validated through its model."""
+    text = stamp.isoformat()
+    return text.removesuffix("+00:00") + "Z" if stamp.utcoffset() == timedelta(0) else text
+
+
+def iso_or_none(stamp: datetime | None) -> str | None:
+    """:func:`iso` of ``stamp``, or None."""
+    return None if stamp is None else iso(stamp)
+
+
+class JobColumns(Protocol):
+    """What :func:`job_out` reads: an ORM row or a Core row of ``calibration_jobs``."""
+
+    id: str
+    cell_id: str
+    status: str
+    job_order: str
+    equipment: str
+    blade_serial: str | None
+    phase: str | None
+    poses_done: int
+    poses_total: int | None
+    message: str
+    attempts: int
+    error: dict[str, Any] | None
+    calibration_cell: str | None
+    calibration_version: int | None
+    idempotency_key: str | None
+    created_at: datetime
+    started_at: datetime | None
+    updated_at: datetime
+    finished_at: datetime | None
+
+
+def job_out(job: JobColumns) -> dict[str, Any]:
+    """The JSON representation of a job resource (from its ORM row or a Core row)."""
     total = job.poses_total
     done = job.poses_done
     fraction = 1.0 if job.status == "succeeded" else (min(done / total, 1.0) if total else 0.0)
@@ -73,10 +110,10 @@ def job_out(job: CalibrationJob) -> dict[str, Any]:
         "result": result,
         "report": report,
         "idempotency_key": job.idempotency_key,
-        "created_at": job.created_at.isoformat(),
-        "started_at": None if job.started_at is None else job.started_at.isoformat(),
-        "updated_at": job.updated_at.isoformat(),
-        "finished_at": None if job.finished_at is None else job.finished_at.isoformat(),
+        "created_at": iso(job.created_at),
+        "started_at": iso_or_none(job.started_at),
+        "updated_at": iso(job.updated_at),
+        "finished_at": iso_or_none(job.finished_at),
     }
 
 

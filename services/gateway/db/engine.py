@@ -25,10 +25,10 @@ def _sqlite_pragmas(dbapi_connection: Any, record: Any) -> None:
     cursor.close()
 
 
-def make_engine(url: str) -> Engine:
+def make_engine(url: str, **options: Any) -> Engine:
     """An engine for ``url``; SQLite connections get WAL, ``synchronous=FULL``, foreign keys."""
     if url.startswith("sqlite"):
-        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 10.0})
+        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 10.0}, **options)
         event.listen(engine, "connect", _sqlite_pragmas)
         return engine
     return create_engine(url, pool_pre_ping=True)
@@ -57,6 +57,13 @@ class Database:
         self.url = url
         self.engine = make_engine(url)
         self._sessions = sessionmaker(self.engine, expire_on_commit=False)
+        #: SQLite only: one connection of its own for point reads on the event loop (a polled
+        #: job). Such a read takes ~0.1 ms and, in WAL mode, never waits for a writer, which is
+        #: cheaper than a hop to the thread pool; having its own connection, it never waits for
+        #: the pool the threads share either. None for a server database (reads go to threads).
+        self.loop_engine: Engine | None = (
+            make_engine(url, pool_size=1, max_overflow=0) if url.startswith("sqlite") else None
+        )
 
     @contextmanager
     def session(self) -> Iterator[Session]:
@@ -65,5 +72,7 @@ class Database:
             yield session
 
     def dispose(self) -> None:
-        """Close the pool's connections."""
+        """Close the pools' connections."""
         self.engine.dispose()
+        if self.loop_engine is not None:
+            self.loop_engine.dispose()
