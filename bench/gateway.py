@@ -6,7 +6,19 @@ submits one job per client, then runs two rounds: *saturation* (every client pol
 fast as it can: the throughput, and the latency of a queue 50 deep) and *paced* (every client
 polls every ``--interval`` s, far more often than the Retry-After of 2 s an MES is told: the
 latency an MES sees). The clients run in this process and share the machine's cores with the
-gateway. The goal is p95 < 100 ms.
+gateway. The goal is p95 < 100 ms. Each round also prints the CPU time per request of the server
+and of the clients, and the saturation round the least mean latency those allow: with 50
+requests always in flight the mean latency is 50 / throughput (Little's law), and throughput is at
+most 1 / (server CPU per request) — one Python process, one GIL — and at most cores / (server +
+clients CPU per request).
+
+On 2 cores: before the polled path was trimmed (a sync auth dependency, a sync endpoint and the
+response-model check each in the thread pool, an ORM read; thread hops that made the event loop
+wait for the GIL on every socket send), the server spent 1.54 ms CPU per poll: 493 req/s,
+saturation p50 79 ms, p95 198 ms (floor 77 ms mean), paced p95 111 ms. After (auth from the
+in-memory key cache on the event loop, one Core read on the event loop's own SQLite connection,
+the dict sent as JSON), 0.74–0.78 ms: 864–1149 req/s, saturation p50 38–48 ms, p95 51–75 ms
+(floor 37–39 ms), paced p95 32–46 ms (three runs).
 
     python bench/gateway.py [--clients 50] [--seconds 10] [--interval 0.25]
 """
@@ -14,7 +26,7 @@ gateway. The goal is p95 < 100 ms.
 from __future__ import annotations
 
 import argparse
-import socket
+import os
 import tempfile
 import threading
 import time
@@ -23,16 +35,18 @@ from pathlib import Path
 import httpx
 import numpy as np
 
+from services.cell.ports import free_port
 from services.gateway.process import GatewayProcess
 
 KEY = "gck_bench-admin-key-0123456789abcdef"
 JOB = {"job_order": "WO-B", "equipment": "BENCH", "plan": 20}
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+def _cpu_s(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far, s (Linux ``/proc``)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rpartition(")")[2].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _client(
@@ -48,7 +62,9 @@ def _client(
             stop.wait(max(interval_s - (time.perf_counter() - t0), 0.0))
 
 
-def _round(url: str, hrefs: list[str], seconds: float, interval_s: float, label: str) -> None:
+def _round(
+    url: str, hrefs: list[str], seconds: float, interval_s: float, label: str, server_pid: int
+) -> None:
     """Poll with every client for ``seconds``; print the figures."""
     stop = threading.Event()
     samples: list[list[float]] = [[] for _ in hrefs]
@@ -57,7 +73,7 @@ def _round(url: str, hrefs: list[str], seconds: float, interval_s: float, label:
         threading.Thread(target=_client, args=(url, h, interval_s, stop, s, errors), daemon=True)
         for h, s in zip(hrefs, samples, strict=True)
     ]
-    t0 = time.perf_counter()
+    t0, server0, clients0 = time.perf_counter(), _cpu_s(server_pid), time.process_time()
     for t in threads:
         t.start()
     time.sleep(seconds)
@@ -65,12 +81,37 @@ def _round(url: str, hrefs: list[str], seconds: float, interval_s: float, label:
     for t in threads:
         t.join()
     elapsed = time.perf_counter() - t0
+    server_ms = (_cpu_s(server_pid) - server0) * 1e3
+    clients_ms = (time.process_time() - clients0) * 1e3
     lat = np.array([x for s in samples for x in s]) * 1e3
+    n = len(lat)
     p50, p95, p99 = np.percentile(lat, [50, 95, 99])
-    print(f"{label}: {len(hrefs)} clients, {elapsed:.1f} s, {len(lat)} requests ({len(errors)} not 200)")
-    print(f"  throughput {len(lat) / elapsed:.0f} req/s")
+    print(f"{label}: {len(hrefs)} clients, {elapsed:.1f} s, {n} requests ({len(errors)} not 200)")
+    print(f"  throughput {n / elapsed:.0f} req/s")
     print(f"  latency ms p50 {p50:.1f}  p95 {p95:.1f}  p99 {p99:.1f}  max {lat.max():.1f}")
+    print(f"  CPU per request: server {server_ms / n:.2f} ms, clients {clients_ms / n:.2f} ms")
     print(f"  goal p95 < 100 ms: {'met' if p95 < 100 else 'NOT met'}")
+    if interval_s == 0.0:
+        _saturation_floor(len(hrefs), server_ms / n, clients_ms / n)
+
+
+def _saturation_floor(clients: int, server_ms: float, clients_ms: float) -> None:
+    """Print the least mean latency a closed loop of ``clients`` can have on this machine.
+
+    Every client always has one request in flight, so by Little's law the mean latency is
+    ``clients / throughput``. The server is one Python process (one GIL: at most one core of
+    Python), so throughput ≤ 1 / server CPU per request; server and clients share the cores, so
+    throughput ≤ cores / (server + clients CPU per request).
+    """
+    cores = os.cpu_count() or 1
+    max_rate = min(1e3 / server_ms, cores * 1e3 / (server_ms + clients_ms))
+    floor_ms = clients * 1e3 / max_rate
+    print(
+        f"  floor: {clients} requests always in flight, at most {max_rate:.0f} req/s "
+        f"(1 / {server_ms:.2f} ms server CPU, or {cores} cores / {server_ms + clients_ms:.2f} ms server + "
+        f"clients CPU) → mean latency ≥ {floor_ms:.0f} ms; p95 < 100 ms "
+        f"{'is reachable' if floor_ms < 70 else 'cannot be met on this machine in this round'}"
+    )
 
 
 def main() -> None:
@@ -82,18 +123,19 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         gw = GatewayProcess(
-            "bench", _free_port(), Path(tmp) / "gw", [], KEY, {"GRINDCELL_LOG_LEVEL": "WARNING"}
+            "bench", free_port(), Path(tmp) / "gw", [], KEY, {"GRINDCELL_LOG_LEVEL": "WARNING"}
         )
         gw.start()
+        assert gw.process is not None
+        pid = gw.process.pid
         try:
             with httpx.Client(base_url=gw.url, headers={"X-API-Key": KEY}) as http:
                 hrefs = [
                     http.post("/v1/calibration-jobs", json=JOB).json()["href"] for _ in range(args.clients)
                 ]
-            _round(gw.url, hrefs, args.seconds, 0.0, "saturation (no pause between polls)")
-            _round(
-                gw.url, hrefs, args.seconds, args.interval, f"paced (each client every {args.interval:g} s)"
-            )
+            _round(gw.url, hrefs, args.seconds, 0.0, "saturation (no pause between polls)", pid)
+            paced = f"paced (each client every {args.interval:g} s)"
+            _round(gw.url, hrefs, args.seconds, args.interval, paced, pid)
         finally:
             gw.stop()
 
