@@ -18,11 +18,18 @@ ARG PIP_FIND_LINKS
 ARG PIP_EXTRA_INDEX_URL
 WORKDIR /src
 COPY pyproject.toml README.md ./
+# The dependencies first, from pyproject.toml alone (empty packages stand in for the code), so this
+# layer — open3d alone is ~400 MB — is reused until the dependencies change. The postgres extra:
+# psycopg 3 with its own libpq (psycopg-binary), for postgresql+psycopg:// URLs.
+RUN mkdir libcal schemas services \
+ && touch libcal/__init__.py schemas/__init__.py services/__init__.py \
+ && /opt/grindcell/bin/pip install '.[postgres]' \
+ && /opt/grindcell/bin/pip uninstall -y grindcell \
+ && rm -rf libcal schemas services build *.egg-info
 COPY libcal libcal
 COPY schemas schemas
 COPY services services
-# The postgres extra: psycopg 3 with its own libpq (psycopg-binary), for postgresql+psycopg:// URLs.
-RUN /opt/grindcell/bin/pip install '.[postgres]'
+RUN /opt/grindcell/bin/pip install --no-deps .
 
 FROM ${BASE_IMAGE}
 ENV DEBIAN_FRONTEND=noninteractive
