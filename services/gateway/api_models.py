@@ -203,10 +203,10 @@ class RobotStateOut(BaseModel):
 
 
 class Artifact(BaseModel):
-    """An uploaded blade model or grinding path."""
+    """An uploaded blade model, grinding path or blade scan."""
 
     id: str
-    kind: Literal["blade-model", "path"]
+    kind: Literal["blade-model", "path", "blade-scan"]
     name: str
     sha256: str
     size_bytes: int
@@ -231,11 +231,13 @@ class RasterSpec(RequestBody):
 
 
 class BladeRegistrationCreate(MesIdentifiers):
-    """Scan the clamped blade, register it to its model on a calibration, and plan the path.
+    """Register the clamped blade to its model on a calibration, and plan the path.
 
-    The model is a built-in blade (``blade``) or an uploaded mesh (``blade_model_id``); the path
-    a raster over a built-in blade (``raster``) or an uploaded path (``path_id``). An uploaded
-    mesh needs an uploaded path and the scan poses.
+    The model is a built-in blade (``blade``) or an uploaded mesh (``blade_model_id``); the scan
+    is taken now (``scan_source: scan``, at ``scan_poses`` or at views planned for a built-in
+    blade) or an uploaded one (``scan_source: upload`` with ``scan_id``); the path a raster over a
+    built-in blade (``raster``) or an uploaded path (``path_id``). An uploaded mesh needs an
+    uploaded path, and the scan poses unless the scan is uploaded.
     """
 
     model_config = ConfigDict(
@@ -265,6 +267,12 @@ class BladeRegistrationCreate(MesIdentifiers):
         default=None, min_length=1, max_length=50, description="Joint targets of the scan views, rad."
     )
     views_per_side: int = Field(default=2, ge=1, le=10, description="Planned views per side (built-in).")
+    scan_source: Literal["scan", "upload"] = Field(
+        default="scan", description="scan: scan the blade now; upload: register the uploaded scan_id."
+    )
+    scan_id: str | None = Field(
+        default=None, max_length=64, description="An uploaded blade scan (with scan_source upload)."
+    )
     rapid_mode: Literal["joints", "robtargets"] = "joints"
 
     @model_validator(mode="after")
@@ -273,8 +281,15 @@ class BladeRegistrationCreate(MesIdentifiers):
             raise ValueError("give either blade (built-in) or blade_model_id (uploaded), not both or neither")
         if self.path_id is not None and self.raster is not None:
             raise ValueError("give either path_id or raster, not both")
-        if self.blade_model_id is not None and (self.path_id is None or self.scan_poses is None):
-            raise ValueError("an uploaded blade model needs path_id and scan_poses")
+        uploaded_scan = self.scan_source == "upload"
+        if uploaded_scan != (self.scan_id is not None):
+            raise ValueError("scan_id names the uploaded scan of scan_source upload, and only then")
+        if uploaded_scan and self.scan_poses is not None:
+            raise ValueError("scan_poses are for scanning now; an uploaded scan has its own readings")
+        if self.blade_model_id is not None and (
+            self.path_id is None or (self.scan_poses is None and not uploaded_scan)
+        ):
+            raise ValueError("an uploaded blade model needs path_id, and scan_poses or an uploaded scan")
         return self
 
 

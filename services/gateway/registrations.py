@@ -22,6 +22,7 @@ from sqlalchemy.orm import Session
 from schemas.path_transform import (
     CarriedCalibration,
     CarriedPath,
+    CarriedScan,
     PathTransformReply,
     PathTransformRequest,
     RasterPath,
@@ -34,7 +35,7 @@ from services.gateway.db import Artifact, Database, Registration
 from services.gateway.db.models import utcnow
 from services.gateway.jobs import JobEngine
 from services.gateway.problems import ProblemError, problem
-from services.gateway.uploads import load_mesh, load_path
+from services.gateway.uploads import load_mesh, load_path, load_scan
 from services.store import CalibrationStore
 
 log = logging.getLogger(__name__)
@@ -59,7 +60,7 @@ def _artifact(s: Session, kind: str, artifact_id: str) -> Artifact:
 def transform_request(
     reg: Registration, s: Session, store: CalibrationStore, blobs: BlobStore
 ) -> tuple[PathTransformRequest, dict[str, np.ndarray]]:
-    """The path-transformer request of ``reg`` and its frame arrays (mesh and path when uploaded)."""
+    """The path-transformer request of ``reg`` and its frame arrays (mesh, path and scan when uploaded)."""
     body = reg.request
     arrays: dict[str, np.ndarray] = {}
     if body.get("blade_model_id"):
@@ -79,10 +80,18 @@ def transform_request(
         path = CarriedPath()
     else:
         path = RasterPath(**(body.get("raster") or {}))
-    poses = body.get("scan_poses")
-    scan = ScanNow(
-        poses=None if poses is None else tuple(tuple(p) for p in poses), views_per_side=body["views_per_side"]
-    )
+    scan: ScanNow | CarriedScan
+    if body.get("scan_source") == "upload":
+        row = _artifact(s, "blade-scan", body["scan_id"])
+        taken = load_scan(blobs.get(row.sha256), row.media_type)
+        arrays |= {"points_S": taken.points_S, "pose_index": taken.pose_index}
+        scan = CarriedScan(q=tuple(tuple(float(x) for x in q) for q in taken.q))
+    else:
+        poses = body.get("scan_poses")
+        scan = ScanNow(
+            poses=None if poses is None else tuple(tuple(p) for p in poses),
+            views_per_side=body["views_per_side"],
+        )
     doc = store.load(reg.calibration_cell, reg.calibration_version).document
     message = PathTransformRequest(
         request_id=reg.id,

@@ -2,28 +2,38 @@
 
 A blade model is a triangle mesh of the blade in its CAD frame {W} (STL, PLY or OBJ, mm); a
 grinding path is the path file of ``services.io.blade_files`` (CSV with the header
-``x,y,z,nx,ny,nz,ax,ay,az,feed,strip,side`` or JSON ``{"waypoints": [...]}``). Both are read
-with the same readers the command line uses, from a temporary file.
+``x,y,z,nx,ny,nz,ax,ay,az,feed,strip,side`` or JSON ``{"waypoints": [...]}``); a blade scan is
+the ``.npz`` archive of ``services.io.blade_files.write_blade_scan`` (``points_S`` (M, 3) mm in
+{S}, ``pose_index`` (M,), ``q`` (K, n) rad). All are read with the same readers the command line
+uses, from a temporary file; an archive is first checked not to expand past its limit.
 """
 
 from __future__ import annotations
 
+import io
+import math
 import tempfile
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 from fastapi import Request
 
 from libcal.blade import GrindingPath, Mesh
 from services.gateway.problems import ProblemError
 from services.io import DocumentError
-from services.io.blade_files import read_mesh, read_path
+from services.io.blade_files import BladeScanFile, read_blade_scan, read_mesh, read_path
 
 #: Media type → file suffix of the blade-model reader.
 MESH_MEDIA_TYPES = {"model/stl": ".stl", "model/obj": ".obj", "application/vnd.grindcell.ply": ".ply"}
 #: Media type → file suffix of the path reader.
 PATH_MEDIA_TYPES = {"text/csv": ".csv", "application/json": ".json"}
+#: Media type → file suffix of the blade-scan reader.
+SCAN_MEDIA_TYPES = {"application/vnd.grindcell.blade-scan+npz": ".npz"}
+#: How far an uploaded archive may expand: its arrays' bytes over the upload limit.
+NPZ_EXPANSION = 4
 
 T = TypeVar("T")
 
@@ -100,6 +110,58 @@ def path_summary(path: GrindingPath) -> dict[str, Any]:
         "min_mm": p.min(axis=0).tolist(),
         "max_mm": p.max(axis=0).tolist(),
     }
+
+
+def check_npz(data: bytes, limit: int) -> None:
+    """Refuse (422) an ``.npz`` whose members expand past ``limit`` bytes in all, or whose array
+    headers claim more data than their member holds — before NumPy allocates anything."""
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            members = archive.infolist()
+            total = sum(m.file_size for m in members)
+            if total > limit:
+                raise ProblemError(
+                    "invalid-blade-scan",
+                    422,
+                    f"not a valid npz blade-scan: its arrays expand to {total} bytes; the limit is {limit}",
+                )
+            for member in members:
+                if member.filename.endswith(".npy"):
+                    with archive.open(member) as f:
+                        fmt = np.lib.format
+                        v1 = fmt.read_magic(f) == (1, 0)
+                        header = fmt.read_array_header_1_0 if v1 else fmt.read_array_header_2_0
+                        shape, _, dtype = header(f)
+                    claimed = math.prod(shape) * dtype.itemsize
+                    if claimed > member.file_size:
+                        raise ProblemError(
+                            "invalid-blade-scan",
+                            422,
+                            f"not a valid npz blade-scan: {member.filename} claims {claimed} bytes of "
+                            f"data in a {member.file_size}-byte member",
+                        )
+    except (zipfile.BadZipFile, ValueError, EOFError, OSError, NotImplementedError) as exc:
+        raise ProblemError("invalid-blade-scan", 422, f"not a valid npz blade-scan: {exc}") from None
+
+
+def scan_summary(scan: BladeScanFile) -> dict[str, Any]:
+    """Point, pose and joint counts and the extent (mm, {S}) of a blade scan."""
+    p = scan.points_S
+    return {
+        "points": len(p),
+        "poses": len(scan.q),
+        "joints": scan.q.shape[1],
+        "min_mm": p.min(axis=0).tolist(),
+        "max_mm": p.max(axis=0).tolist(),
+    }
+
+
+def load_scan(data: bytes, media: str, limit: int | None = None) -> BladeScanFile:
+    """A blade scan's arrays; ``limit``: the most bytes they may expand to (None: a stored scan,
+    checked when it was uploaded)."""
+    if limit is not None:
+        check_npz(data, limit)
+    return parse_upload(data, SCAN_MEDIA_TYPES[media], read_blade_scan, "blade-scan")
 
 
 def load_mesh(data: bytes, media: str) -> Mesh:

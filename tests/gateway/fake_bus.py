@@ -125,7 +125,11 @@ class FakeBus:
             state="refused" if refused else "transformed",
             refusal="fitness 0.1 below 0.5" if refused else None,
             calibration="inline",
-            scan=ScanSummary(source="scanner", n_poses=4, n_points=1000),
+            scan=(
+                ScanSummary(source="inline", n_poses=len(message.scan.q), n_points=len(arrays["points_S"]))
+                if message.scan.kind == "inline"
+                else ScanSummary(source="scanner", n_poses=4, n_points=1000)
+            ),
             registration=figures,
             n_waypoints=0 if refused else 1,
             feasible=None if refused else True,

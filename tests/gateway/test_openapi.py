@@ -20,6 +20,8 @@ def test_operations_have_ids_and_problem_responses(gateway: Gateway) -> None:
         "activateCalibration",
         "getCalibrationReport",
         "uploadBladeModel",
+        "uploadBladeScan",
+        "getBladeScan",
         "getRobotState",
     } <= set(ids)
     assert "Problem" in spec["components"]["schemas"]

@@ -15,7 +15,7 @@ from test_calibrations import poses
 
 from libcal.blade import raster_path
 from services.cell.blades import BladeSettings, named_blade
-from services.io.blade_files import write_mesh, write_path
+from services.io.blade_files import write_blade_scan, write_mesh, write_path
 
 REG = {"job_order": "WO-5", "equipment": "CELL-03", "blade_serial": "BS-9", "blade": "nuclear-900"}
 
@@ -128,3 +128,47 @@ def test_uploaded_model_and_path_travel_in_the_frame(calibrated: Gateway, tmp_pa
         "/v1/blade-registrations", json={**body, "blade": "nuclear-900"}, headers=gw.headers()
     )
     assert both.status_code == 422
+
+
+def test_uploaded_scan_travels_in_the_frame(calibrated: Gateway, tmp_path: Path) -> None:
+    """scan_source upload: the uploaded scan's points and pose indices go in the frame, its joint
+    readings as a carried scan; nothing is scanned."""
+    gw = calibrated
+    rng = np.random.default_rng(4)
+    points = rng.normal(0.0, 40.0, (500, 3)).astype(np.float32)
+    index, q = np.arange(500, dtype=np.int64) % 4, np.asarray(poses(4, 5))
+    write_blade_scan(tmp_path / "taken.npz", points, index, q)
+    npz = "application/vnd.grindcell.blade-scan+npz"
+    scan_id = _upload(gw, "/v1/blade-scans", tmp_path / "taken.npz", npz)
+    body = {**REG, "calibration": "cell1:v1", "scan_source": "upload", "scan_id": scan_id}
+    r = gw.client.post("/v1/blade-registrations", json=body, headers=gw.headers())
+    assert r.status_code == 202, r.text
+    reg = _wait(gw, r.json()["href"])
+    assert reg["status"] == "succeeded" and reg["request"]["scan_id"] == scan_id
+    assert reg["outcome"]["scan"] == {"source": "inline", "n_poses": 4, "n_points": 500, "archive": None}
+    message, arrays = gw.bus.transforms[-1]
+    assert message.scan.kind == "inline" and message.blade == "nuclear-900"
+    np.testing.assert_array_equal(np.asarray(message.scan.q), q)
+    np.testing.assert_array_equal(arrays["points_S"], points)
+    np.testing.assert_array_equal(arrays["pose_index"], index)
+    assert arrays["points_S"].dtype == np.float32 and arrays["pose_index"].dtype == np.int64
+
+
+@pytest.mark.parametrize(
+    ("change", "status"),
+    [
+        ({"scan_source": "upload"}, 422),  # no scan_id
+        ({"scan_id": "s-0"}, 422),  # scan_id without scan_source upload
+        ({"scan_source": "upload", "scan_id": "s-none"}, 404),  # no such upload
+        ({"scan_source": "upload", "scan_id": "s-0", "scan_poses": [[0.0] * 6]}, 422),
+        ({"scan_source": "camera"}, 422),
+    ],
+)
+def test_uploaded_scan_requests_checked(calibrated: Gateway, change: dict[str, Any], status: int) -> None:
+    gw = calibrated
+    before = len(gw.bus.transforms)
+    body = {**REG, "calibration": "cell1:v1", **change}
+    r = gw.client.post("/v1/blade-registrations", json=body, headers=gw.headers())
+    assert r.status_code == status, r.text
+    assert r.headers["content-type"] == "application/problem+json"
+    assert len(gw.bus.transforms) == before

@@ -70,7 +70,9 @@ positive = _schema(GenerationMode.POSITIVE)
 negative = _schema(GenerationMode.NEGATIVE)
 
 
-@schemathesis.serializer("model/stl", "model/obj", "application/vnd.grindcell.ply")
+@schemathesis.serializer(
+    "model/stl", "model/obj", "application/vnd.grindcell.ply", "application/vnd.grindcell.blade-scan+npz"
+)
 def _binary(ctx: object, value: object) -> bytes:
     """Generated bodies of the binary upload types, as bytes."""
     return value if isinstance(value, bytes) else str(value).encode()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import httpx
 import pytest
 from conftest import Gateway
 
@@ -33,7 +34,7 @@ def _stored(gw: Gateway) -> list[Path]:
     return [p for p in blobs.rglob("*") if p.is_file()] if blobs.exists() else []
 
 
-def _post(gw: Gateway, url: str, name: str, body: bytes, media: str):  # type: ignore[no-untyped-def]
+def _post(gw: Gateway, url: str, name: str, body: bytes, media: str) -> httpx.Response:
     return gw.client.post(
         url, params={"name": name}, content=body, headers=gw.headers(**{"Content-Type": media})
     )

@@ -1,4 +1,5 @@
-"""``/v1/blade-models`` and ``/v1/paths``: validated uploads stored content-addressed; list, get, download."""
+"""``/v1/blade-models``, ``/v1/paths`` and ``/v1/blade-scans``: validated uploads stored
+content-addressed; list, get, download."""
 
 from __future__ import annotations
 
@@ -15,18 +16,22 @@ from services.gateway.api_models import Artifact, ArtifactList
 from services.gateway.auth import Principal, require
 from services.gateway.blobs import BlobStore
 from services.gateway.db import Artifact as ArtifactRow
-from services.gateway.deps import API, settings_of
+from services.gateway.deps import API, iso, settings_of
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
 from services.gateway.uploads import (
     MESH_MEDIA_TYPES,
+    NPZ_EXPANSION,
     PATH_MEDIA_TYPES,
+    SCAN_MEDIA_TYPES,
     load_mesh,
     load_path,
+    load_scan,
     mesh_summary,
     path_summary,
     read_limited,
     require_media,
+    scan_summary,
 )
 
 router = APIRouter(prefix=API, tags=["blade models and paths"])
@@ -37,7 +42,9 @@ NameQuery = Annotated[
         min_length=1, max_length=128, pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$", description="Unique per kind."
     ),
 ]
-_COLLECTION = {"blade-model": "blade-models", "path": "paths"}
+_COLLECTION = {"blade-model": "blade-models", "path": "paths", "blade-scan": "blade-scans"}
+#: The first letter of an upload's id, by kind.
+_ID_PREFIX = {"blade-model": "b", "path": "p", "blade-scan": "s"}
 
 
 def artifact_out(row: ArtifactRow) -> dict[str, Any]:
@@ -50,7 +57,7 @@ def artifact_out(row: ArtifactRow) -> dict[str, Any]:
         "size_bytes": row.size_bytes,
         "media_type": row.media_type,
         "summary": row.summary,
-        "created_at": row.created_at.isoformat(),
+        "created_at": iso(row.created_at),
         "href": f"{API}/{_COLLECTION[row.kind]}/{row.id}",
     }
 
@@ -80,7 +87,7 @@ def _store(
             return Created(200, artifact_out(existing), artifact_out(existing)["href"])
         _blobs(request).put(data)
         row = ArtifactRow(
-            id=f"{kind[0]}-{uuid.uuid4().hex[:16]}",
+            id=f"{_ID_PREFIX[kind]}-{uuid.uuid4().hex[:16]}",
             kind=kind,
             name=name,
             sha256=sha,
@@ -146,6 +153,29 @@ async def upload_path(
     return _store(request, principal, "path", name, data, media, summary)
 
 
+@router.post(
+    "/blade-scans",
+    operation_id="uploadBladeScan",
+    status_code=201,
+    summary="Upload a blade scan (.npz: points_S (M, 3) mm in {S}, pose_index (M,), q (K, n) rad)",
+    responses=_UPLOAD_RESPONSES,
+    openapi_extra=_upload_doc(SCAN_MEDIA_TYPES),
+)
+async def upload_blade_scan(
+    request: Request, name: NameQuery, principal: Annotated[Principal, Depends(require("operate"))]
+) -> JSONResponse:
+    """A scan of the clamped blade taken elsewhere (``grindcell scan-blade`` writes one): the clouds
+    of all poses in the scanner frame, the pose of each point and the joint readings at each pose.
+    A registration with ``scan_source: upload`` registers it instead of scanning. Checked like the
+    other uploads (finite values, pose indices within the readings, arrays no larger than
+    4 × the upload limit unpacked)."""
+    media = require_media(request, SCAN_MEDIA_TYPES)
+    limit = settings_of(request).gateway_max_upload_bytes
+    data = await read_limited(request, limit)
+    summary = scan_summary(load_scan(data, media, NPZ_EXPANSION * limit))
+    return _store(request, principal, "blade-scan", name, data, media, summary)
+
+
 def _lister(kind: str) -> Callable[..., dict[str, Any]]:
     def list_artifacts(request: Request, _: Annotated[Principal, Depends(require("read"))]) -> dict[str, Any]:
         with request.app.state.db.session() as s:
@@ -187,7 +217,7 @@ def _downloader(kind: str) -> Callable[..., Response]:
     return download_artifact
 
 
-for _kind, _op in (("blade-model", "BladeModel"), ("path", "Path")):
+for _kind, _op in (("blade-model", "BladeModel"), ("path", "Path"), ("blade-scan", "BladeScan")):
     _base = f"/{_COLLECTION[_kind]}"
     router.add_api_route(
         _base,

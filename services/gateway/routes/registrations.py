@@ -17,6 +17,8 @@ from services.gateway.deps import (
     calibration_ref,
     decode_cursor,
     encode_cursor,
+    iso,
+    iso_or_none,
     parse_calibration_id,
     settings_of,
 )
@@ -51,9 +53,9 @@ def registration_out(reg: Registration) -> dict[str, Any]:
         "targets": targets,
         "error": reg.error,
         "idempotency_key": reg.idempotency_key,
-        "created_at": reg.created_at.isoformat(),
-        "updated_at": reg.updated_at.isoformat(),
-        **{k: None if v is None else v.isoformat() for k, v in stamps.items()},
+        "created_at": iso(reg.created_at),
+        "updated_at": iso(reg.updated_at),
+        **{k: iso_or_none(v) for k, v in stamps.items()},
     }
 
 
@@ -77,7 +79,8 @@ def _calibration(request: Request, wanted: str | None) -> tuple[str, int]:
 
 
 def _check_uploads(s: Session, body: BladeRegistrationCreate) -> None:
-    for kind, artifact_id in (("blade-model", body.blade_model_id), ("path", body.path_id)):
+    uploads = (("blade-model", body.blade_model_id), ("path", body.path_id), ("blade-scan", body.scan_id))
+    for kind, artifact_id in uploads:
         if (
             artifact_id is not None
             and s.scalar(select(Artifact.id).where(Artifact.kind == kind, Artifact.id == artifact_id)) is None
