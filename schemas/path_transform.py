@@ -165,6 +165,14 @@ class RegistrationFigures(_Part):
     n_points: NonNegativeInt
     iterations: NonNegativeInt
     timings: dict[str, NonNegativeFloat] = Field(description="Seconds per stage.")
+    view_offsets: tuple[FiniteFloat | None, ...] = Field(
+        default=(),
+        description=(
+            "Per scan view (robot pose): median signed distance of its points to the registered CAD "
+            "along the normal, mm; null: no points near the model. Views microns apart agree; one "
+            "tenths of a millimetre off the others says the calibration is off at that pose."
+        ),
+    )
 
 
 class PathProblemSpec(_Part):

@@ -113,6 +113,7 @@ def register_points(
     *,
     T_E_W_prior: FloatArray | None = None,
     settings: RegistrationSettings | None = None,
+    view_index: np.ndarray | None = None,
 ) -> RegistrationResult:
     """Register a blade scan already in the flange frame to its CAD model: ``T_E_W``.
 
@@ -122,6 +123,7 @@ def register_points(
     points_E : (N, 3) mm, the merged scan in {E} (see :func:`scan_to_flange`), clutter allowed.
     T_E_W_prior : (4, 4) a starting clamping (e.g. the nominal one), or None to search without one.
     settings : :class:`RegistrationSettings` (defaults when None).
+    view_index : (N,) int, the view (robot pose) each point came from, for ``view_offsets``.
 
     Returns
     -------
@@ -133,6 +135,8 @@ def register_points(
     P = as_array(points_E, (None, 3), "points_E")
     if len(P) < 100:
         raise ValueError(f"points_E: need at least 100 points, got {len(P)}")
+    if view_index is not None and np.shape(view_index) != (len(P),):
+        raise ValueError(f"view_index: expected shape ({len(P)},), got {np.shape(view_index)}")
     prior = None if T_E_W_prior is None else as_transform(T_E_W_prior, "T_E_W_prior")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -180,12 +184,14 @@ def register_points(
     timings["medium"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()
-    sample = P[:: max(1, len(P) // s.fine_points)]
+    stride = max(1, len(P) // s.fine_points)
+    sample = P[::stride]
     T, H, iterations, r, keep = _fine(model, sample, T, s, s.max_iterations)
     if len(P) > 1.5 * len(sample):
         # Polish on more points: the span direction of a long blade is constrained only weakly
         # (by taper, twist and the end faces), so its uncertainty is what more points buy down.
-        sample = P[:: max(1, len(P) // s.final_points)]
+        stride = max(1, len(P) // s.final_points)
+        sample = P[::stride]
         T, H, extra, r, keep = _fine(model, sample, T, s, 2)
         iterations += extra
     timings["fine"] = time.perf_counter() - t2
@@ -206,6 +212,10 @@ def register_points(
     eig = np.linalg.eigvalsh(D @ H @ D)  # rotations in mm at the part's size: comparable units
     condition = float(eig[-1] / eig[0]) if eig[0] > 0 else float("inf")
     covariance = sigma2 * np.linalg.pinv(H, rcond=1e-12, hermitian=True)
+    view_offsets: FloatArray = np.zeros(0)
+    if view_index is not None:
+        views = np.asarray(view_index)
+        view_offsets = _view_offsets(views[::stride][keep], r, int(views.max()) + 1)
     timings["quality"] = time.perf_counter() - t3
     timings["total"] = time.perf_counter() - t0
 
@@ -237,7 +247,16 @@ def register_points(
         accepted=not problems,
         message=message,
         timings=timings,
+        view_offsets=view_offsets,
     )
+
+
+def _view_offsets(view: np.ndarray, r: FloatArray, n_views: int) -> FloatArray:
+    """Median signed point-to-plane residual (mm) of each of ``n_views`` views; NaN where empty."""
+    out = np.full(n_views, np.nan)
+    for k in np.unique(view):
+        out[k] = np.median(r[view == k])
+    return out
 
 
 def register_scan(
@@ -258,6 +277,6 @@ def register_scan(
     t0 = time.perf_counter()
     P = scan_to_flange(cell, points_S, pose_index, q)
     t_map = time.perf_counter() - t0
-    res = register_points(model, P, T_E_W_prior=T_E_W_prior, settings=settings)
+    res = register_points(model, P, T_E_W_prior=T_E_W_prior, settings=settings, view_index=pose_index)
     timings = {"map": t_map, **res.timings, "total": res.timings["total"] + t_map}
     return RegistrationResult(**{**res.__dict__, "timings": timings})

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
 
 from libcal._validation import FloatArray
 
@@ -78,6 +80,10 @@ class RegistrationResult:
     accepted : False when the result must not be used; ``message`` says why.
     message : what happened, in words.
     timings : seconds per stage (``map``, ``coarse``, ``medium``, ``fine``, ``quality``, ``total``).
+    view_offsets : (K,) mm, per view of a multi-pose scan (when the views are known): the median
+        signed distance of its points to the registered model along the surface normal (NaN for a
+        view with no points near it). Consistent views sit within microns of each other; a view
+        tenths of a millimetre off says the calibration is off at that pose.
     """
 
     T_E_W: FloatArray
@@ -92,3 +98,10 @@ class RegistrationResult:
     accepted: bool
     message: str
     timings: Mapping[str, float]
+    view_offsets: FloatArray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def view_spread(self) -> float:
+        """Largest minus smallest finite :attr:`view_offsets`, mm (0 for fewer than two views)."""
+        v = self.view_offsets[np.isfinite(self.view_offsets)]
+        return float(v.max() - v.min()) if len(v) > 1 else 0.0

@@ -234,6 +234,9 @@ def registration_lines(fig: RegistrationFigures) -> list[str]:
             f"σ            translation ({', '.join(f'{1e3 * v:.2f}' for v in sd[:3])}) µm, rotation "
             f"({', '.join(f'{1e6 * v:.2f}' for v in sd[3:])}) µrad (condition number {cond})"
         )
+    if fig.view_offsets:
+        offsets = ", ".join("—" if v is None else f"{1e3 * v:+.1f}" for v in fig.view_offsets)
+        lines.append(f"views        offsets along the normals ({offsets}) µm")
     stages = ", ".join(f"{k} {v:.2f}" for k, v in fig.timings.items() if k != "total")
     lines += [
         f"points       {fig.n_points} in the fine fit, {fig.iterations} iterations",

@@ -87,6 +87,7 @@ def registration_figures(res: RegistrationResult) -> RegistrationFigures:
         n_points=res.n_points,
         iterations=res.iterations,
         timings=dict(res.timings),
+        view_offsets=tuple(_finite(float(v)) for v in res.view_offsets),
     )
 
 

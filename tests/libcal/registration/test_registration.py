@@ -189,3 +189,27 @@ def test_pitched_views_pin_the_span_against_calibration_error(
     square, pitched = np.median(errors[0.0]), np.median(errors[30.0])
     assert square > 1.0
     assert pitched < 0.25 * square
+
+
+def test_a_view_off_the_others_shows_in_the_view_offsets(
+    paper: tuple[CellModel, CellModel],
+    blade: Blade,
+    blade_model: RegistrationModel,
+    scan_poses: np.ndarray,
+    small_scanner: BladeScanner,
+) -> None:
+    true, _ = paper
+    rng = np.random.default_rng(31)
+    T_true = random_clamping(nominal_blade_clamping(), rng)
+    scan = scan_blade(true, scan_poses, blade.mesh, T_true, rng, scanner=small_scanner)
+    good = register_scan(blade_model, true, scan.points_S, scan.pose_index, scan.q)
+    assert good.view_offsets.shape == (len(scan_poses),)
+    assert good.view_spread < 0.005  # consistent views: microns apart
+    # View 1 measured 0.25 mm too far along the ray, as a calibration error at that pose would.
+    points = scan.points_S.copy()
+    one = scan.pose_index == 1
+    points[one] += 0.25 * points[one] / np.linalg.norm(points[one], axis=1, keepdims=True)
+    bad = register_scan(blade_model, true, points, scan.pose_index, scan.q)
+    assert bad.view_spread > 0.1
+    offsets = np.abs(bad.view_offsets - np.median(bad.view_offsets))
+    assert int(np.argmax(offsets)) == 1
