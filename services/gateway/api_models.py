@@ -90,6 +90,9 @@ class CalibrationJob(BaseModel):
     result: CalibrationRefOut | None = Field(description="The calibration the job produced.")
     report: str | None = Field(description="Link to the calibration's HTML report.")
     idempotency_key: str | None
+    correlation_id: str | None = Field(
+        description="X-Correlation-ID of the request that created it; the cell's logs of its work carry it."
+    )
     created_at: datetime
     started_at: datetime | None
     updated_at: datetime
@@ -318,6 +321,9 @@ class BladeRegistration(BaseModel):
     )
     error: dict[str, Any] | None
     idempotency_key: str | None
+    correlation_id: str | None = Field(
+        description="X-Correlation-ID of the request that created it; the cell's logs of its work carry it."
+    )
     created_at: datetime
     started_at: datetime | None
     updated_at: datetime

@@ -73,6 +73,7 @@ class JobColumns(Protocol):
     calibration_cell: str | None
     calibration_version: int | None
     idempotency_key: str | None
+    correlation_id: str | None
     created_at: datetime
     started_at: datetime | None
     updated_at: datetime
@@ -110,6 +111,7 @@ def job_out(job: JobColumns) -> dict[str, Any]:
         "result": result,
         "report": report,
         "idempotency_key": job.idempotency_key,
+        "correlation_id": job.correlation_id,
         "created_at": iso(job.created_at),
         "started_at": iso_or_none(job.started_at),
         "updated_at": iso(job.updated_at),

@@ -5,6 +5,9 @@ queued job to the solver when none is active (the solver runs one at a time); th
 progress and result events, and its liveliness, update the row. At start, an active job left
 by a previous gateway is resumed (handed to the solver again) or, if the solver is absent, failed
 with the reason; if the solver still runs it, the gateway simply listens for its events again.
+
+Whatever is done for a job runs in its log context (:func:`job_context`): its id and the
+correlation id of the request that submitted it, which the bus forwards with every request.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import threading
 import time
 import uuid
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -28,6 +32,7 @@ from services.gateway.db import CalibrationJob, Database, Observation
 from services.gateway.db.models import ACTIVE_STATUSES, FINAL_STATUSES, utcnow
 from services.gateway.problems import problem
 from services.gateway.verification import verify_and_store
+from services.logs import log_context
 from services.store import CalibrationStore
 
 log = logging.getLogger(__name__)
@@ -43,6 +48,11 @@ def new_job_id() -> str:
 def job_problem(job: CalibrationJob, kind: str, detail: str, status: int = 500) -> dict[str, Any]:
     """The problem document recorded on a job that did not succeed."""
     return problem(kind, status, detail, f"/v1/calibration-jobs/{job.id}", job_id=job.id)
+
+
+def job_context(job: CalibrationJob) -> AbstractContextManager[None]:
+    """The log context of work on ``job``: its id and its submitter's correlation id."""
+    return log_context(job_id=job.id, correlation_id=job.correlation_id)
 
 
 def _finish(job: CalibrationJob, status: str, error: dict[str, Any] | None, message: str) -> None:
@@ -123,17 +133,22 @@ class JobEngine:
         solver_here = SOLVER in self.bus.live_services()
         with self.cell_lock, self.db.session() as s:
             for job in _active(s):
-                if not solver_here:
-                    fail(
-                        job,
-                        "solver-lost",
-                        "the gateway restarted while the job was active and the calibration solver is "
-                        "not on the bus: the job's outcome is unknown; submit it again",
-                    )
-                elif job.status == "cancelling":
-                    self._send_cancel(job)
-                else:
-                    self._hand_over(job, resumed=True)
+                with job_context(job):
+                    self._recover(job, solver_here)
+
+    def _recover(self, job: CalibrationJob, solver_here: bool) -> None:
+        if not solver_here:
+            log.warning("job %s: active at start and the solver is gone: failed", job.id)
+            fail(
+                job,
+                "solver-lost",
+                "the gateway restarted while the job was active and the calibration solver is "
+                "not on the bus: the job's outcome is unknown; submit it again",
+            )
+        elif job.status == "cancelling":
+            self._send_cancel(job)
+        else:
+            self._hand_over(job, resumed=True)
 
     def dispatch(self) -> None:
         """Hand the oldest queued job to the solver if none is active and the solver is present."""
@@ -146,7 +161,8 @@ class JobEngine:
                 select(CalibrationJob).where(CalibrationJob.status == "queued").order_by(CalibrationJob.seq)
             )
             if job is not None:
-                self._hand_over(job, resumed=False)
+                with job_context(job):
+                    self._hand_over(job, resumed=False)
 
     def _hand_over(self, job: CalibrationJob, *, resumed: bool) -> None:
         start = StartCalibration.model_validate(job.request)
@@ -169,6 +185,9 @@ class JobEngine:
                 _touch(job, f"waiting for the calibration solver: {exc}")
             return
         now = utcnow()
+        log.info(
+            "job %s: handed to the solver (attempt %d%s)", job.id, job.attempts + 1, resumed * ", resumed"
+        )
         job.status, job.attempts, job.phase, job.poses_done = "running", job.attempts + 1, ack.state, 0
         job.started_at = job.started_at or now
         _touch(job, "resumed after a gateway restart: measuring again from the first pose" if resumed else "")
@@ -206,7 +225,8 @@ class JobEngine:
                 return job
             job.status = "cancelling"
             _touch(job, "cancel requested")
-            self._send_cancel(job)
+            with job_context(job):
+                self._send_cancel(job)
             return job
 
     # -- bus events ------------------------------------------------------------------------
@@ -225,7 +245,11 @@ class JobEngine:
     def _solver_lost(self) -> None:
         with self.cell_lock, self.db.session() as s:
             for job in _active(s):
-                fail(job, "solver-lost", "the calibration solver left the bus (killed, crashed or frozen)")
+                with job_context(job):
+                    log.warning("job %s: the solver left the bus: failed", job.id)
+                    fail(
+                        job, "solver-lost", "the calibration solver left the bus (killed, crashed or frozen)"
+                    )
 
     def _progress(self, event: ProgressEvent) -> None:
         with self.db.session() as s:
@@ -256,6 +280,7 @@ class JobEngine:
             job = _by_id(s, event.job_id)
             if job is None or job.status in FINAL_STATUSES:
                 return
+            context = job_context(job)
             job.dataset = event.dataset
             if event.state == "cancelled":
                 detail = event.error or "cancelled"
@@ -266,7 +291,8 @@ class JobEngine:
                 return
             _touch(job, "verifying the result (k-fold) and storing it")
             cell_id = job.cell_id
-        self._store(event.job_id, cell_id, event, event.stamp)
+        with context:
+            self._store(event.job_id, cell_id, event, event.stamp)
 
     def _store(self, job_id: str, cell_id: str, event: ResultEvent, stamp: datetime) -> None:
         assert event.result is not None and event.dataset is not None
@@ -288,3 +314,4 @@ class JobEngine:
             job.poses_done = job.poses_total or job.poses_done
             verdict = unverified or f"verdict {'GO' if stored.accepted else 'NO-GO'}"
             _finish(job, "succeeded", None, f"stored as version {stored.version}; {verdict}")
+        log.info("job %s: succeeded, stored as version %d", job_id, stored.version)

@@ -36,6 +36,7 @@ from services.gateway.db.models import utcnow
 from services.gateway.jobs import JobEngine
 from services.gateway.problems import ProblemError, problem
 from services.gateway.uploads import load_mesh, load_path, load_scan
+from services.logs import log_context
 from services.store import CalibrationStore
 
 log = logging.getLogger(__name__)
@@ -178,8 +179,8 @@ class RegistrationEngine:
             self._kick.wait(self.interval_s)
             self._kick.clear()
 
-    def _claim(self) -> str | None:
-        """Mark the oldest queued registration running if the cell is free; its id."""
+    def _claim(self) -> tuple[str, str | None] | None:
+        """Mark the oldest queued registration running if the cell is free; its id and correlation id."""
         with self.jobs.cell_lock, self.db.session() as s:
             if self.jobs.active_job(s) is not None:
                 return None
@@ -191,15 +192,24 @@ class RegistrationEngine:
             now = utcnow()
             reg.status, reg.attempts, reg.started_at, reg.updated_at = "running", reg.attempts + 1, now, now
             reg.message = "scanning, registering and planning"
-            return reg.id
+            return reg.id, reg.correlation_id
 
     def run_next(self) -> bool:
         """Run one queued registration to its end; False if there was none to run."""
         if TRANSFORMER not in self.bus.live_services():
             return False
-        reg_id = self._claim()
-        if reg_id is None:
+        claimed = self._claim()
+        if claimed is None:
             return False
+        reg_id, correlation_id = claimed
+        # The registration's id and its requester's correlation id on every log line of the work,
+        # and with the request to the path transformer (the bus forwards them).
+        with log_context(job_id=reg_id, correlation_id=correlation_id):
+            log.info("registration %s: sent to the path transformer", reg_id)
+            self._run(reg_id)
+        return True
+
+    def _run(self, reg_id: str) -> None:
         try:
             with self.db.session() as s:
                 reg = s.scalar(select(Registration).where(Registration.id == reg_id))
@@ -207,8 +217,9 @@ class RegistrationEngine:
                 message, arrays = transform_request(reg, s, self.store, self.blobs)
             reply = self.bus.transform(message, arrays)
         except (BusError, ProblemError, ValueError, OSError) as exc:
+            log.warning("registration %s: failed: %s", reg_id, exc)
             self._end(reg_id, "failed", error=("transform-failed", f"{exc}"))
-            return True
+            return
         outputs = None
         if reply.outputs is not None:
             texts = {
@@ -226,7 +237,7 @@ class RegistrationEngine:
             )
         else:
             self._end(reg_id, "succeeded", outcome_of(reply), outputs)
-        return True
+        log.info("registration %s: %s", reg_id, reply.state)
 
     def _end(
         self,

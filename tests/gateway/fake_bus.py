@@ -23,6 +23,7 @@ from schemas.path_transform import (
 from services.bus import RemoteError, ServiceUnavailable
 from services.calibration_solver.handlers import JobControl, run_job
 from services.gateway.cellbus import BusEvent, Presence
+from services.logs import current_context
 from services.robot_adapter.driver import SimulatedRobot
 from services.robot_adapter.handlers import read_state, robot_state
 from services.scanner_adapter.handlers import sphere_scan
@@ -60,12 +61,16 @@ class FakeBus:
         self.hold = hold
         self.submitted: list[StartCalibration] = []
         self.transforms: list[tuple[PathTransformRequest, dict[str, np.ndarray]]] = []
+        #: The log context (job and correlation ids, as the bus would forward them) of each
+        #: submit, cancel and transform, in order.
+        self.dispatched: list[tuple[str, dict[str, str]]] = []
         self._on_event: Callable[[BusEvent], None] | None = None
         self._control: JobControl | None = None
         self._thread: threading.Thread | None = None
         self._nominal = paper_cell()[1]
 
     def submit(self, start: StartCalibration) -> JobAck:
+        self.dispatched.append(("submit", current_context()))
         if "calibration_solver" not in self.alive:
             raise ServiceUnavailable("calibration/job", 0.1)
         if self._thread is not None and self._thread.is_alive():
@@ -86,6 +91,7 @@ class FakeBus:
             self._on_event(message)  # type: ignore[arg-type]
 
     def cancel(self, job_id: str) -> JobAck:
+        self.dispatched.append(("cancel", current_context()))
         if self._control is None or self._thread is None or not self._thread.is_alive():
             raise RemoteError(
                 "calibration/job", ErrorReply(code="refused", message=f"job {job_id!r} is not running")
@@ -100,6 +106,7 @@ class FakeBus:
     ) -> PathTransformReply:
         """A canned reply: refused for blade 'refuse-me', else transformed with small outputs."""
         self.transforms.append((message, dict(arrays)))
+        self.dispatched.append(("transform", current_context()))
         refused = message.blade == "refuse-me"
         figures = RegistrationFigures(
             T_E_W=np.eye(4).tolist(),  # type: ignore[arg-type]

@@ -172,3 +172,15 @@ def test_uploaded_scan_requests_checked(calibrated: Gateway, change: dict[str, A
     assert r.status_code == status, r.text
     assert r.headers["content-type"] == "application/problem+json"
     assert len(gw.bus.transforms) == before
+
+
+def test_registration_dispatch_carries_the_requesters_id(calibrated: Gateway) -> None:
+    gw = calibrated
+    body = {**REG, "calibration": "cell1:v1", "raster": {"strips_per_side": 1, "spacing": 40.0}}
+    r = gw.client.post(
+        "/v1/blade-registrations", json=body, headers=gw.headers(**{"X-Correlation-ID": "mes-r1"})
+    )
+    assert r.json()["correlation_id"] == "mes-r1"
+    reg = _wait(gw, r.json()["href"])
+    assert reg["status"] == "succeeded" and reg["correlation_id"] == "mes-r1"
+    assert ("transform", {"job_id": reg["id"], "correlation_id": "mes-r1"}) in gw.bus.dispatched

@@ -69,6 +69,9 @@ class CalibrationJob(Base):
     calibration_version: Mapped[int | None] = mapped_column(Integer)
     dataset: Mapped[str | None] = mapped_column(Text, doc="Where the solver archived the run.")
     idempotency_key: Mapped[str | None] = mapped_column(String(255))
+    correlation_id: Mapped[str | None] = mapped_column(
+        String(128), doc="X-Correlation-ID of the request that submitted it; its dispatch logs under it."
+    )
     created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(UtcDateTime)
     updated_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utcnow)
@@ -120,6 +123,9 @@ class Registration(Base):
     outputs: Mapped[dict[str, str] | None] = mapped_column(JSON, doc="Output format → blob SHA-256.")
     error: Mapped[dict[str, Any] | None] = mapped_column(JSON, doc="RFC 9457 problem of a failure.")
     idempotency_key: Mapped[str | None] = mapped_column(String(255))
+    correlation_id: Mapped[str | None] = mapped_column(
+        String(128), doc="X-Correlation-ID of the request that asked for it; its dispatch logs under it."
+    )
     created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(UtcDateTime)
     updated_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utcnow)

@@ -26,6 +26,7 @@ from services.gateway.deps import API, JobColumns, decode_cursor, encode_cursor,
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.jobs import JobEngine, new_job_id
 from services.gateway.problems import ProblemError, problem_responses
+from services.logs import current_context
 
 router = APIRouter(prefix=f"{API}/calibration-jobs", tags=["calibration jobs"])
 
@@ -91,6 +92,7 @@ def create_job(
             poses_total=body.plan if body.poses is None else len(body.poses),
             message="queued",
             idempotency_key=request.headers.get("Idempotency-Key"),
+            correlation_id=current_context().get("correlation_id"),
         )
         s.add(job)
         s.flush()

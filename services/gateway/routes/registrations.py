@@ -25,6 +25,7 @@ from services.gateway.deps import (
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
 from services.gateway.registrations import OUTPUTS, RegistrationEngine, new_registration_id
+from services.logs import current_context
 from services.store import CalibrationStore
 
 router = APIRouter(prefix=f"{API}/blade-registrations", tags=["blade registrations"])
@@ -53,6 +54,7 @@ def registration_out(reg: Registration) -> dict[str, Any]:
         "targets": targets,
         "error": reg.error,
         "idempotency_key": reg.idempotency_key,
+        "correlation_id": reg.correlation_id,
         "created_at": iso(reg.created_at),
         "updated_at": iso(reg.updated_at),
         **{k: iso_or_none(v) for k, v in stamps.items()},
@@ -128,6 +130,7 @@ def create_registration(
             calibration_version=version,
             message="queued",
             idempotency_key=request.headers.get("Idempotency-Key"),
+            correlation_id=current_context().get("correlation_id"),
         )
         s.add(reg)
         s.flush()
