@@ -22,7 +22,7 @@ from services.bus.rpc import Reply
 from services.calibration_solver.handlers import JobControl, run_job
 from services.calibration_solver.settings import SolverSettings
 from services.cell.remote import BusCell
-from services.logs import log_context
+from services.logs import current_context, log_context
 
 log = logging.getLogger(__name__)
 
@@ -30,9 +30,10 @@ log = logging.getLogger(__name__)
 NEEDED = ("robot_adapter", "scanner_adapter")
 
 
-def _run_logged(job: StartCalibration, *args: Any) -> None:
-    """:func:`run_job` with every log line of the job's thread carrying its job id."""
-    with log_context(job_id=job.job_id):
+def _run_logged(job: StartCalibration, correlation_id: str | None, *args: Any) -> None:
+    """:func:`run_job` with every log line of the job's thread (and every request it makes) carrying
+    its job id and the correlation id of the request that started it."""
+    with log_context(job_id=job.job_id, correlation_id=correlation_id):
         run_job(job, *args)
 
 
@@ -86,7 +87,16 @@ class JobRunner:
             archive: Path = self._settings.solver_archive_dir
             thread = threading.Thread(
                 target=_run_logged,
-                args=(job, cell, self._prior, archive, self._publish, control),
+                # The thread starts with an empty context: hand it the starting request's ids.
+                args=(
+                    job,
+                    current_context().get("correlation_id"),
+                    cell,
+                    self._prior,
+                    archive,
+                    self._publish,
+                    control,
+                ),
                 name=f"job-{job.job_id}",
                 daemon=True,
             )

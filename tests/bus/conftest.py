@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import time
 from collections.abc import Iterator
 
@@ -10,12 +9,7 @@ import pytest
 import zenoh
 
 from services.bus import BusSettings, bus_session
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+from services.cell.ports import free_port
 
 
 @pytest.fixture

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import socket
 import time
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
@@ -20,18 +19,13 @@ from schemas.scan import ScanReply, ScanRequest
 from services.bus import BusSettings, CodecError, Frame, Route, bus_session, decode, encode, request
 from services.bus.rpc import serve
 from services.bus.shm import SHM_MIN_BYTES, ShmPool, frame_payload, pool_of
+from services.cell.ports import free_port
 
 KEY = "t1/echo"
 WHEN = datetime(2024, 5, 6, 7, 8, 9, tzinfo=UTC)
 CLOUD = np.random.default_rng(7).normal(0.0, 100.0, (200_000, 3)).astype(np.float32)  # 2.4 MB
 INDEX = np.arange(200_000, dtype=np.int64)
 ARRAYS: dict[str, np.ndarray] = {"points": CLOUD, "pose_index": INDEX}
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _echo(frame: Frame[Any]) -> tuple[ScanReply, dict[str, np.ndarray]]:
@@ -46,7 +40,7 @@ def _reply() -> ScanReply:
 
 @contextmanager
 def _pair(server_shm: bool, client_shm: bool, **client: Any) -> Iterator[tuple[zenoh.Session, zenoh.Session]]:
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     with ExitStack() as stack:
         a = stack.enter_context(
             bus_session(

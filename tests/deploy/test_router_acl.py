@@ -6,7 +6,6 @@ deploy/router_cells.py, whose per-cell identities cannot reach another cell's ke
 from __future__ import annotations
 
 import json
-import socket
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -19,6 +18,7 @@ from pydantic import SecretStr
 from schemas.topics import Topics
 from services.bus import BusSettings, zenoh_config
 from services.bus.acl import POLICY
+from services.cell.ports import free_port
 from services.healthcheck import token_present
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
@@ -29,18 +29,12 @@ PASSWORDS = {identity: f"pw-{identity}-{i}" for i, identity in enumerate(POLICY)
 Client = Callable[..., zenoh.Session]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.fixture
 def router(tmp_path: Path) -> Iterator[str]:
     """The deployed TCP router configuration, on a free loopback port; yields its endpoint."""
     users = tmp_path / "zenoh-users.txt"
     users.write_text("".join(f"{u}:{p}\n" for u, p in PASSWORDS.items()), encoding="utf-8")
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     conf = zenoh.Config.from_file(str(DEPLOY / "zenoh-router.json5"))
     conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
     conf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(users)))
@@ -172,7 +166,7 @@ def cells_login(tmp_path: Path) -> Iterator[Client]:
     """A router with the per-cell configuration of line3 and line4; logs in as ``<cell>.<role>``."""
     users = tmp_path / "zenoh-users.txt"
     users.write_text("".join(f"{u}:{p}\n" for u, p in CELL_PASSWORDS.items()), encoding="utf-8")
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     conf = zenoh.Config.from_json5(json.dumps(router_cells.router_config("tcp", CELLS)))
     conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
     conf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(users)))
