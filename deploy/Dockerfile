@@ -17,15 +17,16 @@ ARG PIP_CERT
 ARG PIP_FIND_LINKS
 ARG PIP_EXTRA_INDEX_URL
 WORKDIR /src
-COPY pyproject.toml README.md ./
-# The dependencies first, from pyproject.toml alone (empty packages stand in for the code), so this
+COPY pyproject.toml ./
+# The dependencies first, from pyproject.toml alone (empty packages and README stand in), so this
 # layer — open3d alone is ~400 MB — is reused until the dependencies change. The postgres extra:
 # psycopg 3 with its own libpq (psycopg-binary), for postgresql+psycopg:// URLs.
 RUN mkdir libcal schemas services \
- && touch libcal/__init__.py schemas/__init__.py services/__init__.py \
+ && touch README.md libcal/__init__.py schemas/__init__.py services/__init__.py \
  && /opt/grindcell/bin/pip install '.[postgres]' \
  && /opt/grindcell/bin/pip uninstall -y grindcell \
  && rm -rf libcal schemas services build *.egg-info
+COPY README.md ./
 COPY libcal libcal
 COPY schemas schemas
 COPY services services
