@@ -67,6 +67,22 @@ def _blobs(request: Request) -> BlobStore:
     return blobs
 
 
+async def _upload(
+    request: Request,
+    principal: Principal,
+    kind: str,
+    name: str,
+    media_types: dict[str, str],
+    summarize: Callable[[bytes, str, int], dict[str, Any]],
+) -> JSONResponse:
+    """Check an upload's type (415) and size (413), read and summarise it (``summarize(data, media,
+    limit)`` refuses what it cannot read, 422) and store it; nothing is stored when refused."""
+    media = require_media(request, media_types)
+    limit = settings_of(request).gateway_max_upload_bytes
+    data = await read_limited(request, limit)
+    return _store(request, principal, kind, name, data, media, summarize(data, media, limit))
+
+
 def _store(
     request: Request,
     principal: Principal,
@@ -128,10 +144,14 @@ async def upload_blade_model(
 ) -> JSONResponse:
     """The body is the file; its Content-Type names the format. Oversized (413), wrong type (415)
     or unreadable (422) uploads are refused and nothing is stored."""
-    media = require_media(request, MESH_MEDIA_TYPES)
-    data = await read_limited(request, settings_of(request).gateway_max_upload_bytes)
-    summary = mesh_summary(load_mesh(data, media))
-    return _store(request, principal, "blade-model", name, data, media, summary)
+    return await _upload(
+        request,
+        principal,
+        "blade-model",
+        name,
+        MESH_MEDIA_TYPES,
+        lambda d, m, _: mesh_summary(load_mesh(d, m)),
+    )
 
 
 @router.post(
@@ -147,10 +167,9 @@ async def upload_path(
 ) -> JSONResponse:
     """Waypoints (contact point, outward normal, strip axis, feed mm/s, strip, side), each a proper
     contact frame; refused like a blade model otherwise."""
-    media = require_media(request, PATH_MEDIA_TYPES)
-    data = await read_limited(request, settings_of(request).gateway_max_upload_bytes)
-    summary = path_summary(load_path(data, media))
-    return _store(request, principal, "path", name, data, media, summary)
+    return await _upload(
+        request, principal, "path", name, PATH_MEDIA_TYPES, lambda d, m, _: path_summary(load_path(d, m))
+    )
 
 
 @router.post(
@@ -169,11 +188,10 @@ async def upload_blade_scan(
     A registration with ``scan_source: upload`` registers it instead of scanning. Checked like the
     other uploads (finite values, pose indices within the readings, arrays no larger than
     4 × the upload limit unpacked)."""
-    media = require_media(request, SCAN_MEDIA_TYPES)
-    limit = settings_of(request).gateway_max_upload_bytes
-    data = await read_limited(request, limit)
-    summary = scan_summary(load_scan(data, media, NPZ_EXPANSION * limit))
-    return _store(request, principal, "blade-scan", name, data, media, summary)
+    return await _upload(
+        request, principal, "blade-scan", name, SCAN_MEDIA_TYPES,
+        lambda d, m, limit: scan_summary(load_scan(d, m, NPZ_EXPANSION * limit)),
+    )  # fmt: skip
 
 
 def _lister(kind: str) -> Callable[..., dict[str, Any]]:
