@@ -79,7 +79,7 @@ class ServiceHost:
         signal.signal(signal.SIGTERM, stop)
         signal.signal(signal.SIGINT, stop)
         log.info("%s: serving cell %s", self.service, self.topics.cell_id)
-        while not self.stopping.wait(0.5):
+        while not self.stopping.wait(0.5):  # bounded, so the main thread gets to run the handlers
             pass
 
     def stop(self) -> None:

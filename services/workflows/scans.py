@@ -6,6 +6,7 @@ always gives the same fits, verdicts and result.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -183,9 +184,7 @@ def calibrate_scans(
 def scan_metrics(model: CellModel, data: ScanData, fitted: FittedScans) -> PaperMetrics:
     """The seed's Section IV-A figures of ``model`` on the accepted scans' inliers (mm)."""
     q = data.q[fitted.used]
-    return paper_metrics(
-        model, q, fitted.sphere_points, fitted.centres_S, d_given=data.sphere_diameter
-    )
+    return paper_metrics(model, q, fitted.sphere_points, fitted.centres_S, d_given=data.sphere_diameter)
 
 
 @dataclass(frozen=True)
@@ -207,11 +206,9 @@ def paper_rows(result: CalibrationResult, data: ScanData, fitted: FittedScans) -
     """
     before, after = PAPER_IV_A["before"], PAPER_IV_A["after"]
     models = [("before: the result's prior", result.prior, before)]
-    try:
+    with contextlib.suppress(ValueError):  # too few scans for the 9 hand-eye parameters: no row
         obs = Observations(data.q[fitted.used], fitted.centres_S)
         hand_eye = calibrate_identified(obs, result.prior, estimate=[])
         models.append((HAND_EYE_ONLY, hand_eye.model, before))
-    except ValueError:
-        pass
     models.append(("after: calibrated", result.model, after))
     return tuple(PaperRow(label, scan_metrics(m, data, fitted), *paper) for label, m, paper in models)
