@@ -9,7 +9,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from conftest import Gateway
+from gateway_helpers import Gateway
 
 from services.io.blade_files import write_blade_scan
 

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import Gateway, open_gateway
 from fake_bus import FakeBus
+from gateway_helpers import Gateway, open_gateway
 
 from libcal import MeasurementVolume
 from libcal.simulation import paper_cell, physical_poses

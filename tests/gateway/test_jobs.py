@@ -5,8 +5,8 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-from conftest import Gateway, open_gateway
 from fake_bus import FakeBus
+from gateway_helpers import Gateway, open_gateway
 
 JOB = {"job_order": "WO-1", "equipment": "CELL-03", "blade_serial": "B-7", "plan": 20, "seed": 3}
 

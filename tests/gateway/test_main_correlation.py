@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import ADMIN_KEY, open_gateway, settings_for
 from fake_bus import FakeBus, LocalCell
 from fastapi.testclient import TestClient
+from gateway_helpers import ADMIN_KEY, open_gateway, settings_for
 
 from schemas.motion import RobotState, StateRequest
 from schemas.topics import Topics

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from conftest import Gateway
+from gateway_helpers import Gateway
 
 METHODS = ("get", "post", "put", "patch", "delete")
 

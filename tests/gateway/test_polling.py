@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from conftest import open_gateway
 from fake_bus import FakeBus
+from gateway_helpers import open_gateway
 
 from services.gateway.api_models import CalibrationJob
 from services.gateway.auth import KeyCache, key_digest

@@ -7,8 +7,8 @@ import logging
 import threading
 from pathlib import Path
 
-from conftest import Gateway, open_gateway
 from fake_bus import FakeBus
+from gateway_helpers import Gateway, open_gateway
 
 from services.logs import current_context
 

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import Gateway, open_gateway
 from fake_bus import FakeBus
+from gateway_helpers import Gateway, open_gateway
 from test_calibrations import poses
 
 from libcal.blade import raster_path

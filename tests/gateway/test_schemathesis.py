@@ -23,9 +23,9 @@ from pathlib import Path
 
 import pytest
 import schemathesis
-from conftest import ADMIN_KEY, settings_for
 from fake_bus import FakeBus
 from fastapi.testclient import TestClient
+from gateway_helpers import ADMIN_KEY, settings_for
 from hypothesis import HealthCheck, settings
 from schemathesis import GenerationMode, checks
 from schemathesis.schemas import BaseSchema

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import httpx
 import pytest
-from conftest import Gateway
+from gateway_helpers import Gateway
 
 from libcal.blade import raster_path
 from services.cell.blades import BladeSettings, named_blade
