@@ -1,6 +1,7 @@
 """Grinding-path transformation (seed eq. 1): waypoints in {W} → flange targets → joint targets → outputs."""
 
 from libcal.path._abb import abb_quaternion_to_matrix, confdata, matrix_to_abb_quaternion
+from libcal.path._check_views import CheckViews, plan_check_views, waypoint_clampings
 from libcal.path._export import path_to_csv, path_to_dict, rapid_module
 from libcal.path._joints import (
     IRB6650S_JOINT_SPEEDS,
@@ -16,6 +17,7 @@ __all__ = [
     "IRB6650S_JOINT_SPEEDS",
     "PROBLEM_KINDS",
     "T_T_P_CONTACT",
+    "CheckViews",
     "JointPath",
     "PathProblem",
     "abb_quaternion_to_matrix",
@@ -25,7 +27,9 @@ __all__ = [
     "matrix_to_abb_quaternion",
     "path_to_csv",
     "path_to_dict",
+    "plan_check_views",
     "plan_joint_path",
     "rapid_module",
     "tool_in_base",
+    "waypoint_clampings",
 ]

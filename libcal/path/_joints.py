@@ -85,7 +85,8 @@ def plan_joint_path(
     ----------
     robot : the calibrated robot model.
     path : the grinding path in {W}.
-    T_E_W : (4, 4) the blade's clamping, mm; T_T_B : (4, 4) the base in the tool frame, mm.
+    T_E_W : (4, 4) the blade's clamping, mm, or (N, 4, 4) one per waypoint (:func:`flange_targets`);
+        T_T_B : (4, 4) the base in the tool frame, mm.
     joint_speed_limits : (n,) rad/s; default :data:`IRB6650S_JOINT_SPEEDS` for 6 joints, else no check.
     max_joint_step : rad, the largest joint change allowed between neighbouring waypoints of a strip.
 
@@ -94,7 +95,6 @@ def plan_joint_path(
     JointPath — with a :class:`PathProblem` for every waypoint that is unreachable, needs another
     configuration, leaves the joint limits, jumps or exceeds the joint speeds.
     """
-    T_E_W = as_transform(T_E_W, "T_E_W")
     T_T_B = as_transform(T_T_B, "T_T_B")
     n = robot.n_joints
     if joint_speed_limits is None:

@@ -77,10 +77,17 @@ def _fine(
     T_W_E: FloatArray,
     s: RegistrationSettings,
     max_iterations: int,
+    prior_precision: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, int, FloatArray, np.ndarray]:
-    """Robust point-to-plane Gauss–Newton: T_W_E, the 6×6 normal matrix, iterations, residuals, mask."""
+    """Robust point-to-plane Gauss–Newton: T_W_E, the 6×6 normal matrix, iterations, residuals, mask.
+
+    With ``prior_precision`` (6, 6) (mm⁻², rad⁻² on the twist in {W}) the fit is a MAP estimate
+    with the start ``T_W_E`` as the prior's mean and the data weighted by the residuals' robust σ;
+    the normal matrix returned is then the posterior information (data + prior).
+    """
     T = T_W_E.copy()
     H = np.zeros((6, 6))
+    moved = np.zeros(6)  # twist from the start, for the prior's pull
     iterations = 0
     while iterations < max_iterations:
         iterations += 1
@@ -98,7 +105,13 @@ def _fine(
         J = np.concatenate([n, np.cross(xk, n)], axis=1)
         Jw = J * w[:, None]
         H = Jw.T @ J
-        step = -np.linalg.lstsq(H, Jw.T @ r, rcond=1e-12)[0]  # a part that slides gives a singular H
+        g = Jw.T @ r
+        if prior_precision is None:
+            step = -np.linalg.lstsq(H, g, rcond=1e-12)[0]  # a part that slides gives a singular H
+        else:
+            H = H / sigma**2 + prior_precision
+            step = -np.linalg.solve(H, g / sigma**2 + prior_precision @ moved)
+        moved += step
         T = twist_to_transform(step) @ T
         if np.linalg.norm(step[:3]) + model.size * np.linalg.norm(step[3:]) < 1e-4:
             break

@@ -69,7 +69,7 @@ class BladeScan:
     points_S : (M, 3) mm in {S}, the clouds of all poses concatenated in pose order.
     pose_index : (M,) int, the pose each point was measured at.
     q : (K, n) joint readings reported by the robot at the K poses, rad.
-    source : (M,) int, for simulation checks only: 0 blade, 1 fixture, 2 stray point.
+    source : (M,) int, for simulation checks only: 0 blade, 1 fixture, 2 stray point, 3 cell clutter.
     """
 
     points_S: FloatArray
@@ -124,6 +124,20 @@ def clamp_fixture(spec: BladeSpec, standoff: float = 60.0) -> Mesh:
         np.concatenate([p.vertices for p in parts]),
         np.concatenate([p.faces + o for p, o in zip(parts, offsets, strict=True)]),
     )
+
+
+def belt_occluder(
+    T_T_S: FloatArray, *, width: float = 80.0, reach: float = 150.0, depth: float = 250.0
+) -> Mesh:
+    """The belt over its contact wheel as clutter in {S}: a box behind the contact point in {T}.
+
+    ``T_T_S`` (4, 4) mm is the belt frame's cell configuration (:func:`libcal.path.default_belt_frame`);
+    the box spans ``±width/2`` along the wheel axis x_T, ``±reach`` along the belt's travel y_T and
+    ``depth`` behind the contact surface (z_T ∈ [−depth, 0]), all mm.
+    """
+    T_S_T = invert(as_transform(T_T_S, "T_T_S"))
+    box = box_mesh([-0.5 * width, -reach, -depth], [0.5 * width, reach, 0.0])
+    return Mesh(box.vertices @ T_S_T[:3, :3].T + T_S_T[:3, 3], box.faces)
 
 
 def blade_scan_poses(
@@ -199,6 +213,7 @@ def scan_blade(
     fixture_E: Mesh | None = None,
     stray_fraction: float = 0.001,
     repeatability: float = 0.0,
+    occluders_S: Mesh | None = None,
 ) -> BladeScan:
     """Simulate the scan of a clamped blade at joint readings ``q`` ``(K, n)`` rad.
 
@@ -212,6 +227,8 @@ def scan_blade(
     stray_fraction : stray points added uniformly in the measuring range, per returned point.
     repeatability : ISO 9283 RP of the robot, mm: the flange really sits off its reading by an
         isotropic Gaussian offset of that size at each pose.
+    occluders_S : clutter fixed in the cell, in {S} (e.g. :func:`belt_occluder`): it hides what
+        lies behind it and returns points itself (``source`` 3); None for none.
     """
     sc = scanner if scanner is not None else BladeScanner()
     q = as_batch(q, (true.robot.n_joints,), "q")
@@ -225,6 +242,14 @@ def scan_blade(
     if fixture_E is not None:
         add_mesh(scene, (fixture_E.vertices - T_E_W[:3, 3]) @ T_E_W[:3, :3], fixture_E.faces)
     d_S = sc.ray_directions()
+    t_occ, cos_occ = np.full(len(d_S), np.inf), np.ones(len(d_S))
+    if occluders_S is not None:
+        # Fixed in {S} and the rays are too: one cast serves every pose.
+        hit = raycasting_scene(occluders_S.vertices, occluders_S.faces).cast_rays(
+            tensor(np.concatenate([np.zeros_like(d_S), d_S], axis=1).astype(np.float32))
+        )
+        t_occ = hit["t_hit"].numpy().astype(np.float64)
+        cos_occ = -np.sum(d_S * hit["primitive_normals"].numpy().astype(np.float64), axis=1)
     pts, idx, src = [], [], []
     cos_max = np.cos(np.deg2rad(sc.max_incidence_deg))
     for k, T in enumerate(T_S_E):
@@ -234,15 +259,19 @@ def scan_blade(
         hit = scene.cast_rays(tensor(rays))
         t = hit["t_hit"].numpy().astype(np.float64)
         n_W = hit["primitive_normals"].numpy().astype(np.float64)
-        geom = hit["geometry_ids"].numpy().astype(np.int64)
+        cos_inc = -np.sum(d_W * n_W, axis=1)
+        label = hit["geometry_ids"].numpy().astype(np.int64).clip(0, 1)
+        front = t_occ < t
+        t = np.where(front, t_occ, t)
+        cos_inc = np.where(front, cos_occ, cos_inc)
+        label = np.where(front, 3, label)
         ok = np.isfinite(t)
         p_S = d_S[ok] * t[ok, None]
         z = p_S[:, 2]
-        cos_inc = -np.sum(d_W[ok] * n_W[ok], axis=1)
-        keep = (z >= sc.volume.near) & (z <= sc.volume.far) & (np.abs(cos_inc) >= cos_max)
+        keep = (z >= sc.volume.near) & (z <= sc.volume.far) & (np.abs(cos_inc[ok]) >= cos_max)
         p_S = p_S[keep] + d_S[ok][keep] * rng.normal(0.0, sc.sigma_z, (int(keep.sum()), 1))
         pts.append(p_S)
-        src.append(geom[ok][keep].clip(0, 1))
+        src.append(label[ok][keep])
         idx.append(np.full(len(p_S), k))
     points = np.concatenate(pts)
     pose_index = np.concatenate(idx)
