@@ -14,8 +14,16 @@ import numpy as np
 from libcal import CellModel
 from libcal._validation import FloatArray
 from libcal.blade import AVIATION_SPEC, NUCLEAR_SPEC, Blade, BladeSpec, GrindingPath, Mesh, make_blade
-from libcal.path import JointPath, default_belt_frame, plan_joint_path, tool_in_base
-from libcal.registration import RegistrationResult
+from libcal.path import (
+    CheckViews,
+    JointPath,
+    default_belt_frame,
+    plan_check_views,
+    plan_joint_path,
+    tool_in_base,
+    waypoint_clampings,
+)
+from libcal.registration import LocalClampings, RegistrationResult
 from libcal.simulation import (
     BladeScan,
     BladeScanner,
@@ -48,23 +56,63 @@ def kind_blade(kind: BladeKind, *, n_span: int = 120, n_chord: int = 60) -> Blad
     return make_blade(BLADE_KINDS[kind], n_span=n_span, n_chord=n_chord)
 
 
+def _belt(T_T_S: FloatArray | None) -> FloatArray:
+    return default_belt_frame() if T_T_S is None else np.asarray(T_T_S, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class CheckedClamping:
+    """Check views of a path and the clampings refined from their scans (``local`` per view)."""
+
+    views: CheckViews
+    local: LocalClampings
+
+
 def plan_blade_path(
     calibrated: CellModel,
     nominal: CellModel,
     path: GrindingPath,
     T_E_W: FloatArray,
     T_T_S: FloatArray | None = None,
+    checked: CheckedClamping | None = None,
 ) -> JointPath:
     """Joint targets of ``path`` for the blade clamped at ``T_E_W`` (4, 4) mm on the calibrated cell.
 
     Seed eq. (1): the belt ``T_T_S`` (4, 4) mm, fixed in the world {S} (default: the simulated
     cell's, :func:`libcal.path.default_belt_frame`), is put in the calibrated {B} with the
     calibrated ``T_S_B``; the closed form of ``nominal``'s robot seeds the inverse kinematics on
-    ``calibrated``'s. Every waypoint the robot cannot execute is a problem of the result.
+    ``calibrated``'s. With ``checked``, each waypoint uses the clamping of the check views around it
+    (:func:`libcal.path.waypoint_clampings`) instead of ``T_E_W``. Every waypoint the robot cannot
+    execute is a problem of the result.
     """
-    belt = default_belt_frame() if T_T_S is None else np.asarray(T_T_S, dtype=np.float64)
-    T_T_B = tool_in_base(belt, calibrated)
-    return plan_joint_path(calibrated.robot, path, T_E_W, T_T_B, nominal=nominal.robot)
+    T_T_B = tool_in_base(_belt(T_T_S), calibrated)
+    clamping = (
+        T_E_W
+        if checked is None
+        else waypoint_clampings(path, checked.views, checked.local.T_E_W, checked.local.accepted)
+    )
+    return plan_joint_path(calibrated.robot, path, clamping, T_T_B, nominal=nominal.robot)
+
+
+def blade_check_views(
+    calibrated: CellModel,
+    nominal: CellModel,
+    path: GrindingPath,
+    T_E_W: FloatArray,
+    T_T_S: FloatArray | None = None,
+    *,
+    per_strip: int = 3,
+    retract: float = 50.0,
+) -> CheckViews:
+    """Check views of ``path`` (:func:`libcal.path.plan_check_views`) for the blade registered at ``T_E_W``.
+
+    The belt as for :func:`plan_blade_path`; ``per_strip`` views per strip, the blade backed off
+    the belt by ``retract`` mm. Raises ValueError as :func:`~libcal.path.plan_check_views`.
+    """
+    T_T_B = tool_in_base(_belt(T_T_S), calibrated)
+    return plan_check_views(
+        calibrated.robot, path, T_E_W, T_T_B, per_strip=per_strip, retract=retract, nominal=nominal.robot
+    )
 
 
 def _finite(x: float) -> float | None:
