@@ -162,7 +162,13 @@ def test_register_locally_rejects_bad_settings(
     true, _ = paper
     with pytest.raises(ValueError, match=key):
         register_locally(
-            reg_model, true, np.zeros((10, 3)), np.zeros(10, int), np.zeros((1, 6)), np.eye(4), **{key: value}
+            reg_model,
+            true,
+            np.zeros((10, 3)),
+            np.zeros(10, int),
+            np.zeros((1, 6)),
+            np.eye(4),
+            **{key: value},  # type: ignore[arg-type]
         )
 
 
