@@ -43,6 +43,9 @@ PATH_REPLY_SCHEMA_ID: Final = "grindcell.path-transform-reply/2"
 
 JointRows = tuple[tuple[FiniteFloat, ...], ...]
 
+#: At most this many check views per path strip (:attr:`ScanNow.check_views_per_strip`).
+MAX_CHECK_VIEWS_PER_STRIP: Final = 10
+
 
 class _Part(BaseModel):
     """A frozen part of a bus message; unknown fields are ignored, as in the message."""
@@ -60,6 +63,27 @@ class ScanNow(_Part):
     )
     views_per_side: PositiveInt = Field(default=2, description="Planned views per blade side.")
     settle_s: NonNegativeFloat = Field(default=0.0, description="Wait after each move before scanning, s.")
+    check_views_per_strip: int = Field(
+        default=0,
+        ge=0,
+        le=MAX_CHECK_VIEWS_PER_STRIP,
+        description=(
+            "Check views per path strip: once the merged scan is registered, the blade is scanned "
+            "again at the postures of this many waypoints of each strip, backed off the belt, each "
+            "view refines the clamping and every waypoint uses the clamping interpolated between "
+            "the views of its strip (libcal.registration.register_locally); 0: off."
+        ),
+    )
+    check_retract: NonNegativeFloat = Field(
+        default=50.0, description="How far a check view backs the blade off the belt along its normal, mm."
+    )
+    check_prior_sigma: PositiveFloat = Field(
+        default=0.1,
+        description=(
+            "How far a check view may move the clamping from the merged registration (one sigma of "
+            "the prior in translation), mm: about the calibration's predicted error at the work."
+        ),
+    )
 
 
 class CarriedScan(_Part):
@@ -192,6 +216,35 @@ class ScanSummary(_Part):
     archive: str | None = Field(default=None, description="Where the scan was archived (scanner scans).")
 
 
+class CheckViewFigures(_Part):
+    """The check views taken next to the path and how far each moved the clamping."""
+
+    n_views: NonNegativeInt = Field(description="Check views taken (per strip × strips, fewer where shared).")
+    n_accepted: NonNegativeInt = Field(description="Views whose refined clamping is used.")
+    per_strip: PositiveInt = Field(description="Check views asked for per strip.")
+    retract: NonNegativeFloat = Field(description="How far the blade was backed off the belt, mm.")
+    prior_sigma: PositiveFloat = Field(description="The prior's sigma in translation, mm.")
+    waypoints: tuple[NonNegativeInt, ...] = Field(description="The waypoint whose posture each view took.")
+    accepted: tuple[bool, ...] = Field(description="Per view: its refined clamping is used.")
+    shift: tuple[NonNegativeFloat, ...] = Field(
+        description=(
+            "Per view: RMS distance over the model's surface between its clamping and the merged "
+            "registration's, mm (0 where not accepted)."
+        )
+    )
+    shift_median: NonNegativeFloat | None = Field(
+        description="Median shift of the accepted views, mm; null: none accepted."
+    )
+    shift_max: NonNegativeFloat | None = Field(
+        description="Largest shift of the accepted views, mm; null: none accepted."
+    )
+    n_points: NonNegativeInt = Field(description="Points of all check views.")
+    archive: str | None = Field(default=None, description="Where the check views' scan was archived.")
+    messages: tuple[str, ...] = Field(
+        default=(), description="Why each view not accepted kept the merged clamping."
+    )
+
+
 class PathOutputs(_Part):
     """The path as the controller and the MES take it."""
 
@@ -207,7 +260,10 @@ class PathTransformReply(BusMessage):
     schema_id: Literal["grindcell.path-transform-reply/2"] = PATH_REPLY_SCHEMA_ID
     request_id: str
     state: Literal["transformed", "refused"]
-    refusal: str | None = Field(default=None, description="Why the registration was refused.")
+    refusal: str | None = Field(
+        default=None,
+        description="Why it was refused: the registration, or check views the robot cannot take.",
+    )
     calibration: str = Field(description="Which calibration mapped the scan into {E}.")
     scan: ScanSummary
     registration: RegistrationFigures
@@ -216,3 +272,6 @@ class PathTransformReply(BusMessage):
     feasible: bool | None = None
     problems: tuple[PathProblemSpec, ...] = ()
     outputs: PathOutputs | None = None
+    check_views: CheckViewFigures | None = Field(
+        default=None, description="The check views, when the request asked for them and they were taken."
+    )

@@ -9,6 +9,14 @@ from pydantic import ValidationError
 
 from schemas.jobs import CancelCalibration, StartCalibration
 from schemas.motion import RobotState
+from schemas.path_transform import (
+    CheckViewFigures,
+    PathTransformReply,
+    PathTransformRequest,
+    RegistrationFigures,
+    ScanNow,
+    ScanSummary,
+)
 from schemas.scan import ScanRequest
 from schemas.topics import SERVICES, Topics
 
@@ -53,8 +61,11 @@ def test_messages_are_frozen_and_validated() -> None:
     with pytest.raises(ValidationError):
         state.q = (1.0,)
     with pytest.raises(ValidationError, match="proper rotation"):
-        RobotState(q=(0.0,), T_B_E=((2.0, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1)),
-                   stamp=datetime.now(UTC))
+        RobotState(
+            q=(0.0,),
+            T_B_E=((2.0, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1)),
+            stamp=datetime.now(UTC),
+        )
 
 
 def test_a_job_takes_poses_or_a_plan() -> None:
@@ -65,3 +76,56 @@ def test_a_job_takes_poses_or_a_plan() -> None:
             StartCalibration(job_id="j1", **kwargs)  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="job_id"):
         CancelCalibration(job_id="bad/id")
+
+
+def test_check_views_are_off_unless_asked_for_and_bounded() -> None:
+    # A request of before the check views still reads, with them off.
+    old = PathTransformRequest.model_validate_json(
+        '{"request_id": "r", "blade": "nuclear-900", "scan": {"kind": "scanner", "views_per_side": 2}}'
+    )
+    assert isinstance(old.scan, ScanNow) and old.scan.check_views_per_strip == 0
+    assert (old.scan.check_retract, old.scan.check_prior_sigma) == (50.0, 0.1)
+    asked = ScanNow(check_views_per_strip=3, check_retract=0.0, check_prior_sigma=0.05)
+    request = PathTransformRequest(request_id="r", blade="nuclear-900", scan=asked)
+    assert PathTransformRequest.model_validate_json(request.model_dump_json()) == request
+    for field, bad in (
+        ("check_views_per_strip", -1),
+        ("check_views_per_strip", 11),
+        ("check_views_per_strip", 1.5),
+        ("check_retract", -0.1),
+        ("check_retract", float("nan")),
+        ("check_prior_sigma", 0.0),
+    ):
+        with pytest.raises(ValidationError, match=field):
+            ScanNow.model_validate({field: bad})
+
+
+def _reply(**extra: object) -> PathTransformReply:
+    eye = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    figures = RegistrationFigures(
+        T_E_W=eye, accepted=True, message="ok", fitness=0.9, inlier_rmse=0.03, overlap=0.7,
+        condition_number=10.0, covariance=None, candidate_scores=(0.9,), n_points=100, iterations=3,
+        timings={},
+    )  # fmt: skip
+    return PathTransformReply(
+        request_id="r",
+        state="transformed",
+        calibration="inline",
+        scan=ScanSummary(source="scanner", n_poses=4, n_points=100),
+        registration=figures,
+        **extra,  # type: ignore[arg-type]
+    )
+
+
+def test_a_reply_carries_the_check_view_figures_when_taken() -> None:
+    assert _reply().check_views is None
+    checked = CheckViewFigures(
+        n_views=2, n_accepted=1, per_strip=1, retract=50.0, prior_sigma=0.1, waypoints=(3, 9),
+        accepted=(True, False), shift=(0.02, 0.0), shift_median=0.02, shift_max=0.02, n_points=5000,
+        messages=("view 1: fitness 0.1 of 40 points near the model; global clamping kept",),
+    )  # fmt: skip
+    reply = _reply(check_views=checked)
+    again = PathTransformReply.model_validate_json(reply.model_dump_json())
+    assert again == reply and again.check_views is not None and again.check_views.archive is None
+    with pytest.raises(ValidationError, match="shift"):
+        CheckViewFigures.model_validate({**checked.model_dump(), "shift": (-0.1, 0.0)})
