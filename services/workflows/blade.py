@@ -23,10 +23,17 @@ from libcal.path import (
     tool_in_base,
     waypoint_clampings,
 )
-from libcal.registration import LocalClampings, RegistrationResult
+from libcal.registration import (
+    LocalClampings,
+    RegistrationModel,
+    RegistrationResult,
+    RegistrationSettings,
+    register_locally,
+)
 from libcal.simulation import (
     BladeScan,
     BladeScanner,
+    belt_occluder,
     blade_scan_poses,
     clamp_fixture,
     nominal_blade_clamping,
@@ -115,6 +122,53 @@ def blade_check_views(
     )
 
 
+#: A check scan's joint readings this far (rad, any joint) from its view's target were not taken there.
+CHECK_VIEW_Q_TOLERANCE: Final = 1e-3
+
+
+def check_clampings(
+    model: RegistrationModel,
+    calibrated: CellModel,
+    views: CheckViews,
+    points_S: FloatArray,
+    pose_index: np.ndarray,
+    q: FloatArray,
+    T_E_W: FloatArray,
+    *,
+    prior_sigma: float = 0.1,
+    settings: RegistrationSettings | None = None,
+) -> CheckedClamping:
+    """The clampings seen at the check ``views`` from their scan, for :func:`plan_blade_path`.
+
+    ``points_S`` (M, 3) mm in {S}, ``pose_index`` (M,) and ``q`` (K, n) rad are the scan taken at
+    the K views (:func:`libcal.registration.register_locally` on the ``calibrated`` cell, the
+    merged registration ``T_E_W`` (4, 4) mm as the prior with ``prior_sigma`` mm).
+
+    Raises
+    ------
+    ValueError
+        ``q`` not one reading per view within :data:`CHECK_VIEW_Q_TOLERANCE` of its target (the
+        message starts with ``q:``), or as :func:`~libcal.registration.register_locally`.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    if q.shape != views.q.shape:
+        raise ValueError(
+            f"q: {q.shape[0]} poses of {q.shape[1] if q.ndim == 2 else '?'} joints; "
+            f"the check views are {len(views)} of {views.q.shape[1]}"
+        )
+    off = np.abs(q - views.q)
+    if off.max() > CHECK_VIEW_Q_TOLERANCE:
+        k, j = np.unravel_index(int(off.argmax()), off.shape)
+        raise ValueError(
+            f"q: pose {k} is {off[k, j]:.4g} rad off check view {k} at joint {j + 1} (tolerance "
+            f"{CHECK_VIEW_Q_TOLERANCE:g}); the scan was not taken at these check views"
+        )
+    local = register_locally(
+        model, calibrated, points_S, pose_index, q, T_E_W, prior_sigma=prior_sigma, settings=settings
+    )
+    return CheckedClamping(views, local)
+
+
 def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
@@ -181,34 +235,98 @@ class SimulatedBladeScan:
     T_E_W_nominal: FloatArray
 
 
-def simulate_blade_scan(spec: BladeSpec, mesh: Mesh, settings: BladeScanSettings) -> SimulatedBladeScan:
+def _clamped(settings: BladeScanSettings, T_E_W: FloatArray | None) -> tuple[np.random.Generator, FloatArray]:
+    """The scan's random stream and the true clamping (4, 4) mm: ``T_E_W``, or drawn off nominal.
+
+    The clamping is drawn from the stream either way, so its noise is the same for a given seed.
+    """
+    rng = np.random.default_rng(settings.seed)
+    drawn = random_clamping(
+        nominal_blade_clamping(), rng, max_offset=settings.max_offset, max_angle_deg=settings.max_angle_deg
+    )
+    return rng, drawn if T_E_W is None else np.asarray(T_E_W, dtype=np.float64)
+
+
+def _scan_clamped(
+    true: CellModel,
+    spec: BladeSpec,
+    mesh: Mesh,
+    q: FloatArray,
+    T_E_W: FloatArray,
+    rng: np.random.Generator,
+    settings: BladeScanSettings,
+    occluders_S: Mesh | None = None,
+) -> BladeScan:
+    """Scan ``mesh`` clamped at ``T_E_W`` (4, 4) mm on the ``true`` cell at readings ``q`` (K, n) rad."""
+    scanner = BladeScanner(n_x=settings.n_x, n_y=settings.n_y, sigma_z=settings.sigma_z)
+    return scan_blade(
+        true,
+        q,
+        mesh,
+        T_E_W,
+        rng,
+        scanner=scanner,
+        fixture_E=clamp_fixture(spec) if settings.fixture else None,
+        repeatability=settings.repeatability,
+        occluders_S=occluders_S,
+    )
+
+
+def simulate_blade_scan(
+    spec: BladeSpec,
+    mesh: Mesh,
+    settings: BladeScanSettings,
+    T_E_W: FloatArray | None = None,
+    *,
+    T_T_S: FloatArray | None = None,
+    belt: bool = False,
+) -> SimulatedBladeScan:
     """Scan ``mesh`` ({W}, mm; shaped like ``spec``) clamped with a random error on the simulated cell.
 
     The cell is the seed's IRB6650S with its Table II errors (:func:`libcal.simulation.paper_cell`,
     the true cell of ``grindcell simulate`` and of the scanner adapter); the views of both sides
-    are planned on its nominal model for the nominal clamping.
+    are planned on its nominal model for the nominal clamping. ``T_E_W`` (4, 4) mm, in the true
+    cell's {E}, replaces the random clamping (e.g. the truth of an earlier scan); with ``belt``
+    the belt at ``T_T_S`` is in the scene too, as for :func:`simulate_check_scan`.
 
     Raises
     ------
     ValueError
         A view is out of reach, or a setting is out of range.
     """
-    rng = np.random.default_rng(settings.seed)
+    rng, T_true = _clamped(settings, T_E_W)
     true, nominal = paper_cell()
     T_nominal = nominal_blade_clamping()
-    T_true = random_clamping(
-        T_nominal, rng, max_offset=settings.max_offset, max_angle_deg=settings.max_angle_deg
-    )
     q = blade_scan_poses(nominal, Blade(spec, mesh), T_nominal, views_per_side=settings.views_per_side)
-    scanner = BladeScanner(n_x=settings.n_x, n_y=settings.n_y, sigma_z=settings.sigma_z)
-    scan = scan_blade(
-        true,
-        q,
-        mesh,
-        T_true,
-        rng,
-        scanner=scanner,
-        fixture_E=clamp_fixture(spec) if settings.fixture else None,
-        repeatability=settings.repeatability,
-    )
+    occluder = belt_occluder(_belt(T_T_S)) if belt else None
+    scan = _scan_clamped(true, spec, mesh, q, T_true, rng, settings, occluder)
     return SimulatedBladeScan(scan, T_true, T_nominal)
+
+
+def simulate_check_scan(
+    spec: BladeSpec,
+    mesh: Mesh,
+    q: FloatArray,
+    settings: BladeScanSettings,
+    T_E_W: FloatArray | None = None,
+    *,
+    T_T_S: FloatArray | None = None,
+    belt: bool = True,
+) -> SimulatedBladeScan:
+    """Scan ``mesh`` as :func:`simulate_blade_scan` does, but at joint readings ``q`` (K, n) rad.
+
+    For the scan at the check views (:attr:`CheckViews.q`): the blade next to the belt, which with
+    ``belt`` is in the scene as clutter (:func:`libcal.simulation.belt_occluder` at ``T_T_S``
+    (4, 4) mm, default the simulated cell's). ``T_E_W`` as for :func:`simulate_blade_scan` — pass
+    the main scan's truth to scan the same clamping; ``settings.views_per_side`` is not used.
+
+    Raises
+    ------
+    ValueError
+        On shapes, or a setting out of range.
+    """
+    rng, T_true = _clamped(settings, T_E_W)
+    true, _ = paper_cell()
+    occluder = belt_occluder(_belt(T_T_S)) if belt else None
+    scan = _scan_clamped(true, spec, mesh, q, T_true, rng, settings, occluder)
+    return SimulatedBladeScan(scan, T_true, nominal_blade_clamping())
