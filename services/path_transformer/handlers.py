@@ -3,15 +3,20 @@
 A request is resolved into a CAD mesh, a grinding path, a calibration and a scan; then
 ``libcal.registration.register_scan`` finds the clamping ``T_E_W`` on the calibrated cell and,
 unless it refuses, ``libcal.path.plan_joint_path`` turns the path into joint targets on the
-calibrated robot (seed eq. 1). Scanning goes through a :class:`BladeCell` (the bus in the
-service, a fake in tests). Bad input raises :class:`~services.bus.Refused` with the reason.
+calibrated robot (seed eq. 1). With check views asked for (``ScanNow.check_views_per_strip``),
+the blade is scanned again next to the path once the merged scan is registered, each view refines
+the clamping (``libcal.registration.register_locally``) and every waypoint is planned on the
+clamping interpolated between the views of its strip. Scanning goes through a :class:`BladeCell`
+(the bus in the service, a fake in tests). Bad input raises :class:`~services.bus.Refused` with
+the reason.
 """
 
 from __future__ import annotations
 
+import logging
 import re
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -23,13 +28,21 @@ from libcal import CellModel
 from libcal._validation import FloatArray
 from libcal.blade import Blade, GrindingPath, Mesh, raster_path
 from libcal.path import path_to_csv, path_to_dict, rapid_module
-from libcal.registration import RegistrationModel, RegistrationSettings, prepare_model, register_scan
+from libcal.registration import (
+    LocalClampings,
+    RegistrationModel,
+    RegistrationSettings,
+    prepare_model,
+    register_locally,
+    register_scan,
+)
 from libcal.simulation import blade_scan_poses, nominal_blade_clamping
 from schemas.calibration import CalibrationResultDocument
 from schemas.motion import RobotState
 from schemas.path_transform import (
     ActiveCalibration,
     CarriedScan,
+    CheckViewFigures,
     PathOutputs,
     PathProblemSpec,
     PathTransformReply,
@@ -45,7 +58,9 @@ from services.io import DocumentError, cell_from_spec, result_content_sha256
 from services.io.blade_files import read_mesh, write_blade_scan
 from services.path_transformer.settings import PathTransformerSettings
 from services.store import CalibrationStore
-from services.workflows.blade import plan_blade_path, registration_figures
+from services.workflows.blade import CheckedClamping, blade_check_views, plan_blade_path, registration_figures
+
+log = logging.getLogger(__name__)
 
 #: A reply and its frame arrays.
 TransformReply = tuple[PathTransformReply, dict[str, np.ndarray]]
@@ -203,11 +218,116 @@ def acquire(cell: BladeCell, poses: FloatArray, settle_s: float) -> tuple[np.nda
     return np.concatenate(clouds), index, np.asarray(readings, dtype=np.float64)
 
 
-def archive_scan(folder: Path, points_S: np.ndarray, pose_index: np.ndarray, q: FloatArray) -> Path:
-    """Save a scan as ``folder/scan.npz`` (``points_S`` float32 mm {S}, ``pose_index``, ``q`` rad)."""
-    path = folder / "scan.npz"
+def archive_scan(
+    folder: Path, points_S: np.ndarray, pose_index: np.ndarray, q: FloatArray, name: str = "scan.npz"
+) -> Path:
+    """Save a scan as ``folder/name`` (``points_S`` float32 mm {S}, ``pose_index``, ``q`` rad)."""
+    path = folder / name
     write_blade_scan(path, points_S, pose_index, q)
     return path
+
+
+#: Takes the check views: joint targets ``(K, n)`` rad in, their scan (readings at the views) out.
+CheckScanner = Callable[[FloatArray], BladeScanData]
+
+
+class UnreachableCheckViewsError(Exception):
+    """The robot cannot take the check views of the path (a strip has no reachable backed-off posture)."""
+
+
+def check_view_figures(spec: ScanNow, checked: CheckedClamping, scan: BladeScanData) -> CheckViewFigures:
+    """The contract form of the check views ``checked`` taken as ``spec`` asked, scanned as ``scan``."""
+    local: LocalClampings = checked.local
+    accepted = np.asarray(local.accepted, dtype=bool)
+    shift = np.where(accepted, np.asarray(local.shift, dtype=np.float64), 0.0)
+    moved = shift[accepted]
+    return CheckViewFigures(
+        n_views=len(local),
+        n_accepted=int(accepted.sum()),
+        per_strip=spec.check_views_per_strip,
+        retract=checked.views.retract,
+        prior_sigma=local.prior_sigma,
+        waypoints=tuple(int(i) for i in checked.views.waypoint),
+        accepted=tuple(bool(a) for a in accepted),
+        shift=tuple(float(x) for x in shift),
+        shift_median=float(np.median(moved)) if len(moved) else None,
+        shift_max=float(moved.max()) if len(moved) else None,
+        n_points=len(scan.points_S),
+        archive=scan.archive,
+        messages=tuple(m for m, ok in zip(local.messages, accepted, strict=True) if not ok),
+    )
+
+
+def check_clamping(
+    spec: ScanNow,
+    model: RegistrationModel,
+    path: GrindingPath,
+    cal: Calibration,
+    T_E_W: FloatArray,
+    T_T_S: FloatArray | None,
+    registration: RegistrationSettings,
+    check_scan: CheckScanner,
+) -> tuple[CheckedClamping, CheckViewFigures]:
+    """Plan, take and register the check views of ``path`` for the blade registered at ``T_E_W``.
+
+    ``T_E_W`` (4, 4) mm is the accepted merged registration on ``cal.calibrated``; ``T_T_S``
+    (4, 4) mm the belt in {S} (None: the simulated cell's). The views are planned on the
+    calibrated cell (``spec.check_views_per_strip`` per strip, ``spec.check_retract`` mm off the
+    belt), scanned by ``check_scan`` and each registered on its own with the merged registration
+    as prior (``spec.check_prior_sigma`` mm).
+
+    Raises
+    ------
+    UnreachableCheckViewsError
+        A strip has no reachable backed-off posture (the reason names it).
+    Refused
+        The check scan does not fit the views (shapes).
+    """
+    try:
+        views = blade_check_views(
+            cal.calibrated,
+            cal.nominal,
+            path,
+            T_E_W,
+            T_T_S,
+            per_strip=spec.check_views_per_strip,
+            retract=spec.check_retract,
+        )
+    except ValueError as exc:
+        raise UnreachableCheckViewsError(str(exc)) from None
+    log.info(
+        "check views: %d planned (%d per strip, %.0f mm off the belt), scanning",
+        len(views),
+        spec.check_views_per_strip,
+        views.retract,
+    )
+    scan = check_scan(views.q)
+    log.info("check views: %d points at %d views, registering each", len(scan.points_S), len(scan.q))
+    try:
+        local = register_locally(
+            model,
+            cal.calibrated,
+            scan.points_S,
+            scan.pose_index,
+            scan.q,
+            T_E_W,
+            prior_sigma=spec.check_prior_sigma,
+            settings=registration,
+        )
+    except ValueError as exc:
+        raise Refused(f"check views: {exc}") from None
+    checked = CheckedClamping(views, local)
+    figures = check_view_figures(spec, checked, scan)
+    log.info(
+        "check views: %d of %d accepted, shift median %s mm, max %s mm",
+        figures.n_accepted,
+        figures.n_views,
+        "-" if figures.shift_median is None else f"{figures.shift_median:.4f}",
+        "-" if figures.shift_max is None else f"{figures.shift_max:.4f}",
+    )
+    for message in figures.messages:
+        log.warning("check views: %s", message)
+    return checked, figures
 
 
 def safe_name(request_id: str) -> str:
@@ -243,11 +363,18 @@ def transform(
     cal: Calibration,
     scan: BladeScanData,
     registration: RegistrationSettings,
+    check_scan: CheckScanner | None = None,
 ) -> TransformReply:
     """Register ``scan`` on ``cal`` and, if accepted, plan ``path``: the reply and its arrays.
 
-    A refused registration is a reply with state ``refused`` and the reason, no path.
+    When the request's scan asks for check views, they are planned for the accepted registration,
+    taken with ``check_scan`` and registered (:func:`check_clamping`), and the path is planned on
+    the clampings they give (on the merged registration where no view was accepted).
+
+    A refused registration is a reply with state ``refused`` and the reason, no path; so are check
+    views the robot cannot take.
     """
+    log.info("registering %d points of %d views", len(scan.points_S), len(scan.q))
     try:
         res = register_scan(
             model,
@@ -271,10 +398,38 @@ def transform(
         ),
         "registration": registration_figures(res),
     }
+    log.info(
+        "registration %s: fitness %.3f, overlap %.3f; %s",
+        "accepted" if res.accepted else "refused",
+        res.fitness,
+        res.overlap,
+        res.message,
+    )
     if not res.accepted:
         return PathTransformReply(state="refused", refusal=res.message, **common), {}  # type: ignore[arg-type]
     T_T_S = None if request.T_T_S is None else np.asarray(request.T_T_S)
-    plan = plan_blade_path(cal.calibrated, cal.nominal, path, res.T_E_W, T_T_S)
+    checked: CheckedClamping | None = None
+    check_figures: CheckViewFigures | None = None
+    spec = request.scan
+    if isinstance(spec, ScanNow) and spec.check_views_per_strip > 0:
+        if check_scan is None:
+            raise Refused("scan: check views need a scanner; this path transformer has none")
+        try:
+            checked, check_figures = check_clamping(
+                spec, model, path, cal, res.T_E_W, T_T_S, registration, check_scan
+            )
+        except UnreachableCheckViewsError as exc:
+            log.warning("check views: %s; refused", exc)
+            refusal = f"check views: {exc} (fewer per strip or another check_retract may do)"
+            return PathTransformReply(state="refused", refusal=refusal, **common), {}  # type: ignore[arg-type]
+        if check_figures.n_accepted == 0:
+            log.warning("check views: none accepted; the path uses the merged registration")
+            checked = None
+    log.info("planning %d waypoints", len(path))
+    plan = plan_blade_path(cal.calibrated, cal.nominal, path, res.T_E_W, T_T_S, checked)
+    log.info(
+        "path: branch %s, %s", plan.branch, "feasible" if plan.feasible else f"{len(plan.problems)} problems"
+    )
     nominal = cal.nominal.robot
     outputs = PathOutputs(
         rapid=rapid_module(
@@ -290,6 +445,7 @@ def transform(
         feasible=plan.feasible,
         problems=tuple(PathProblemSpec(index=p.index, kind=p.kind, detail=p.detail) for p in plan.problems),
         outputs=outputs,
+        check_views=check_figures,
         **common,  # type: ignore[arg-type]
     )
     return reply, {"q": plan.q, "T_B_E": plan.T_B_E}
@@ -311,11 +467,19 @@ class PathTransformer:
         mesh, blade = blade_mesh(request, arrays, self.settings)
         path = grinding_path(request, arrays, blade)
         cal = calibration(request, self.store, self.settings.cell_id)
+        log.info("request %s: %s, calibration %s", request.request_id, request.scan.kind, cal.label)
+        check_scan: CheckScanner | None = None
         if isinstance(request.scan, CarriedScan):
             scan = carried_scan(request.scan, arrays)
         else:
             scan = self.scan_now(request.scan, request, blade, cal)
-        return transform(request, self.models.get(mesh), path, cal, scan, self.settings.registration())
+            check_scan = self.check_scanner(request.scan, request)
+        return transform(
+            request, self.models.get(mesh), path, cal, scan, self.settings.registration(), check_scan
+        )
+
+    def _folder(self, request: PathTransformRequest) -> Path:
+        return self.settings.transformer_archive_dir / safe_name(request.request_id)
 
     def scan_now(
         self, scan: ScanNow, request: PathTransformRequest, blade: Blade | None, cal: Calibration
@@ -325,7 +489,20 @@ class PathTransformer:
             raise Refused("scan: this path transformer has no scanner; carry the scan in the request")
         prior = None if request.T_E_W_prior is None else np.asarray(request.T_E_W_prior)
         poses = scan_poses(scan, blade, cal.nominal, prior)
+        log.info("scanning the blade at %d poses", len(poses))
         points, index, q = acquire(self.cell, poses, scan.settle_s)
-        folder = self.settings.transformer_archive_dir / safe_name(request.request_id)
-        archive = archive_scan(folder, points, index, q)
+        archive = archive_scan(self._folder(request), points, index, q)
         return BladeScanData(points, index, q, "scanner", str(archive))
+
+    def check_scanner(self, scan: ScanNow, request: PathTransformRequest) -> CheckScanner:
+        """Takes check views through the adapters (as :meth:`scan_now`), archived as ``check_scan.npz``."""
+        cell = self.cell
+        if cell is None:
+            raise Refused("scan: this path transformer has no scanner; carry the scan in the request")
+
+        def take(poses: FloatArray) -> BladeScanData:
+            points, index, q = acquire(cell, poses, scan.settle_s)
+            archive = archive_scan(self._folder(request), points, index, q, "check_scan.npz")
+            return BladeScanData(points, index, q, "scanner", str(archive))
+
+        return take

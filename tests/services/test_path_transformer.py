@@ -13,7 +13,7 @@ from pydantic import ValidationError
 from libcal.blade import Blade, raster_path
 from libcal.kinematics import forward_kinematics
 from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
-from libcal.registration import RegistrationSettings, prepare_model, register_scan
+from libcal.registration import RegistrationSettings, prepare_model, register_locally, register_scan
 from libcal.simulation import (
     BladeScanner,
     blade_scan_poses,
@@ -42,6 +42,7 @@ from services.path_transformer.handlers import ModelCache, PathTransformer
 from services.path_transformer.settings import PathTransformerSettings
 from services.store import CalibrationStore
 from services.workflows import SimulatedRun
+from services.workflows.blade import CheckedClamping, blade_check_views, plan_blade_path
 
 SPACING = 1.5
 RASTER = RasterPath(strips_per_side=2, spacing=40.0)
@@ -150,6 +151,94 @@ def test_a_scan_through_the_cell_is_registered_and_the_path_planned_as_libcal_do
     assert len(reply.outputs.json_data["waypoints"]) == len(path)  # type: ignore[arg-type]
 
 
+@pytest.fixture(scope="module")
+def calibrated_doc(run_files: RunFiles) -> CalibrationResultDocument:
+    """The run's own calibration (30 noisy poses): off the truth by tenths of a millimetre at the
+    blade, differently at each pose — what check views are for."""
+    return load_document(run_files.result, CalibrationResultDocument)
+
+
+def test_check_views_refine_the_clamping_next_to_the_path_as_libcal_does(
+    settings: PathTransformerSettings,
+    blade: Blade,
+    calibrated_doc: CalibrationResultDocument,
+    small_run: SimulatedRun,
+    clamping: np.ndarray,
+) -> None:
+    carried = CarriedCalibration(document=calibrated_doc)
+    plain_cell = SimulatedBladeCell(small_run, blade, clamping)
+    off = ScanNow(check_views_per_strip=0, check_retract=10.0)  # 0: off, the other fields unused
+    plain = PathTransformRequest(
+        request_id="plain", blade="nuclear-900", scan=off, path=RASTER, calibration=carried
+    )
+    plain_reply, plain_arrays = _transformer(settings, plain_cell).handle(plain, {})
+    assert plain_reply.state == "transformed" and plain_reply.check_views is None
+    assert plain_cell.targets == ["blade"] * 4
+
+    cell = SimulatedBladeCell(small_run, blade, clamping)
+    scan = ScanNow(check_views_per_strip=2, check_retract=40.0, check_prior_sigma=0.1)
+    request = PathTransformRequest(
+        request_id="checked", blade="nuclear-900", scan=scan, path=RASTER, calibration=carried
+    )
+    reply, arrays = _transformer(settings, cell).handle(request, {})
+    assert reply.state == "transformed", reply.refusal
+    checks = reply.check_views
+    assert checks is not None
+    # Two views on each of the 4 strips, all accepted; the main scan is the plain request's.
+    assert checks.per_strip == 2 and checks.retract == 40.0 and checks.prior_sigma == 0.1
+    assert checks.n_views == 8 and len(checks.waypoints) == len(checks.accepted) == len(checks.shift) == 8
+    assert checks.n_accepted == 8 and all(checks.accepted) and checks.messages == ()
+    assert cell.targets == ["blade"] * (4 + 8)
+    np.testing.assert_allclose(reply.registration.T_E_W, plain_reply.registration.T_E_W, rtol=0, atol=1e-9)
+    assert checks.shift_median is not None and checks.shift_max is not None
+    assert 0.0 < checks.shift_median <= checks.shift_max < 1.0
+    archive = Path(checks.archive or "")
+    assert archive.name == "check_scan.npz" and archive.parent == Path(reply.scan.archive or "").parent
+    taken = np.load(archive)
+    assert len(taken["points_S"]) == checks.n_points and taken["q"].shape == (8, 6)
+    # The targets move with the refined clamping (the views see the calibration's error at the work).
+    moved = np.linalg.norm(arrays["T_B_E"][:, :3, 3] - plain_arrays["T_B_E"][:, :3, 3], axis=1)
+    assert np.median(moved) > 0.05
+
+    # libcal in-process on the archived check scan gives the same targets.
+    calibrated, nominal = cell_from_spec(calibrated_doc.calibrated), cell_from_spec(calibrated_doc.prior)
+    path = raster_path(blade.spec, strips_per_side=2, spacing=40.0)
+    T_E_W = np.array(reply.registration.T_E_W)
+    views = blade_check_views(calibrated, nominal, path, T_E_W, per_strip=2, retract=40.0)
+    np.testing.assert_array_equal(views.waypoint, checks.waypoints)
+    model = prepare_model(blade.mesh, np.random.default_rng(0), spacing=SPACING)
+    local = register_locally(
+        model, calibrated, taken["points_S"], taken["pose_index"], taken["q"], T_E_W,
+        prior_sigma=0.1, settings=settings.registration(),
+    )  # fmt: skip
+    np.testing.assert_allclose(checks.shift, local.shift, rtol=0, atol=1e-9)
+    plan = plan_blade_path(calibrated, nominal, path, T_E_W, checked=CheckedClamping(views, local))
+    np.testing.assert_allclose(arrays["q"], plan.q, rtol=0, atol=1e-9)
+
+
+def test_check_views_out_of_reach_are_a_refusal_with_the_strip(
+    settings: PathTransformerSettings,
+    blade: Blade,
+    doc: CalibrationResultDocument,
+    small_run: SimulatedRun,
+    clamping: np.ndarray,
+) -> None:
+    cell = SimulatedBladeCell(small_run, blade, clamping)
+    scan = ScanNow(check_views_per_strip=1, check_retract=5000.0)
+    request = PathTransformRequest(
+        request_id="far",
+        blade="nuclear-900",
+        scan=scan,
+        path=RASTER,
+        calibration=CarriedCalibration(document=doc),
+    )
+    reply, arrays = _transformer(settings, cell).handle(request, {})
+    assert reply.state == "refused" and arrays == {} and reply.outputs is None
+    assert reply.refusal is not None and "check views" in reply.refusal and "strip" in reply.refusal
+    assert reply.registration.accepted and reply.check_views is None
+    assert cell.targets == ["blade"] * 4  # the main scan only: nothing moved towards the belt
+
+
 def test_a_carried_scan_of_another_blade_is_refused_with_the_reason(
     settings: PathTransformerSettings,
     blade: Blade,
@@ -203,3 +292,8 @@ def test_requests_that_cannot_be_served_fail_validation() -> None:
         PathTransformRequest.model_validate(
             {"schema_id": "grindcell.path-transform-request/1", "request_id": "r"}
         )
+    for bad in ({"check_views_per_strip": 11}, {"check_views_per_strip": -1}, {"check_retract": -1.0},
+                {"check_prior_sigma": 0.0}):  # fmt: skip
+        scan = {"kind": "scanner", **bad}
+        with pytest.raises(ValidationError, match=rf"scan\.scanner\.{next(iter(bad))}\n"):
+            PathTransformRequest.model_validate({"request_id": "r", "blade": "nuclear-900", "scan": scan})
