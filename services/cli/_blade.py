@@ -1,31 +1,54 @@
-"""``grindcell blade``, ``scan-blade``, ``register`` and ``path``: the blade half of the cell from files.
+"""``grindcell blade``, ``scan-blade``, ``register``, ``check-views`` and ``path``: the blade half of the
+cell from files.
 
 Generate a blade and its grinding path (CAD frame {W}, mm), simulate a scan of it clamped on the
 flange, register the scan to the CAD model on a calibration (``T_E_W``), and turn the path into
-joint targets on the calibrated robot (seed eq. 1) with JSON, CSV and ABB RAPID outputs. The
-path transformer on the bus does the same through :mod:`services.workflows.blade`.
+joint targets on the calibrated robot (seed eq. 1) with JSON, CSV and ABB RAPID outputs. Check
+views (postures of the path backed off the belt) refine the clamping where the path runs: plan
+them, scan the blade there, and plan the path with the clampings seen at them. The path
+transformer on the bus does the same through :mod:`services.workflows.blade`.
 """
 
 from __future__ import annotations
 
 import json
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import typer
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    FiniteFloat,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveInt,
+    ValidationError,
+)
 
-from libcal.blade import GrindingPath, raster_path
+from libcal.blade import GrindingPath, Mesh, raster_path
 from libcal.frames import matrix_to_rotvec
-from libcal.path import JointPath
-from libcal.registration import RegistrationSettings, prepare_model, register_scan
+from libcal.path import CheckViews, JointPath, default_belt_frame
+from libcal.registration import RegistrationModel, RegistrationSettings, prepare_model, register_scan
 from libcal.simulation import clamping_error, nominal_blade_clamping
+from schemas.geometry import Transform
 from schemas.path_transform import RegistrationFigures
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
 from services.cli._options import JsonOpt
 from services.cli._report import Steps, mm, note
-from services.io import DocumentError, about_file, load_result, result_content_sha256, write_json
+from services.io import (
+    DocumentError,
+    about_file,
+    describe_validation_error,
+    load_result,
+    read_json,
+    result_content_sha256,
+    write_json,
+)
 from services.io.blade_files import (
     RegistrationRecord,
     read_blade_scan,
@@ -44,10 +67,14 @@ from services.workflows.blade import (
     INLIER_DISTANCE,
     BladeKind,
     BladeScanSettings,
+    CheckedClamping,
+    blade_check_views,
+    check_clampings,
     kind_blade,
     plan_blade_path,
     registration_figures,
     simulate_blade_scan,
+    simulate_check_scan,
 )
 
 MeshFormat = Literal["stl", "ply", "obj"]
@@ -64,6 +91,17 @@ NChordOpt = Annotated[int, typer.Option("--n-chord", min=3, help="Mesh: points p
 CalibrationOpt = Annotated[
     Path, typer.Option("--calibration", help="Calibration result file (grindcell calibrate).")
 ]
+RegistrationOpt = Annotated[
+    Path, typer.Option("--registration", help="Registration file (grindcell register).")
+]
+BeltOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--belt",
+        help="Belt frame T_T_S: a JSON file (4×4 mm, bare or under T_T_S) [default: the simulated cell's].",
+    ),
+]
+ModelSpacingOpt = Annotated[float, typer.Option("--model-spacing", help="CAD surface sampling, mm.")]
 
 
 def _emit(as_json: bool, data: dict[str, Any], lines: list[str]) -> None:
@@ -155,6 +193,30 @@ def scan_blade_command(
     repeatability: Annotated[
         float, typer.Option("--repeatability", min=0.0, help="Robot repeatability at the scan poses, mm.")
     ] = 0.0,
+    at: Annotated[
+        Path | None,
+        typer.Option(
+            "--at",
+            help="Check-views file (grindcell check-views): scan at its joint targets, next to the "
+            "belt, instead of at the main views.",
+        ),
+    ] = None,
+    clamping: Annotated[
+        Path | None,
+        typer.Option(
+            "--clamping",
+            help="True clamping to scan: JSON with T_E_W_true (4×4 mm), e.g. the <stem>.clamping.json "
+            "of the main scan [default: drawn from --seed].",
+        ),
+    ] = None,
+    belt: Annotated[
+        bool | None,
+        typer.Option(
+            "--belt/--no-belt",
+            help="The belt in the scene (clutter, occlusion) [default: with --at only].",
+            show_default=False,
+        ),
+    ] = None,
     n_span: NSpanOpt = 120,
     n_chord: NChordOpt = 60,
     as_json: JsonOpt = False,
@@ -165,6 +227,8 @@ def scan_blade_command(
     errors). Writes the scan (.npz: points_S (M, 3) float32 mm in {S}, pose_index (M,), q (K, 6)
     rad) and, beside it, <stem>.clamping.json with the true T_E_W — for checks only: it is in the
     true cell's flange frame, which a calibration from sphere centres fixes only up to its gauge.
+    With --at the poses are the check views of that file, the belt of its T_T_S in the scene;
+    pass the main scan's <stem>.clamping.json as --clamping to scan the same clamping.
     """
     with exit_on_bad_input():
         steps = Steps(2)
@@ -173,8 +237,20 @@ def scan_blade_command(
         settings = BladeScanSettings(
             views_per_side, seed, max_offset, max_angle, rays_x, rays_y, sigma_z, fixture, repeatability
         )
-        steps(f"scanning the {spec.name} blade at {2 * views_per_side} poses, seed {seed}")
-        simulated = simulate_blade_scan(spec, mesh, settings)
+        T_true = None if clamping is None else read_transform(clamping, "T_E_W_true")
+        with_belt = at is not None if belt is None else belt
+        if at is None:
+            steps(f"scanning the {spec.name} blade at {2 * views_per_side} poses, seed {seed}")
+            simulated = simulate_blade_scan(spec, mesh, settings, T_true, belt=with_belt)
+        else:
+            record = read_check_views(at)
+            steps(
+                f"scanning the {spec.name} blade at the {len(record.views)} check views of {at}, seed {seed}"
+            )
+            with about_file(at):
+                simulated = simulate_check_scan(
+                    spec, mesh, record.views.q, settings, T_true, T_T_S=record.T_T_S, belt=with_belt
+                )
         scan, truth = simulated.scan, _clamping_path(output)
         steps(f"writing {output}")
         write_blade_scan(output, scan.points_S, scan.pose_index, scan.q)
@@ -186,20 +262,28 @@ def scan_blade_command(
                 "seed": seed,
                 "T_E_W_true": simulated.T_E_W.tolist(),
                 "T_E_W_nominal": simulated.T_E_W_nominal.tolist(),
+                "check_views": None if at is None else str(at),
                 "note": "simulation truth in the true cell's {E}; compare with a registration on that cell",
             },
         )
+    belt_points = int(np.count_nonzero(scan.source == 3))
     data = {
         "scan": str(output),
         "clamping": str(truth),
         "points": len(scan.points_S),
         "poses": len(scan.q),
+        "check_views": None if at is None else str(at),
+        "belt": with_belt,
+        "belt_points": belt_points,
         "clamping_offset_mm": offset,
         "clamping_angle_deg": float(np.rad2deg(angle)),
     }
+    clutter = "".join(
+        [", fixture clutter" if fixture else "", f", {belt_points} belt points" if with_belt else ""]
+    )
     lines = [
-        f"scan         {len(scan.points_S)} points at {len(scan.q)} poses (σ_z {sigma_z:g} mm"
-        f"{', fixture clutter' if fixture else ''})",
+        f"scan         {len(scan.points_S)} points at {len(scan.q)} "
+        f"{'poses' if at is None else 'check views'} (σ_z {sigma_z:g} mm{clutter})",
         f"clamping     true T_E_W off nominal by {offset:.3f} mm, {np.rad2deg(angle):.3f}°",
         f"wrote {output}",
         f"wrote {truth}",
@@ -245,6 +329,11 @@ def registration_lines(fig: RegistrationFigures) -> list[str]:
     return lines
 
 
+def _registration_model(mesh: Mesh, spacing: float) -> RegistrationModel:
+    """The CAD mesh ({W}, mm) sampled every ``spacing`` mm for registration (seeded: reproducible)."""
+    return prepare_model(mesh, np.random.default_rng(0), spacing=spacing)
+
+
 def register_command(
     scan: Annotated[Path, typer.Argument(help="Blade scan file (.npz: points_S, pose_index, q).")],
     model: Annotated[Path, typer.Option("--model", help="CAD mesh of the blade (STL, PLY, OBJ; mm, {W}).")],
@@ -260,7 +349,7 @@ def register_command(
     output: Annotated[Path, typer.Option("-o", "--out", help="Registration file to write.")] = Path(
         "registration.json"
     ),
-    model_spacing: Annotated[float, typer.Option("--model-spacing", help="CAD surface sampling, mm.")] = 0.7,
+    model_spacing: ModelSpacingOpt = 0.7,
     inlier_distance: Annotated[
         float,
         typer.Option("--inlier-distance", help="Inlier band around the CAD, mm."),
@@ -287,7 +376,7 @@ def register_command(
         mesh, T_prior = read_mesh(model), _prior(prior)
         settings = RegistrationSettings(inlier_distance=inlier_distance, num_threads=threads)
         steps(f"sampling {model} every {model_spacing:g} mm")
-        reg_model = prepare_model(mesh, np.random.default_rng(0), spacing=model_spacing)
+        reg_model = _registration_model(mesh, model_spacing)
         steps(f"registering {len(data.points_S)} points at {len(data.q)} poses of {scan} on {calibration}")
         with about_file(scan):
             res = register_scan(
@@ -329,6 +418,185 @@ def _clamping(registration: Path, calibration: Path, sha256: str) -> np.ndarray:
     return np.asarray(fig.T_E_W, dtype=np.float64)
 
 
+class _CheckViewRow(BaseModel):
+    """One check view in the file: the waypoint whose posture it takes, its strip, its joints (rad)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    waypoint: NonNegativeInt
+    strip: int
+    q_rad: list[FiniteFloat] = Field(min_length=1)
+
+
+class _CheckViewsDocument(BaseModel):
+    """The check-views file ``grindcell check-views`` writes (see :class:`CheckViewsRecord`)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    units: dict[str, str] = Field(default_factory=dict)
+    path: str
+    waypoints: PositiveInt
+    registration: str
+    calibration: str
+    calibration_sha256: str
+    T_E_W: Transform
+    T_T_S: Transform
+    per_strip: PositiveInt
+    retract_mm: NonNegativeFloat
+    views: list[_CheckViewRow] = Field(min_length=1)
+
+
+@dataclass(frozen=True, eq=False)
+class CheckViewsRecord:
+    """Check views of a path and what they were planned for: the file ``grindcell check-views`` writes.
+
+    Attributes
+    ----------
+    views : the K views: joint targets ``q`` (K, n) rad on the calibrated robot, the waypoint
+        (K,) whose posture each takes, the retract (mm off the belt along its normal).
+    strip : (K,) the strip of each view's waypoint.
+    per_strip : views asked for per strip (a strip with few reachable waypoints may have fewer).
+    path, waypoints : the path file, as given, and its number of waypoints.
+    registration, calibration : the files of the clamping and the robot model, as given.
+    calibration_sha256 : content digest of the calibration the targets were solved on.
+    T_E_W : (4, 4) mm, the registered clamping the views were planned for.
+    T_T_S : (4, 4) mm, the belt frame the views are backed off from.
+    """
+
+    views: CheckViews
+    strip: np.ndarray
+    per_strip: int
+    path: str
+    waypoints: int
+    registration: str
+    calibration: str
+    calibration_sha256: str
+    T_E_W: np.ndarray
+    T_T_S: np.ndarray
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of the file (keys as the attributes; ``views`` one object per view)."""
+        return {
+            "units": {"length": "mm", "angle": "rad"},
+            "path": self.path,
+            "waypoints": self.waypoints,
+            "registration": self.registration,
+            "calibration": self.calibration,
+            "calibration_sha256": self.calibration_sha256,
+            "T_E_W": self.T_E_W.tolist(),
+            "T_T_S": self.T_T_S.tolist(),
+            "per_strip": self.per_strip,
+            "retract_mm": self.views.retract,
+            "views": [
+                {"waypoint": int(i), "strip": int(s), "q_rad": q.tolist()}
+                for i, s, q in zip(self.views.waypoint, self.strip, self.views.q, strict=True)
+            ],
+        }
+
+
+def read_check_views(path: Path) -> CheckViewsRecord:
+    """Load a check-views file; raises :class:`DocumentError` naming the file and the field.
+
+    Besides the types: every view has as many joints as the first, and the waypoints are in path
+    order (increasing) and within the path's ``waypoints``.
+    """
+    try:
+        doc = _CheckViewsDocument.model_validate(read_json(path))
+    except ValidationError as exc:
+        raise DocumentError(path, describe_validation_error(exc)) from exc
+    n = len(doc.views[0].q_rad)
+    for k, row in enumerate(doc.views):
+        if len(row.q_rad) != n:
+            raise DocumentError(path, f"views[{k}].q_rad: {len(row.q_rad)} joints, views[0] has {n}")
+        if row.waypoint >= doc.waypoints:
+            raise DocumentError(
+                path, f"views[{k}].waypoint: {row.waypoint}, beyond the path's {doc.waypoints} waypoints"
+            )
+        if k and row.waypoint <= doc.views[k - 1].waypoint:
+            raise DocumentError(path, f"views[{k}].waypoint: {row.waypoint}, not after views[{k - 1}]'s")
+    views = CheckViews(
+        q=np.array([row.q_rad for row in doc.views], dtype=np.float64),
+        waypoint=np.array([row.waypoint for row in doc.views], dtype=np.int64),
+        retract=doc.retract_mm,
+    )
+    return CheckViewsRecord(
+        views,
+        np.array([row.strip for row in doc.views], dtype=np.int64),
+        doc.per_strip,
+        doc.path,
+        doc.waypoints,
+        doc.registration,
+        doc.calibration,
+        doc.calibration_sha256,
+        np.asarray(doc.T_E_W, dtype=np.float64),
+        np.asarray(doc.T_T_S, dtype=np.float64),
+    )
+
+
+def _belt_frame(belt: Path | None) -> np.ndarray:
+    """``T_T_S`` (4, 4) mm of ``--belt``, or the simulated cell's."""
+    return default_belt_frame() if belt is None else read_transform(belt, "T_T_S")
+
+
+def check_views_command(
+    path_file: Annotated[
+        Path, typer.Argument(help="Grinding path file in {W} (CSV or JSON, grindcell blade).")
+    ],
+    registration: RegistrationOpt,
+    calibration: CalibrationOpt,
+    belt: BeltOpt = None,
+    per_strip: Annotated[int, typer.Option("--per-strip", min=1, help="Check views per strip.")] = 3,
+    retract: Annotated[
+        float, typer.Option("--retract", min=0.0, help="The blade backed off the belt by this, mm.")
+    ] = 50.0,
+    output: Annotated[Path, typer.Option("-o", "--out", help="Check-views file to write.")] = Path(
+        "check-views.json"
+    ),
+    as_json: JsonOpt = False,
+) -> None:
+    """Check views of a grinding path: postures of its waypoints, backed off the belt, to scan the blade at.
+
+    The clamping registered from the main scan holds exactly only at the scan poses; a scan at
+    the check views (scan-blade --at) refines it where the path runs (path --check-scan). The
+    views sit at the centres of --per-strip equal parts of each strip, solved on the calibrated
+    robot, the blade --retract mm off the belt along its normal. Exit code 0: planned; 1: a strip
+    has no waypoint reachable backed off (named on stderr); 2: bad input.
+    """
+    with exit_on_bad_input():
+        steps = Steps(2)
+        lib, doc = load_result(calibration)
+        sha256 = result_content_sha256(doc)
+        T_E_W = _clamping(registration, calibration, sha256)
+        grinding = read_path(path_file)
+        T_T_S = _belt_frame(belt)
+        steps(f"planning {per_strip} check views per strip of {path_file}, {retract:g} mm off the belt")
+        try:
+            views = blade_check_views(
+                lib.model, lib.prior, grinding, T_E_W, T_T_S, per_strip=per_strip, retract=retract
+            )
+        except ValueError as exc:  # the options and files are checked: what is left is reach
+            note(f"check views refused: {' '.join(str(exc).split())}")
+            raise typer.Exit(EXIT_NEGATIVE) from exc
+        strip = np.asarray(grinding.strip[views.waypoint], dtype=np.int64)
+        record = CheckViewsRecord(
+            views, strip, per_strip, str(path_file), len(grinding), str(registration), str(calibration),
+            sha256, T_E_W, T_T_S,
+        )  # fmt: skip
+        steps(f"writing {output}")
+        write_json(output, record.to_json())
+    strips = np.unique(strip)
+    lines = [
+        f"check views  {len(views)} on {len(strips)} strips ({per_strip} per strip asked), "
+        f"{retract:g} mm off the belt",
+        *(
+            f"strip {int(s):<6} at waypoints {', '.join(str(int(i)) for i in views.waypoint[strip == s])}"
+            for s in strips
+        ),
+        f"wrote {output}",
+    ]
+    _emit(as_json, {**record.to_json(), "strips": len(strips), "file": str(output)}, lines)
+
+
 def problem_lines(grinding: GrindingPath, plan: JointPath) -> list[str]:
     """The first :data:`SHOWN_PROBLEMS` problems of ``plan``, one a line, and how many more."""
     lines = [
@@ -340,22 +608,102 @@ def problem_lines(grinding: GrindingPath, plan: JointPath) -> list[str]:
     return lines
 
 
+def _views_for(
+    views_file: Path,
+    *,
+    calibration: Path,
+    sha256: str,
+    n_joints: int,
+    registration: Path,
+    T_E_W: np.ndarray,
+    path_file: Path,
+    grinding: GrindingPath,
+    belt: Path | None,
+    T_T_S: np.ndarray,
+) -> CheckViewsRecord:
+    """The check views of ``views_file`` if they were planned for this path, clamping, calibration and belt.
+
+    ``T_E_W`` (4, 4) mm is the registration's clamping, ``T_T_S`` (4, 4) mm the belt frame in use.
+    Raises :class:`DocumentError` on ``views_file`` naming the field that does not match.
+    """
+    record = read_check_views(views_file)
+    if record.calibration_sha256 != sha256:
+        raise DocumentError(
+            views_file,
+            f"calibration_sha256: the views were solved on {record.calibration} "
+            f"(sha256:{record.calibration_sha256[:12]}), not {calibration} (sha256:{sha256[:12]}); "
+            "plan them again with this one",
+        )
+    if record.views.q.shape[1] != n_joints:
+        raise DocumentError(
+            views_file,
+            f"views[0].q_rad: {record.views.q.shape[1]} joints; the robot of {calibration} has {n_joints}",
+        )
+    if not np.allclose(record.T_E_W, T_E_W, rtol=0.0, atol=1e-9):
+        raise DocumentError(
+            views_file,
+            f"T_E_W: the views were planned for the clamping of {record.registration}, not the one of "
+            f"{registration}; plan them again for this registration",
+        )
+    if record.waypoints != len(grinding):
+        raise DocumentError(
+            views_file,
+            f"waypoints: {record.waypoints} (planned for {record.path}); {path_file} has {len(grinding)}",
+        )
+    strips = grinding.strip[record.views.waypoint]
+    if np.any(strips != record.strip):
+        k = int(np.flatnonzero(strips != record.strip)[0])
+        raise DocumentError(
+            views_file,
+            f"views[{k}].strip: {int(record.strip[k])}, but waypoint {int(record.views.waypoint[k])} of "
+            f"{path_file} is on strip {int(strips[k])}",
+        )
+    if not np.allclose(record.T_T_S, T_T_S, rtol=0.0, atol=1e-9):
+        raise DocumentError(
+            views_file,
+            f"T_T_S: the views were backed off another belt than {belt or 'the simulated cell’s'}",
+        )
+    return record
+
+
+def check_figures(checked: CheckedClamping) -> dict[str, Any]:
+    """What the check views did, for the path's output: views, accepted, shifts (µm), rejections."""
+    local = checked.local
+    accepted = np.asarray(local.accepted, dtype=bool)
+    shift_um = 1e3 * np.asarray(local.shift)
+    return {
+        "views": len(local),
+        "accepted": int(accepted.sum()),
+        "prior_sigma_mm": local.prior_sigma,
+        "waypoints": [int(i) for i in checked.views.waypoint],
+        "shift_um": [float(v) if a else None for v, a in zip(shift_um, accepted, strict=True)],
+        "median_shift_um": float(np.median(shift_um[accepted])) if accepted.any() else None,
+        "max_shift_um": float(shift_um[accepted].max()) if accepted.any() else None,
+        "rejected": [m for m, a in zip(local.messages, accepted, strict=True) if not a],
+    }
+
+
+def check_lines(fig: dict[str, Any]) -> list[str]:
+    """:func:`check_figures` for people: one line, and one per rejected view."""
+    moved = (
+        ""
+        if fig["median_shift_um"] is None
+        else f": clamping moved {fig['median_shift_um']:.1f} µm median, {fig['max_shift_um']:.1f} µm at most"
+    )
+    return [
+        f"check views  {fig['accepted']} of {fig['views']} accepted (prior σ {fig['prior_sigma_mm']:g} mm)"
+        + moved,
+        *(f"rejected     {m}" for m in fig["rejected"]),
+    ]
+
+
 def path_command(
     path_file: Annotated[
         Path, typer.Argument(help="Grinding path file in {W} (CSV or JSON, grindcell blade).")
     ],
-    registration: Annotated[
-        Path, typer.Option("--registration", help="Registration file (grindcell register).")
-    ],
+    registration: RegistrationOpt,
     calibration: CalibrationOpt,
-    belt: Annotated[
-        Path | None,
-        typer.Option(
-            "--belt",
-            help="Belt frame T_T_S: a JSON file (4×4 mm, bare or under T_T_S) "
-            "[default: the simulated cell's].",
-        ),
-    ] = None,
+    belt: BeltOpt = None,
     out_dir: Annotated[Path, typer.Option("--out-dir", help="Directory for the outputs.")] = Path("."),
     rapid: Annotated[
         bool, typer.Option("--rapid", help="Also write an ABB RAPID module GrindPath.mod.")
@@ -366,23 +714,87 @@ def path_command(
             "--rapid-mode", help="joints: jointtargets + MoveAbsJ; robtargets: MoveL on the nominal model."
         ),
     ] = "joints",
+    check_scan: Annotated[
+        Path | None,
+        typer.Option(
+            "--check-scan",
+            help="Scan at the check views (.npz, scan-blade --at): each waypoint then uses the "
+            "clamping seen at the views of its strip. Needs --check-views and --model.",
+        ),
+    ] = None,
+    check_views: Annotated[
+        Path | None,
+        typer.Option("--check-views", help="Check-views file (grindcell check-views) of --check-scan."),
+    ] = None,
+    model: Annotated[
+        Path | None,
+        typer.Option("--model", help="CAD mesh of the blade (STL, PLY, OBJ; mm, {W}), for --check-scan."),
+    ] = None,
+    model_spacing: ModelSpacingOpt = 0.7,
+    prior_sigma: Annotated[
+        float,
+        typer.Option(
+            "--prior-sigma",
+            help="How far a check view may move the registered clamping, mm (one σ, > 0).",
+        ),
+    ] = 0.1,
     as_json: JsonOpt = False,
 ) -> None:
     """Joint targets of a grinding path on the calibrated robot (seed eq. 1: T_T_W = T_T_B · T_B_E · T_E_W).
 
     One arm configuration for the whole path; joint limits, reachability, jumps and joint speeds
     are checked at every waypoint and nothing is clipped. Writes joints.json and joints.csv (each
-    waypoint with its ok flag) and, with --rapid and a feasible path, GrindPath.mod. Exit code 0:
-    feasible; 1: some waypoints cannot be executed (the first are listed on stderr); 2: bad input.
+    waypoint with its ok flag) and, with --rapid and a feasible path, GrindPath.mod. With
+    --check-scan each check view's cloud refines the registered clamping (MAP, the registration as
+    the prior, --prior-sigma) and each waypoint uses the clamping interpolated between the views of
+    its strip. Exit code 0: feasible; 1: some waypoints cannot be executed (the first are listed on
+    stderr), or no check view was accepted; 2: bad input.
     """
     with exit_on_bad_input():
-        steps = Steps(2)
+        given = {"--check-scan": check_scan, "--check-views": check_views, "--model": model}
+        missing = [k for k, v in given.items() if v is None]
+        if 0 < len(missing) < len(given):
+            raise ValueError(
+                f"--check-scan, --check-views and --model go together; missing {', '.join(missing)}"
+            )
+        if not prior_sigma > 0:
+            raise ValueError(f"--prior-sigma: must be positive (mm), got {prior_sigma:g}")
+        steps = Steps(2 if missing else 4)
         lib, doc = load_result(calibration)
-        T_E_W = _clamping(registration, calibration, result_content_sha256(doc))
+        sha256 = result_content_sha256(doc)
+        T_E_W = _clamping(registration, calibration, sha256)
         grinding = read_path(path_file)
         T_T_S = None if belt is None else read_transform(belt, "T_T_S")
+        checked, figures = None, None
+        if check_scan is not None and check_views is not None and model is not None:
+            record = _views_for(
+                check_views, calibration=calibration, sha256=sha256, n_joints=lib.model.robot.n_joints,
+                registration=registration, T_E_W=T_E_W, path_file=path_file, grinding=grinding,
+                belt=belt, T_T_S=_belt_frame(belt),
+            )  # fmt: skip
+            data_scan, mesh = read_blade_scan(check_scan), read_mesh(model)
+            if len(data_scan.q) != len(record.views):
+                raise DocumentError(
+                    check_scan,
+                    f"q: {len(data_scan.q)} poses; {check_views} has {len(record.views)} check views",
+                )
+            steps(f"sampling {model} every {model_spacing:g} mm")
+            reg_model = _registration_model(mesh, model_spacing)
+            steps(f"refining the clamping at the {len(record.views)} check views of {check_scan}")
+            with about_file(check_scan):
+                checked = check_clampings(
+                    reg_model, lib.model, record.views, data_scan.points_S, data_scan.pose_index,
+                    data_scan.q, T_E_W, prior_sigma=prior_sigma,
+                    settings=RegistrationSettings(inlier_distance=INLIER_DISTANCE),
+                )  # fmt: skip
+            figures = check_figures(checked)
+            if not figures["accepted"]:
+                for line in check_lines(figures):
+                    note(line)
+                note("no check view accepted: plan without --check-scan, or scan at the check views again")
+                raise typer.Exit(EXIT_NEGATIVE)
         steps(f"planning {len(grinding)} waypoints of {path_file} on {calibration}")
-        plan = plan_blade_path(lib.model, lib.prior, grinding, T_E_W, T_T_S)
+        plan = plan_blade_path(lib.model, lib.prior, grinding, T_E_W, T_T_S, checked)
         files = [out_dir / "joints.json", out_dir / "joints.csv"]
         if rapid and plan.feasible:
             files.append(out_dir / "GrindPath.mod")
@@ -393,7 +805,7 @@ def path_command(
     verdict = "feasible" if plan.feasible else ", ".join(f"{n} {k}" for k, n in kinds.items())
     ok = np.asarray(plan.ok, dtype=bool)
     residual = float(plan.position_error[ok].max()) if ok.any() else None
-    data = {
+    data: dict[str, Any] = {
         "waypoints": len(grinding),
         "strips": len(np.unique(grinding.strip)),
         "branch": plan.branch,
@@ -403,10 +815,13 @@ def path_command(
         "problems": [{"index": p.index, "kind": p.kind, "detail": p.detail} for p in plan.problems],
         "files": [str(f) for f in files],
     }
+    if figures is not None:
+        data["check_views"] = {**figures, "file": str(check_views), "scan": str(check_scan)}
     lines = [
         f"path         {len(grinding)} waypoints, arm branch {plan.branch}: {verdict}",
         f"executable   {int(ok.sum())} of {len(grinding)} waypoints"
         + ("" if residual is None else f", IK residual {mm(residual)} mm at most on the calibrated model"),
+        *([] if figures is None else check_lines(figures)),
         *(f"wrote {f}" for f in files),
     ]
     _emit(as_json, data, lines)

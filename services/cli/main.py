@@ -1,10 +1,10 @@
 """The ``grindcell`` command: simulate, plan, calibrate, evaluate, verify, store, re-check,
-export and correct; blade, scan-blade, register and path — files in and out.
+export and correct; blade, scan-blade, register, check-views and path — files in and out.
 
 Progress goes to stderr, tables and ``--json`` output to stdout. Exit codes: 0 done (and the answer
 is yes); 1 the command ran and the answer is no (``verify``: rejected, ``recheck``: drift,
 ``correct``: unreachable targets, ``store active``: none active, ``register``: refused, ``path``:
-infeasible waypoints); 2 a bad file or degenerate data, reported in one line naming the file and
+infeasible waypoints or no check view accepted, ``check-views``: a strip out of reach); 2 a bad file or degenerate data, reported in one line naming the file and
 field.
 """
 
@@ -21,7 +21,13 @@ import libcal
 from libcal.identification import CalibrationResult
 from schemas.calibration import CalibrationMethod
 from schemas.truth import PoseSet
-from services.cli._blade import blade_command, path_command, register_command, scan_blade_command
+from services.cli._blade import (
+    blade_command,
+    check_views_command,
+    path_command,
+    register_command,
+    scan_blade_command,
+)
 from services.cli._cell import cell_app
 from services.cli._export import correct_command, export_command
 from services.cli._failures import exit_on_bad_input
@@ -443,6 +449,7 @@ app.command("cell-demo")(cell_demo_command)
 app.command("blade")(blade_command)
 app.command("scan-blade")(scan_blade_command)
 app.command("register")(register_command)
+app.command("check-views")(check_views_command)
 app.command("path")(path_command)
 app.add_typer(store_app, name="store")
 app.add_typer(cell_app, name="cell")
