@@ -1,14 +1,17 @@
-"""``grindcell blade``, ``scan-blade``, ``register`` and ``path`` end to end on files.
+"""``grindcell blade``, ``scan-blade``, ``register``, ``check-views`` and ``path`` end to end on files.
 
 The blade is meshed coarsely and scanned with a small ray grid so the module runs in seconds;
 the calibration is the run's result with its calibrated cell replaced by the simulated truth, so
 the registered clamping can be compared with the true one (a calibration from sphere centres fixes
-{E} only up to its gauge) and the planned joints can be run on the true robot.
+{E} only up to its gauge) and the planned joints can be run on the true robot. The check views
+are tried on the truth with three joint offsets put off by 0.1–0.2 mrad: an error that varies with
+the pose, which the check views are for.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +21,7 @@ import open3d as o3d
 import pytest
 from cli_helpers import RunFiles, run_cli
 
+from libcal import CellModel
 from libcal.kinematics import forward_kinematics
 from libcal.path import default_belt_frame
 from libcal.simulation import clamping_error
@@ -203,3 +207,210 @@ def test_bad_scan_files_exit_2_naming_the_file_and_array(files: BladeFiles, tmp_
     text.write_text("not an archive", encoding="utf-8")
     code, _, stderr = run_cli("register", text, "--model", files.mesh, "--calibration", files.calibration)
     assert code == 2 and f"{text}: not a NumPy .npz archive" in stderr
+
+
+@dataclass(frozen=True)
+class CheckFiles:
+    """On a calibration off the truth: its registration, check views, and the scan taken at them."""
+
+    calibration: Path
+    registration: Path
+    views: Path
+    scan: Path
+
+
+def _perturbed(cell: CellModel) -> CellModel:
+    """``cell`` with the offsets of joints 2, 3 and 5 off by 0.1, −0.1 and 0.2 mrad."""
+    offsets = cell.robot.theta_offset + np.array([0.0, 1e-4, -1e-4, 0.0, 2e-4, 0.0])
+    return CellModel(dataclasses.replace(cell.robot, theta_offset=offsets), cell.T_S_B, cell.c_E)
+
+
+@pytest.fixture(scope="module")
+def check(files: BladeFiles, run_files: RunFiles, small_run: SimulatedRun) -> CheckFiles:
+    d = files.blade_dir.parent / "check"
+    out = CheckFiles(d / "perturbed.json", d / "registration.json", d / "views.json", d / "check.npz")
+    doc = load_document(run_files.result, CalibrationResultDocument)
+    save_document(out.calibration, result_with(doc, calibrated=cell_to_spec(_perturbed(small_run.true))))
+    code, _, stderr = run_cli(
+        "register", files.scan, "--model", files.mesh, "--calibration", out.calibration,
+        "--out", out.registration, *SAMPLING,
+    )  # fmt: skip
+    assert code == 0, stderr
+    code, _, stderr = run_cli(
+        "check-views", files.blade_dir / "path.json", "--registration", out.registration,
+        "--calibration", out.calibration, "--per-strip", 2, "-o", out.views,
+    )  # fmt: skip
+    assert code == 0, stderr
+    code, _, stderr = run_cli(
+        "scan-blade", out.scan, "--model", files.mesh, "--seed", 5, *RAYS,
+        "--at", out.views, "--clamping", files.scan.with_name("scan.clamping.json"),
+    )  # fmt: skip
+    assert code == 0, stderr
+    return out
+
+
+def _path_args(files: BladeFiles, check: CheckFiles, out_dir: Path) -> list[str | Path]:
+    return [
+        "path", files.blade_dir / "path.json", "--registration", check.registration,
+        "--calibration", check.calibration, "--out-dir", out_dir,
+    ]  # fmt: skip
+
+
+def _check_args(files: BladeFiles, check: CheckFiles, scan: Path | None = None) -> list[str | Path]:
+    return [
+        "--check-scan",
+        scan or check.scan,
+        "--check-views",
+        check.views,
+        "--model",
+        files.mesh,
+        *SAMPLING,
+    ]
+
+
+def _contact_errors(small_run: SimulatedRun, files: BladeFiles, joints: Path) -> np.ndarray:
+    """(N,) mm: how far each waypoint's contact point lands from the belt's, run on the true robot."""
+    truth = json.loads(files.scan.with_name("scan.clamping.json").read_text(encoding="utf-8"))
+    path = read_path(files.blade_dir / "path.json")
+    q = np.array([w["q_rad"] for w in json.loads(joints.read_text(encoding="utf-8"))["waypoints"]])
+    true = small_run.true
+    T_E_W = np.array(truth["T_E_W_true"])
+    T_T_P = default_belt_frame() @ true.T_S_B @ forward_kinematics(true.robot, q) @ T_E_W @ path.T_W_P
+    return np.linalg.norm(T_T_P[:, :3, 3], axis=1)
+
+
+def test_check_views_are_planned_per_strip_and_scanned_next_to_the_belt(
+    files: BladeFiles, check: CheckFiles, tmp_path: Path
+) -> None:
+    views = json.loads(check.views.read_text(encoding="utf-8"))
+    path = read_path(files.blade_dir / "path.json")
+    assert views["waypoints"] == len(path) and views["per_strip"] == 2 and views["retract_mm"] == 50.0
+    assert views["registration"] == str(check.registration) and views["calibration"] == str(check.calibration)
+    rows = views["views"]
+    assert [r["strip"] for r in rows] == [0, 0, 1, 1, 2, 2, 3, 3]
+    assert all(path.strip[r["waypoint"]] == r["strip"] and len(r["q_rad"]) == 6 for r in rows)
+
+    with np.load(check.scan) as npz:
+        q, pose_index = npz["q"], npz["pose_index"]
+    np.testing.assert_array_equal(q, [r["q_rad"] for r in rows])  # scanned at the views' targets
+    assert np.bincount(pose_index, minlength=8).min() > 1000  # every view sees the blade
+    main_truth = json.loads(files.scan.with_name("scan.clamping.json").read_text(encoding="utf-8"))
+    truth = json.loads(check.scan.with_name("check.clamping.json").read_text(encoding="utf-8"))
+    assert truth["T_E_W_true"] == main_truth["T_E_W_true"] and truth["check_views"] == str(check.views)
+
+    code, stdout, stderr = run_cli(
+        "scan-blade", tmp_path / "nobelt.npz", "--model", files.mesh, *RAYS, "--at", check.views,
+        "--no-belt", "--json",
+    )  # fmt: skip
+    assert code == 0, stderr
+    out = json.loads(stdout)
+    assert out["poses"] == 8 and not out["belt"] and out["belt_points"] == 0
+    code, stdout, stderr = run_cli(
+        "scan-blade", tmp_path / "belt.npz", "--model", files.mesh, *RAYS, "--at", check.views, "--json"
+    )
+    assert code == 0, stderr
+    out = json.loads(stdout)
+    assert out["belt"] and out["belt_points"] > 1000  # the belt is in view at the check views
+
+
+def test_check_views_make_the_path_follow_the_calibration_error(
+    files: BladeFiles, check: CheckFiles, small_run: SimulatedRun, tmp_path: Path
+) -> None:
+    plain, checked = tmp_path / "plain", tmp_path / "checked"
+    code, stdout, stderr = run_cli(*_path_args(files, check, plain))
+    assert code == 0, stderr
+    assert "check views" not in stdout  # without the options, as before
+    code, stdout, stderr = run_cli(*_path_args(files, check, checked), *_check_args(files, check), "--json")
+    assert code == 0, stderr
+    figures = json.loads(stdout)["check_views"]
+    assert figures["views"] == 8 and figures["accepted"] == 8 and figures["rejected"] == []
+    # The calibration's error at the views (0.1–0.2 mrad on 1 m) moves the clamping by tens of µm.
+    assert 10.0 < figures["median_shift_um"] <= figures["max_shift_um"] < 500.0
+    assert figures["file"] == str(check.views) and figures["scan"] == str(check.scan)
+    code, stdout, stderr = run_cli(*_path_args(files, check, tmp_path / "text"), *_check_args(files, check))
+    assert code == 0 and "check views  8 of 8 accepted (prior σ 0.1 mm): clamping moved" in stdout
+
+    q_plain = np.array([w["q_rad"] for w in json.loads((plain / "joints.json").read_text())["waypoints"]])
+    q_checked = np.array([w["q_rad"] for w in json.loads((checked / "joints.json").read_text())["waypoints"]])
+    assert np.abs(q_checked - q_plain).max() > 1e-6
+    # Run both on the true robot: the check views take out most of the calibration's error.
+    e_plain = _contact_errors(small_run, files, plain / "joints.json")
+    e_checked = _contact_errors(small_run, files, checked / "joints.json")
+    rms_plain, rms_checked = np.sqrt(np.mean(e_plain**2)), np.sqrt(np.mean(e_checked**2))
+    assert rms_plain > 0.05 and rms_checked < 0.5 * rms_plain
+
+
+def test_check_views_out_of_reach_name_the_strip(
+    files: BladeFiles, check: CheckFiles, tmp_path: Path
+) -> None:
+    far = default_belt_frame()
+    far[2, 3] -= 1500.0
+    belt, out = tmp_path / "belt.json", tmp_path / "views.json"
+    belt.write_text(json.dumps({"T_T_S": far.tolist()}), encoding="utf-8")
+    code, _, stderr = run_cli(
+        "check-views", files.blade_dir / "path.json", "--registration", check.registration,
+        "--calibration", check.calibration, "--belt", belt, "-o", out,
+    )  # fmt: skip
+    assert code == 1 and "check views refused: path: no waypoint of strip 0 can be reached" in stderr
+    assert not out.exists()
+
+
+def test_bad_check_inputs_exit_2_naming_the_file_and_field(
+    files: BladeFiles, check: CheckFiles, tmp_path: Path
+) -> None:
+    views = json.loads(check.views.read_text(encoding="utf-8"))
+    five = json.loads(json.dumps(views))
+    five["views"][1]["q_rad"] = five["views"][1]["q_rad"][:5]
+    six_both = json.loads(json.dumps(views))
+    for row in six_both["views"]:
+        row["q_rad"] = row["q_rad"][:5]
+    late = json.loads(json.dumps(views))
+    late["views"][0]["waypoint"] = 1000
+    empty = {**views, "views": []}
+    cases = [
+        (five, "views[1].q_rad: 5 joints, views[0] has 6"),
+        (six_both, "views[0].q_rad: 5 joints; the robot of"),
+        (late, "views[0].waypoint: 1000, beyond the path's"),
+        (empty, "views: List should have at least 1 item"),
+    ]
+    for i, (content, problem) in enumerate(cases):
+        bad = tmp_path / f"views{i}.json"
+        bad.write_text(json.dumps(content), encoding="utf-8")
+        code, _, stderr = run_cli(
+            *_path_args(files, check, tmp_path / "out"), "--check-scan", check.scan, "--check-views", bad,
+            "--model", files.mesh,
+        )  # fmt: skip
+        assert code == 2 and stderr.startswith(f"grindcell: error: {bad}: ") and problem in stderr, stderr
+    code, _, stderr = run_cli("scan-blade", tmp_path / "s.npz", *RAYS, "--at", tmp_path / "views3.json")
+    assert code == 2 and f"{tmp_path / 'views3.json'}: views:" in stderr
+
+    # The main scan (4 poses) is not a scan at the 8 check views; nor is one taken elsewhere.
+    code, _, stderr = run_cli(
+        *_path_args(files, check, tmp_path / "out"), *_check_args(files, check, files.scan)
+    )
+    assert code == 2 and f"{files.scan}: q: 4 poses; {check.views} has 8 check views" in stderr
+    with np.load(check.scan) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["q"][3, 1] += 0.01
+    moved = tmp_path / "moved.npz"
+    np.savez(moved, **arrays)
+    code, _, stderr = run_cli(*_path_args(files, check, tmp_path / "out"), *_check_args(files, check, moved))
+    assert code == 2 and f"{moved}: q: pose 3 is 0.01 rad off check view 3 at joint 2" in stderr
+
+    # Views planned on another calibration, or half of the options.
+    other = tmp_path / "other-views.json"
+    code, _, stderr = run_cli(
+        "check-views", files.blade_dir / "path.json", "--registration", files.registration,
+        "--calibration", files.calibration, "-o", other,
+    )  # fmt: skip
+    assert code == 0, stderr
+    code, _, stderr = run_cli(
+        *_path_args(files, check, tmp_path / "out"), "--check-scan", check.scan, "--check-views", other,
+        "--model", files.mesh,
+    )  # fmt: skip
+    assert (
+        code == 2 and f"{other}: calibration_sha256: the views were solved on {files.calibration}" in stderr
+    )
+    code, _, stderr = run_cli(*_path_args(files, check, tmp_path / "out"), "--check-scan", check.scan)
+    assert code == 2 and "go together; missing --check-views, --model" in stderr
+    assert not (tmp_path / "out").exists()
