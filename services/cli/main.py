@@ -4,8 +4,8 @@ export and correct; blade, scan-blade, register, check-views and path — files 
 Progress goes to stderr, tables and ``--json`` output to stdout. Exit codes: 0 done (and the answer
 is yes); 1 the command ran and the answer is no (``verify``: rejected, ``recheck``: drift,
 ``correct``: unreachable targets, ``store active``: none active, ``register``: refused, ``path``:
-infeasible waypoints or no check view accepted, ``check-views``: a strip out of reach); 2 a bad file or degenerate data, reported in one line naming the file and
-field.
+infeasible waypoints or no check view accepted, ``check-views``: a strip out of reach); 2 a bad
+file or degenerate data, reported in one line naming the file and field.
 """
 
 from __future__ import annotations
