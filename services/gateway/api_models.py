@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
 
+from schemas.path_transform import MAX_CHECK_VIEWS_PER_STRIP
 from services.gateway.db.models import JobStatus
 
 MesId = Annotated[
@@ -240,7 +241,9 @@ class BladeRegistrationCreate(MesIdentifiers):
     is taken now (``scan_source: scan``, at ``scan_poses`` or at views planned for a built-in
     blade) or an uploaded one (``scan_source: upload`` with ``scan_id``); the path a raster over a
     built-in blade (``raster``) or an uploaded path (``path_id``). An uploaded mesh needs an
-    uploaded path, and the scan poses unless the scan is uploaded.
+    uploaded path, and the scan poses unless the scan is uploaded. A scan taken now can be
+    followed by check views next to the path (``check_views_per_strip``), which refine the
+    clamping where the blade is ground.
     """
 
     model_config = ConfigDict(
@@ -277,6 +280,32 @@ class BladeRegistrationCreate(MesIdentifiers):
         default=None, max_length=64, description="An uploaded blade scan (with scan_source upload)."
     )
     rapid_mode: Literal["joints", "robtargets"] = "joints"
+    check_views_per_strip: int = Field(
+        default=0,
+        ge=0,
+        le=MAX_CHECK_VIEWS_PER_STRIP,
+        description=(
+            "With scan_source scan: after the registration, scan the blade again at the postures "
+            "of this many waypoints per path strip, backed off the belt; each view refines the "
+            "clamping and every waypoint uses the clamping interpolated between the views of its "
+            "strip. 0: off."
+        ),
+    )
+    check_retract: float = Field(
+        default=50.0,
+        ge=0.0,
+        le=500.0,
+        description="With check views: how far they back the blade off the belt along its normal, mm.",
+    )
+    check_prior_sigma: float = Field(
+        default=0.1,
+        gt=0.0,
+        le=10.0,
+        description=(
+            "With check views: how far a view may move the clamping from the registration (one "
+            "sigma in translation), mm — about the calibration's predicted error at the work."
+        ),
+    )
 
     @model_validator(mode="after")
     def _sources(self) -> BladeRegistrationCreate:
@@ -289,6 +318,17 @@ class BladeRegistrationCreate(MesIdentifiers):
             raise ValueError("scan_id names the uploaded scan of scan_source upload, and only then")
         if uploaded_scan and self.scan_poses is not None:
             raise ValueError("scan_poses are for scanning now; an uploaded scan has its own readings")
+        if uploaded_scan:
+            given: list[str] = [
+                f for f in ("check_retract", "check_prior_sigma") if f in self.model_fields_set
+            ]
+            if self.check_views_per_strip:
+                given.insert(0, "check_views_per_strip")
+            if given:
+                raise ValueError(
+                    f"{', '.join(given)}: check views are scanned now, after the registration; "
+                    "they need scan_source scan, not upload"
+                )
         if self.blade_model_id is not None and (
             self.path_id is None or (self.scan_poses is None and not uploaded_scan)
         ):
@@ -314,7 +354,10 @@ class BladeRegistration(BaseModel):
     attempts: int
     message: str
     outcome: dict[str, Any] | None = Field(
-        description="Registration figures (T_E_W, fitness, inlier RMSE, overlap, …), scan, path feasibility."
+        description=(
+            "Registration figures (T_E_W, fitness, inlier RMSE, overlap, …), scan, path feasibility, "
+            "and check_views (views taken and accepted, their shifts in mm, messages) when asked for."
+        )
     )
     targets: dict[str, str] | None = Field(
         description="Download links of the robot targets: rapid, csv, json."

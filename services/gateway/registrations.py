@@ -89,9 +89,13 @@ def transform_request(
         scan = CarriedScan(q=tuple(tuple(float(x) for x in q) for q in taken.q))
     else:
         poses = body.get("scan_poses")
+        # Rows stored before the check views have none of their fields: the contract's defaults.
+        checks = {f: body[f] for f in ("check_retract", "check_prior_sigma") if body.get(f) is not None}
         scan = ScanNow(
             poses=None if poses is None else tuple(tuple(p) for p in poses),
             views_per_side=body["views_per_side"],
+            check_views_per_strip=body.get("check_views_per_strip") or 0,
+            **checks,
         )
     doc = store.load(reg.calibration_cell, reg.calibration_version).document
     message = PathTransformRequest(
@@ -119,6 +123,7 @@ def outcome_of(reply: PathTransformReply) -> dict[str, Any]:
             "branch",
             "feasible",
             "problems",
+            "check_views",
         },
     )
 
@@ -191,7 +196,8 @@ class RegistrationEngine:
                 return None
             now = utcnow()
             reg.status, reg.attempts, reg.started_at, reg.updated_at = "running", reg.attempts + 1, now, now
-            reg.message = "scanning, registering and planning"
+            checks = reg.request.get("check_views_per_strip") or 0
+            reg.message = "scanning, registering" + (", check views" if checks else "") + " and planning"
             return reg.id, reg.correlation_id
 
     def run_next(self) -> bool:

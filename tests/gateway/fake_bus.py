@@ -14,6 +14,7 @@ from schemas.bus import BusMessage, ErrorReply
 from schemas.jobs import JobAck, StartCalibration
 from schemas.motion import RobotState
 from schemas.path_transform import (
+    CheckViewFigures,
     PathOutputs,
     PathTransformReply,
     PathTransformRequest,
@@ -104,7 +105,8 @@ class FakeBus:
     def transform(
         self, message: PathTransformRequest, arrays: Mapping[str, np.ndarray]
     ) -> PathTransformReply:
-        """A canned reply: refused for blade 'refuse-me', else transformed with small outputs."""
+        """A canned reply: refused for blade 'refuse-me', else transformed with small outputs (and
+        check-view figures, all accepted, when the scan asks for check views)."""
         self.transforms.append((message, dict(arrays)))
         self.dispatched.append(("transform", current_context()))
         refused = message.blade == "refuse-me"
@@ -127,7 +129,17 @@ class FakeBus:
             if refused
             else PathOutputs(rapid="MODULE GrindPath\nENDMODULE\n", csv="i,q1\n0,0.1\n", json_data={"n": 1})
         )
+        scan = message.scan
+        checks = None
+        if not refused and scan.kind == "scanner" and scan.check_views_per_strip:
+            n = 4 * scan.check_views_per_strip
+            checks = CheckViewFigures(
+                n_views=n, n_accepted=n, per_strip=scan.check_views_per_strip, retract=scan.check_retract,
+                prior_sigma=scan.check_prior_sigma, waypoints=tuple(range(n)), accepted=(True,) * n,
+                shift=(0.03,) * n, shift_median=0.03, shift_max=0.03, n_points=500 * n,
+            )  # fmt: skip
         return PathTransformReply(
+            check_views=checks,
             request_id=message.request_id,
             state="refused" if refused else "transformed",
             refusal="fitness 0.1 below 0.5" if refused else None,

@@ -162,6 +162,10 @@ def test_uploaded_scan_travels_in_the_frame(calibrated: Gateway, tmp_path: Path)
         ({"scan_source": "upload", "scan_id": "s-none"}, 404),  # no such upload
         ({"scan_source": "upload", "scan_id": "s-0", "scan_poses": [[0.0] * 6]}, 422),
         ({"scan_source": "camera"}, 422),
+        ({"check_views_per_strip": 11}, 422),
+        ({"check_views_per_strip": -1}, 422),
+        ({"check_retract": -5.0}, 422),
+        ({"check_prior_sigma": 0.0}, 422),
     ],
 )
 def test_uploaded_scan_requests_checked(calibrated: Gateway, change: dict[str, Any], status: int) -> None:
@@ -184,3 +188,62 @@ def test_registration_dispatch_carries_the_requesters_id(calibrated: Gateway) ->
     reg = _wait(gw, r.json()["href"])
     assert reg["status"] == "succeeded" and reg["correlation_id"] == "mes-r1"
     assert ("transform", {"job_id": reg["id"], "correlation_id": "mes-r1"}) in gw.bus.dispatched
+
+
+def test_check_views_travel_with_a_scan_now_and_their_figures_show_in_the_outcome(
+    calibrated: Gateway,
+) -> None:
+    gw = calibrated
+    body = {**REG, "calibration": "cell1:v1", "check_views_per_strip": 2, "check_retract": 30.0}
+    r = gw.client.post("/v1/blade-registrations", json=body, headers=gw.headers())
+    assert r.status_code == 202, r.text
+    reg = _wait(gw, r.json()["href"])
+    assert reg["status"] == "succeeded"
+    assert reg["request"]["check_views_per_strip"] == 2 and reg["request"]["check_prior_sigma"] == 0.1
+    message, _ = gw.bus.transforms[-1]
+    assert message.scan.kind == "scanner"
+    assert (message.scan.check_views_per_strip, message.scan.check_retract) == (2, 30.0)
+    assert message.scan.check_prior_sigma == 0.1
+    checks = reg["outcome"]["check_views"]
+    assert checks["n_views"] == checks["n_accepted"] == 8 and checks["retract"] == 30.0
+    assert checks["shift_median"] == 0.03 and checks["messages"] == []
+
+
+def test_without_check_views_none_are_asked_for(calibrated: Gateway) -> None:
+    gw = calibrated
+    r = gw.client.post(
+        "/v1/blade-registrations", json={**REG, "calibration": "cell1:v1"}, headers=gw.headers()
+    )
+    reg = _wait(gw, r.json()["href"])
+    assert reg["status"] == "succeeded" and reg["outcome"]["check_views"] is None
+    message, _ = gw.bus.transforms[-1]
+    assert message.scan.kind == "scanner" and message.scan.check_views_per_strip == 0
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        ({"check_views_per_strip": 1}, "check_views_per_strip"),
+        ({"check_retract": 20.0}, "check_retract"),
+        ({"check_prior_sigma": 0.05}, "check_prior_sigma"),
+    ],
+)
+def test_check_views_with_an_uploaded_scan_are_rejected_naming_the_field(
+    calibrated: Gateway, change: dict[str, Any], named: str
+) -> None:
+    gw = calibrated
+    before = len(gw.bus.transforms)
+    body = {**REG, "calibration": "cell1:v1", "scan_source": "upload", "scan_id": "s-0", **change}
+    r = gw.client.post("/v1/blade-registrations", json=body, headers=gw.headers())
+    assert r.status_code == 422, r.text
+    assert named in r.json()["detail"] and "scan_source scan" in r.json()["detail"]
+    assert len(gw.bus.transforms) == before
+    # Off (0) says nothing about check views and is accepted with an upload: the 404 of the scan id.
+    off = {
+        **REG,
+        "calibration": "cell1:v1",
+        "scan_source": "upload",
+        "scan_id": "s-0",
+        "check_views_per_strip": 0,
+    }
+    assert gw.client.post("/v1/blade-registrations", json=off, headers=gw.headers()).status_code == 404
