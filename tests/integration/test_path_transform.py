@@ -3,7 +3,9 @@
 The path transformer scans the blade through the robot and scanner adapters, registers it on the
 job's calibration and plans the path; the same clouds through libcal in-process give the same
 numbers to 1e-9 (small_gicp on one thread and a seeded CAD sampling make registration
-deterministic). A scan of the blade registered against another blade comes back refused.
+deterministic). A scan of the blade registered against another blade comes back refused. Check
+views: the scanner adapter scans the blade wherever the robot adapter says the robot is, so the
+views next to the belt come back from the real processes and refine the clamping as in-process.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from tests_integration_support import BLADE_MESH, CELL, MODEL_SPACING, joint_tar
 
 from libcal.blade import raster_path
 from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
-from libcal.registration import RegistrationSettings, prepare_model, register_scan
+from libcal.registration import RegistrationSettings, prepare_model, register_locally, register_scan
 from schemas.calibration import CalibrationResultDocument
 from schemas.jobs import StartCalibration
 from schemas.path_transform import (
@@ -23,6 +25,7 @@ from schemas.path_transform import (
     CarriedScan,
     PathTransformRequest,
     RasterPath,
+    ScanNow,
 )
 from services.bus import RemoteError
 from services.cell.blades import BladeSettings, named_blade
@@ -30,6 +33,7 @@ from services.cell.client import JobFollower, submit, transform
 from services.io import cell_from_spec
 from services.path_transformer.settings import PathTransformerSettings
 from services.store import CalibrationStore
+from services.workflows.blade import CheckedClamping, blade_check_views, plan_blade_path
 
 RASTER = RasterPath(strips_per_side=2, spacing=40.0)
 
@@ -102,6 +106,40 @@ def test_registration_and_path_transform_across_the_processes_equal_libcal(cell)
     again = transform(cell.session, cell.topics, active, timeout_s=60.0, arrays=carried).message
     assert again.calibration.startswith(f"store:{CELL}/v{version}")
     np.testing.assert_allclose(again.registration.T_E_W, local.T_E_W, rtol=0, atol=1e-9)
+
+
+def test_check_views_across_the_processes_refine_the_clamping_as_libcal_does(cell) -> None:
+    doc = _calibrate(cell)
+    request = PathTransformRequest(
+        request_id="checked",
+        blade="nuclear-900",
+        scan=ScanNow(check_views_per_strip=1),
+        path=RASTER,
+        calibration=CarriedCalibration(document=doc),
+    )
+    frame = transform(cell.session, cell.topics, request, timeout_s=90.0)
+    reply = frame.message
+    assert reply.state == "transformed", reply.refusal
+    checks = reply.check_views
+    assert checks is not None and checks.n_views == 4  # one on each of the 4 strips
+    assert checks.n_accepted == 4, checks.messages
+    taken = np.load(checks.archive or "")
+    assert taken["q"].shape == (4, 6) and len(taken["points_S"]) == checks.n_points
+
+    blade = named_blade("nuclear-900", BladeSettings(blade_n_span=BLADE_MESH[0], blade_n_chord=BLADE_MESH[1]))
+    model = prepare_model(blade.mesh, np.random.default_rng(0), spacing=MODEL_SPACING)
+    calibrated, nominal = cell_from_spec(doc.calibrated), cell_from_spec(doc.prior)
+    path = raster_path(blade.spec, strips_per_side=2, spacing=40.0)
+    T_E_W = np.array(reply.registration.T_E_W)
+    views = blade_check_views(calibrated, nominal, path, T_E_W, per_strip=1)
+    np.testing.assert_array_equal(views.waypoint, checks.waypoints)
+    local = register_locally(
+        model, calibrated, taken["points_S"], taken["pose_index"], taken["q"], T_E_W,
+        settings=PathTransformerSettings().registration(),
+    )  # fmt: skip
+    np.testing.assert_allclose(checks.shift, local.shift, rtol=0, atol=1e-9)
+    plan = plan_blade_path(calibrated, nominal, path, T_E_W, checked=CheckedClamping(views, local))
+    np.testing.assert_allclose(frame.arrays["q"], plan.q, rtol=0, atol=1e-9)
 
 
 def test_bad_path_transform_requests_are_rejected_and_the_service_keeps_serving(cell) -> None:
