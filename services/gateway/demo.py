@@ -1,5 +1,6 @@
 """The whole simulated cell driven as an MES would: every process and the gateway on loopback,
-a calibration job and a blade registration through REST, the figures printed, all stopped."""
+a calibration job and a blade registration (with a check view per path strip) through REST, the
+figures printed, all stopped."""
 
 from __future__ import annotations
 
@@ -125,6 +126,7 @@ def _mes_session(
         "blade_serial": "BLD-0001",
         "blade": "nuclear-900",
         "raster": {"strips_per_side": 2, "spacing": 40.0},
+        "check_views_per_strip": 1,
     }
     reg = mes.post("/v1/blade-registrations", reg_body, key="demo-registration-1").json()
     say(f"POST /v1/blade-registrations → 202, Location {reg['href']}")
@@ -139,6 +141,17 @@ def _mes_session(
         f"overlap {r['overlap']:.2f}, "
         f"{reg['outcome']['n_waypoints']} waypoints, feasible {reg['outcome']['feasible']}"
     )
+    checks = reg["outcome"].get("check_views")
+    if checks:
+        shift = "-" if checks["shift_median"] is None else f"{1e3 * checks['shift_median']:.0f}"
+        top = "-" if checks["shift_max"] is None else f"{1e3 * checks['shift_max']:.0f}"
+        say(
+            f"check views: {checks['n_accepted']} of {checks['n_views']} accepted "
+            f"({checks['per_strip']} per strip, {checks['retract']:.0f} mm off the belt), clamping "
+            f"refined by {shift} µm median, {top} µm at most"
+        )
+        for message in checks["messages"]:
+            say(f"  {message}")
     rapid = out / "GrindPath.mod"
     rapid.write_text(mes.get(reg["targets"]["rapid"]).text)
     say(f"robot targets: {rapid} (RAPID); CSV and JSON at {url}{reg['href']}/targets")
