@@ -23,7 +23,10 @@ class PathTransformerSettings(BladeSettings):
     )
     transformer_archive_dir: Path = Field(
         default=Path("grindcell-transforms"),
-        description="Each scanner scan goes to <dir>/<request_id>/scan.npz (points_S, pose_index, q).",
+        description=(
+            "Each scanner scan goes to <dir>/<request_id>/scan.npz (points_S, pose_index, q), its "
+            "check views (if asked for) to check_scan.npz beside it."
+        ),
     )
     transformer_model_spacing: PositiveFloat = Field(
         default=0.7, description="CAD surface sampling for registration, mm."
