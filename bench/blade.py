@@ -1,7 +1,8 @@
 """Blade benchmark (issue 5): registration accuracy, success rate, 1M-point timing against Open3D's
 pipelines, end-to-end path accuracy with three calibrations, and path inverse-kinematics speed.
 
-Run: ``python bench/blade.py [--trials 100] [--accuracy-trials 5] [--path-seeds 5] [--only path,ik]``.
+Run: ``python bench/blade.py [--trials 100] [--accuracy-trials 5] [--path-seeds 5] [--check-views 3]
+[--only path,ik]``.
 
 Set-up: the seed's cell (IRB6650S with Table II errors, the IV-A scanner pose), the 900 mm nuclear
 blade clamped 60 mm out on the flange with a random error (±3 mm per axis, up to 3°), four views
@@ -10,7 +11,11 @@ area scanner at the origin of {S} (σ_z = 0.02 mm along the ray, incidence ≤ 7
 fixture in view as clutter, 0.1 % stray points. "RMS over the blade" is the RMS distance between
 the registered and the true placement of 20k points spread uniformly over the blade's surface.
 Timings are wall clock on whatever else the machine is running; the registration model of the CAD
-mesh is built once per blade (its time is printed, not counted).
+mesh is built once per blade (its time is printed, not counted). The path rows add, for the
+identified calibration, check views (``libcal.path.plan_check_views``): ``--check-views`` scans per
+raster strip at the waypoints' postures backed 50 mm off the belt, with the belt over its wheel in
+view as clutter; each refines the clamping (``libcal.registration.register_locally``) and the
+waypoints use it interpolated along their strip.
 """
 
 from __future__ import annotations
@@ -28,12 +33,26 @@ from libcal.frames import invert, transform_points
 from libcal.identification import Observations, calibrate_identified, calibrate_paper, linear_initial_model
 from libcal.kinematics import forward_kinematics
 from libcal.noise import repeatability_sigma
-from libcal.path import T_T_P_CONTACT, default_belt_frame, plan_joint_path, tool_in_base
+from libcal.path import (
+    T_T_P_CONTACT,
+    default_belt_frame,
+    plan_check_views,
+    plan_joint_path,
+    tool_in_base,
+    waypoint_clampings,
+)
 from libcal.planning import plan_poses
-from libcal.registration import RegistrationModel, prepare_model, register_scan, scan_to_flange
+from libcal.registration import (
+    RegistrationModel,
+    prepare_model,
+    register_locally,
+    register_scan,
+    scan_to_flange,
+)
 from libcal.simulation import (
     BladeScan,
     BladeScanner,
+    belt_occluder,
     blade_scan_poses,
     clamp_fixture,
     measure_centres,
@@ -214,23 +233,53 @@ def calibrations(
     }
 
 
-def contact_errors(true, model, blade, model_reg, q_scan, path, rng, repeatability: float):
-    """True contact points in {T} (intended: the origin) and whether registration and path were accepted."""
-    T_true = random_clamping(nominal_blade_clamping(), rng)
-    scan: BladeScan = scan_blade(
-        true, q_scan, blade.mesh, T_true, rng, scanner=SMALL, fixture_E=clamp_fixture(blade.spec),
-        repeatability=repeatability,
-    )  # fmt: skip
-    res = register_scan(model_reg, model, scan.points_S, scan.pose_index, scan.q)
-    T_T_S = default_belt_frame()  # the belt is fixed in the world frame {S}
+def _true_contacts(true, model, path, T_E_W, T_true, T_T_S, rng, repeatability: float):
+    """Plan on ``model`` for the clamping(s) ``T_E_W``, run on the true robot: contact points in {T}."""
     plan = plan_joint_path(
-        model.robot, path, res.T_E_W, tool_in_base(T_T_S, model), nominal=paper_cell()[1].robot
+        model.robot, path, T_E_W, tool_in_base(T_T_S, model), nominal=paper_cell()[1].robot
     )
     T_B_E = forward_kinematics(true.robot, plan.q)
     if repeatability > 0:
         T_B_E[:, :3, 3] += rng.normal(0.0, repeatability_sigma(repeatability), (len(T_B_E), 3))
     T_T_P = T_T_S @ true.T_S_B @ T_B_E @ T_true @ path.T_W_P
-    return np.asarray(T_T_P[:, :3, 3] - T_T_P_CONTACT[:3, 3]), res.accepted and plan.feasible
+    return np.asarray(T_T_P[:, :3, 3] - T_T_P_CONTACT[:3, 3]), plan.feasible
+
+
+def contact_errors(
+    true, model, blade, model_reg, q_scan, path, rng, repeatability: float, per_strip: int = 0
+) -> dict[str, tuple[np.ndarray, bool]]:
+    """True contact points in {T} (intended: the origin) and whether registration and path were
+    accepted: ``merged`` with the one merged registration; with ``per_strip`` > 0 also ``checked``,
+    with that many check views per strip (belt in view, ``CHECK_TIMES`` collects their time)."""
+    T_true = random_clamping(nominal_blade_clamping(), rng)
+    fixture = clamp_fixture(blade.spec)
+    scan: BladeScan = scan_blade(
+        true, q_scan, blade.mesh, T_true, rng, scanner=SMALL, fixture_E=fixture, repeatability=repeatability
+    )
+    res = register_scan(model_reg, model, scan.points_S, scan.pose_index, scan.q)
+    T_T_S = default_belt_frame()  # the belt is fixed in the world frame {S}
+    e, feasible = _true_contacts(true, model, path, res.T_E_W, T_true, T_T_S, rng, repeatability)
+    out = {"merged": (e, res.accepted and feasible)}
+    if per_strip and res.accepted:
+        views = plan_check_views(
+            model.robot, path, res.T_E_W, tool_in_base(T_T_S, model), per_strip=per_strip,
+            nominal=paper_cell()[1].robot,
+        )  # fmt: skip
+        check = scan_blade(
+            true, views.q, blade.mesh, T_true, rng, scanner=SMALL, fixture_E=fixture,
+            repeatability=repeatability, occluders_S=belt_occluder(T_T_S),
+        )  # fmt: skip
+        t0 = time.perf_counter()
+        local = register_locally(model_reg, model, check.points_S, check.pose_index, check.q, res.T_E_W)
+        clampings = waypoint_clampings(path, views, local.T_E_W, local.accepted)
+        CHECK_TIMES.append((len(views), int(local.accepted.sum()), time.perf_counter() - t0))
+        e, feasible = _true_contacts(true, model, path, clampings, T_true, T_T_S, rng, repeatability)
+        out["checked"] = (e, feasible)
+    return out
+
+
+#: (views, accepted, seconds of refinement and interpolation) per job with check views.
+CHECK_TIMES: list[tuple[int, int, float]] = []
 
 
 def _rms_row(label: str, errs: list[np.ndarray], note: str = "") -> str:
@@ -252,18 +301,27 @@ PATH_CONDITIONS = (
 )
 
 
-def path_accuracy(true, nominal, blade, model_reg, q_scan, seeds: int) -> None:
+def path_accuracy(true, nominal, blade, model_reg, q_scan, seeds: int, per_strip: int) -> None:
     path = raster_path(NUCLEAR_SPEC, strips_per_side=8, spacing=10.0)
     print(
         "== Path accuracy end to end: calibrate → scan → register → IK → run on the true robot;"
         f" {len(path)} waypoints, {seeds} seeds per row ==\n"
         "  calibration poses: physical (random, sphere in the volume) or planned for this job (I-optimal"
-        " for the scan poses and the path's contact points); the three methods on the same data"
+        " for the scan poses and the path's contact points); the three methods on the same data;\n"
+        "  + check views: the identified calibration with the clamping refined at"
+        f" {per_strip} scans per strip next to the belt (50 mm off it, belt in view),"
+        " interpolated per waypoint"
     )
     q_work, p_work = job_workspace(nominal, blade, q_scan, path)
-    goals = {"identified": "goal ≤ 0.05 mm RMS", "paper": "", "nominal": "expect > 1 mm"}
+    goals = {
+        "identified": "goal ≤ 0.05 mm RMS",
+        "identified + check views": "goal ≤ 0.05 mm RMS",
+        "paper": "",
+        "nominal": "expect > 1 mm",
+    }
+    CHECK_TIMES.clear()
     for label, sigma, rp, n_poses, design in PATH_CONDITIONS:
-        rows: dict[str, list[np.ndarray]] = {"identified": [], "paper": [], "nominal": []}
+        rows: dict[str, list[np.ndarray]] = {name: [] for name in goals}
         accepted = dict.fromkeys(rows, 0)
         predicted = []
         for seed in range(seeds):
@@ -280,28 +338,34 @@ def path_accuracy(true, nominal, blade, model_reg, q_scan, seeds: int) -> None:
             else:
                 q_cal = physical_poses(nominal, MeasurementVolume(), n_poses, rng)
             for name, model in calibrations(true, nominal, q_cal, rng, sigma, rp).items():
-                e, ok = contact_errors(true, model, blade, model_reg, q_scan, path, rng, 0.0)
-                rows[name].append(e)
-                accepted[name] += int(ok)
+                checks = per_strip if name == "identified" else 0
+                runs = contact_errors(true, model, blade, model_reg, q_scan, path, rng, 0.0, checks)
+                for kind, (e, ok) in runs.items():
+                    key = name if kind == "merged" else f"{name} + check views"
+                    rows[key].append(e)
+                    accepted[key] += int(ok)
         extra = f"; planner's predicted point RMS {np.mean(predicted):.4f} mm" if predicted else ""
         print(f" {label} (σ {sigma} mm, RP {rp} mm), {n_poses} {design} poses{extra}:")
         for name, errs in rows.items():
             print(_rms_row(name, errs, f"accepted {accepted[name]}/{seeds}  {goals[name]}"))
-    errs = []
+    views, used, secs = np.array(CHECK_TIMES).T
+    print(
+        f"  check views: {views.mean():.0f} per job, {used.sum() / views.sum():.1%} accepted;"
+        f" refinement {secs.mean():.2f} s per job ({1e3 * secs.sum() / views.sum():.0f} ms per view)"
+    )
+    merged, checked = [], []
     for seed in range(seeds):
         rng = np.random.default_rng(500 + seed)
         plan = plan_poses(nominal, MeasurementVolume(), 450, rng, q_workspace=q_work,
                           workspace_points_E=p_work, sigma=SIGMA_CENTRE_TOTAL)  # fmt: skip
         model = calibrations(true, nominal, plan.q, rng, CENTRE_SIGMA, REPEATABILITY)["identified"]
-        errs.append(contact_errors(true, model, blade, model_reg, q_scan, path, rng, REPEATABILITY)[0])
-    print(
-        _rms_row(
-            "identified, 450 planned, RP also on the scans and the path",
-            errs,
-            f"(RP {REPEATABILITY} mm alone: σ 0.030 mm/axis, 0.053 mm 3-D)",
-        )
-        + "\n"
-    )
+        runs = contact_errors(true, model, blade, model_reg, q_scan, path, rng, REPEATABILITY, per_strip)
+        merged.append(runs["merged"][0])
+        checked.append(runs["checked"][0])
+    note = f"(RP {REPEATABILITY} mm alone: σ 0.030 mm/axis, 0.053 mm 3-D)"
+    print(" identified, 450 planned poses, RP also on the scans and the path:")
+    print(_rms_row("merged registration", merged, note))
+    print(_rms_row("+ check views", checked, note) + "\n")
 
 
 def ik_speed(true, nominal) -> None:
@@ -324,6 +388,7 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=100, help="random clampings for the success rate")
     parser.add_argument("--accuracy-trials", type=int, default=5, help="1M-point scans for the accuracy")
     parser.add_argument("--path-seeds", type=int, default=5, help="calibration seeds for the path accuracy")
+    parser.add_argument("--check-views", type=int, default=3, help="check views per strip for the path rows")
     parser.add_argument(
         "--only", default="accuracy,peers,success,path,ik", help="comma-separated sections to run"
     )
@@ -347,7 +412,7 @@ def main() -> None:
     if "success" in only:
         success(true, blade, model, q, surface, args.trials)
     if "path" in only:
-        path_accuracy(true, nominal, blade, model, q, args.path_seeds)
+        path_accuracy(true, nominal, blade, model, q, args.path_seeds, args.check_views)
     if "ik" in only:
         ik_speed(true, nominal)
 
