@@ -101,6 +101,14 @@ def _figures(reply: PathTransformReply) -> list[str]:
         f"condition {r.condition_number if r.condition_number is None else f'{r.condition_number:.3g}'}",
         "T_E_W: " + "; ".join(" ".join(f"{v:.4f}" for v in row) for row in r.T_E_W),
     ]
+    c = reply.check_views
+    if c is not None:
+        moved = ""
+        if c.shift_median is not None:
+            top = 1e3 * (c.shift_max or 0.0)
+            moved = f", clamping refined by {1e3 * c.shift_median:.0f} µm median, {top:.0f} µm at most"
+        lines.append(f"check views: {c.n_accepted} of {c.n_views} accepted ({c.per_strip} per strip){moved}")
+        lines += [f"  {m}" for m in c.messages]
     if reply.state == "transformed":
         lines.append(
             f"path: {reply.n_waypoints} waypoints, branch {reply.branch}, "
@@ -120,6 +128,17 @@ def transform_cmd(
         typer.Option("--calibration", help="A calibration result file; default: the cell's active one."),
     ] = None,
     views: Annotated[int, typer.Option("--views", help="Scan views per blade side.")] = 2,
+    check_views: Annotated[
+        int,
+        typer.Option(
+            "--check-views",
+            min=0,
+            help="Check views per strip next to the belt (0: the merged registration).",
+        ),
+    ] = 0,
+    check_retract: Annotated[
+        float, typer.Option("--check-retract", min=0.0, help="Check views: backed off the belt by this, mm.")
+    ] = 50.0,
     strips: Annotated[int, typer.Option("--strips", help="Raster strips per blade side.")] = 8,
     spacing: Annotated[float, typer.Option("--spacing", help="Waypoint spacing, mm.")] = 2.0,
     feed: Annotated[float, typer.Option("--feed", help="Contact feed, mm/s.")] = 20.0,
@@ -148,7 +167,9 @@ def transform_cmd(
         message = PathTransformRequest(
             request_id=request_id,
             blade=blade,
-            scan=ScanNow(views_per_side=views),
+            scan=ScanNow(
+                views_per_side=views, check_views_per_strip=check_views, check_retract=check_retract
+            ),
             path=RasterPath(strips_per_side=strips, spacing=spacing, feed=feed),
             calibration=source,
             rapid_mode=_rapid_mode(mode),

@@ -23,6 +23,7 @@ class Cell:
     topics: Topics
     archive: Path
     store: Path
+    base_port: int
 
     def wait_alive(self, services: tuple[str, ...] = DEFAULT_SERVICES, timeout_s: float = 15.0) -> None:
         deadline = time.monotonic() + timeout_s
@@ -55,7 +56,7 @@ def cell(tmp_path: Path) -> Iterator[Cell]:
     settings = BusSettings(cell_id=CELL, connect=tuple(endpoints(base)), lease_ms=1000)
     try:
         with bus_session(settings) as session:
-            c = Cell(launcher, session, Topics(CELL), tmp_path / "runs", tmp_path / "store")
+            c = Cell(launcher, session, Topics(CELL), tmp_path / "runs", tmp_path / "store", base)
             c.wait_alive()
             yield c
     finally:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from tests_integration_support import BLADE_MESH, CELL, MODEL_SPACING, joint_targets
+from typer.testing import CliRunner
 
 from libcal.blade import raster_path
 from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
@@ -30,6 +31,7 @@ from schemas.path_transform import (
 from services.bus import RemoteError
 from services.cell.blades import BladeSettings, named_blade
 from services.cell.client import JobFollower, submit, transform
+from services.cli.main import app
 from services.io import cell_from_spec
 from services.path_transformer.settings import PathTransformerSettings
 from services.store import CalibrationStore
@@ -140,6 +142,19 @@ def test_check_views_across_the_processes_refine_the_clamping_as_libcal_does(cel
     np.testing.assert_allclose(checks.shift, local.shift, rtol=0, atol=1e-9)
     plan = plan_blade_path(calibrated, nominal, path, T_E_W, checked=CheckedClamping(views, local))
     np.testing.assert_allclose(frame.arrays["q"], plan.q, rtol=0, atol=1e-9)
+
+
+def test_cell_transform_command_asks_for_check_views(cell, tmp_path) -> None:
+    doc = _calibrate(cell)
+    calibration = tmp_path / "result.json"
+    calibration.write_text(doc.model_dump_json(), encoding="utf-8")
+    rapid = tmp_path / "GrindPath.mod"
+    args = ["cell", "transform", "--calibration", str(calibration), "--strips", "2", "--spacing", "40"]
+    args += ["--check-views", "1", "--rapid", str(rapid), "--cell", CELL, "--base-port", str(cell.base_port)]
+    out = CliRunner().invoke(app, args)
+    assert out.exit_code == 0, out.output
+    assert "check views: 4 of 4 accepted (1 per strip)" in out.output
+    assert "MoveAbsJ" in rapid.read_text(encoding="utf-8")
 
 
 def test_bad_path_transform_requests_are_rejected_and_the_service_keeps_serving(cell) -> None:
