@@ -26,6 +26,7 @@ from libcal.path import (
 )
 from libcal.registration import RegistrationModel, prepare_model, register_locally, register_scan
 from libcal.simulation import (
+    BladeScan,
     BladeScanner,
     belt_occluder,
     blade_scan_poses,
@@ -121,17 +122,23 @@ def test_check_views_cancel_the_calibration_error_at_the_path(
     assert e_local < 0.05
 
 
+def _check_scan_on_the_true_cell(
+    paper: tuple[CellModel, CellModel], blade: Blade, path: GrindingPath, seed: int
+) -> tuple[np.ndarray, BladeScan]:
+    """A random true clamping and its scan at one check view per strip, planned on the true cell."""
+    true, nominal = paper
+    rng = np.random.default_rng(seed)
+    T_true = random_clamping(nominal_blade_clamping(), rng)
+    T_T_B = tool_in_base(default_belt_frame(), true)
+    views = plan_check_views(true.robot, path, T_true, T_T_B, per_strip=1, nominal=nominal.robot)
+    return T_true, scan_blade(true, views.q, blade.mesh, T_true, rng, scanner=SCANNER)
+
+
 def test_with_the_true_cell_the_views_agree_with_the_merged_registration(
     paper: tuple[CellModel, CellModel], blade: Blade, reg_model: RegistrationModel, path: GrindingPath
 ) -> None:
-    true, nominal = paper
-    rng = np.random.default_rng(12)
-    T_true = random_clamping(nominal_blade_clamping(), rng)
-    views = plan_check_views(
-        true.robot, path, T_true, tool_in_base(default_belt_frame(), true), per_strip=1, nominal=nominal.robot
-    )
-    check = scan_blade(true, views.q, blade.mesh, T_true, rng, scanner=SCANNER)
-    local = register_locally(reg_model, true, check.points_S, check.pose_index, check.q, T_true)
+    T_true, check = _check_scan_on_the_true_cell(paper, blade, path, seed=12)
+    local = register_locally(reg_model, paper[0], check.points_S, check.pose_index, check.q, T_true)
     assert local.accepted.all()
     assert np.max(local.shift) < 0.01  # mm: noise only (a coarse mesh, few rays), nothing to correct
     assert np.all(local.fitness > 0.9) and np.all(local.inlier_rmse < 0.03)
@@ -140,16 +147,10 @@ def test_with_the_true_cell_the_views_agree_with_the_merged_registration(
 def test_a_view_without_the_blade_keeps_the_merged_clamping(
     paper: tuple[CellModel, CellModel], blade: Blade, reg_model: RegistrationModel, path: GrindingPath
 ) -> None:
-    true, nominal = paper
-    rng = np.random.default_rng(13)
-    T_true = random_clamping(nominal_blade_clamping(), rng)
-    views = plan_check_views(
-        true.robot, path, T_true, tool_in_base(default_belt_frame(), true), per_strip=1, nominal=nominal.robot
-    )
-    check = scan_blade(true, views.q, blade.mesh, T_true, rng, scanner=SCANNER)
+    T_true, check = _check_scan_on_the_true_cell(paper, blade, path, seed=13)
     points = check.points_S.copy()
     points[check.pose_index == 1] += 500.0  # view 1 sees nothing of the blade
-    local = register_locally(reg_model, true, points, check.pose_index, check.q, T_true)
+    local = register_locally(reg_model, paper[0], points, check.pose_index, check.q, T_true)
     assert not local.accepted[1] and local.accepted[[0, 2, 3]].all()
     assert "global clamping kept" in local.messages[1]
     np.testing.assert_array_equal(local.T_E_W[1], T_true)
