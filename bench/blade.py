@@ -14,8 +14,8 @@ Timings are wall clock on whatever else the machine is running; the registration
 mesh is built once per blade (its time is printed, not counted). The path rows add, for the
 identified calibration, check views (``libcal.path.plan_check_views``): ``--check-views`` scans per
 raster strip at the waypoints' postures backed 50 mm off the belt, with the belt over its wheel in
-view as clutter; each refines the clamping (``libcal.registration.register_locally``) and the
-waypoints use it interpolated along their strip.
+view as clutter; each refines the clamping (``libcal.registration.register_locally``, the prior's σ
+from the merged views' spread) and the waypoints use it interpolated along their strip.
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ from libcal.path import (
 from libcal.planning import plan_poses
 from libcal.registration import (
     RegistrationModel,
+    local_prior_sigma,
     prepare_model,
     register_locally,
     register_scan,
@@ -270,7 +271,10 @@ def contact_errors(
             repeatability=repeatability, occluders_S=belt_occluder(T_T_S),
         )  # fmt: skip
         t0 = time.perf_counter()
-        local = register_locally(model_reg, model, check.points_S, check.pose_index, check.q, res.T_E_W)
+        local = register_locally(
+            model_reg, model, check.points_S, check.pose_index, check.q, res.T_E_W,
+            prior_sigma=local_prior_sigma(res.view_spread),
+        )  # fmt: skip
         clampings = waypoint_clampings(path, views, local.T_E_W, local.accepted)
         CHECK_TIMES.append((len(views), int(local.accepted.sum()), time.perf_counter() - t0))
         e, feasible = _true_contacts(true, model, path, clampings, T_true, T_T_S, rng, repeatability)

@@ -77,11 +77,12 @@ class ScanNow(_Part):
     check_retract: NonNegativeFloat = Field(
         default=50.0, description="How far a check view backs the blade off the belt along its normal, mm."
     )
-    check_prior_sigma: PositiveFloat = Field(
-        default=0.1,
+    check_prior_sigma: PositiveFloat | None = Field(
+        default=None,
         description=(
             "How far a check view may move the clamping from the merged registration (one sigma of "
-            "the prior in translation), mm: about the calibration's predicted error at the work."
+            "the prior in translation), mm: about the calibration's error at the work; null: the "
+            "merged views' spread, clipped to 0.005-0.3 mm (libcal.registration.local_prior_sigma)."
         ),
     )
 
@@ -197,6 +198,12 @@ class RegistrationFigures(_Part):
             "tenths of a millimetre off the others says the calibration is off at that pose."
         ),
     )
+
+    @property
+    def view_spread(self) -> float:
+        """Largest minus smallest known :attr:`view_offsets`, mm (0 for fewer than two)."""
+        known = [v for v in self.view_offsets if v is not None]
+        return max(known) - min(known) if len(known) > 1 else 0.0
 
 
 class PathProblemSpec(_Part):

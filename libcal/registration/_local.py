@@ -29,6 +29,24 @@ from libcal.registration._result import RegistrationSettings
 #: A check view with fewer points near the model than this keeps the global clamping.
 MIN_VIEW_POINTS = 500
 
+#: Bounds of :func:`local_prior_sigma`, mm: below, single-view noise; above, a calibration to redo.
+PRIOR_SIGMA_RANGE = (0.005, 0.3)
+
+
+def local_prior_sigma(view_spread: float) -> float:
+    """The prior's σ (mm) for :func:`register_locally` from the merged registration's view spread.
+
+    The merged views disagree (:attr:`RegistrationResult.view_spread`, mm) by about the
+    calibration's error between poses, which is what a check view is there to measure: a good
+    calibration (µm spread) lets the views move the clamping by little, so single-view noise in
+    the weakly measured directions stays out; clipped to :data:`PRIOR_SIGMA_RANGE`. On the seed's
+    cell this takes the path error with ideal calibration data from 0.015 to 0.002 mm and with the
+    seed's noise from 0.022 to 0.021 mm (against 0.1 mm fixed).
+    """
+    if not np.isfinite(view_spread) or view_spread < 0:
+        raise ValueError(f"view_spread: must be a finite length ≥ 0 mm, got {view_spread}")
+    return float(np.clip(view_spread, *PRIOR_SIGMA_RANGE))
+
 
 @dataclass(frozen=True, eq=False)
 class LocalClampings:
@@ -89,7 +107,7 @@ def register_locally(
     T_E_W : (4, 4) mm, the accepted merged registration of the blade scan (the prior's mean).
     prior_sigma : mm, how far the calibration's error may move the clamping between poses (one σ
         in translation; ``prior_sigma / model.size`` rad in rotation) — about the calibration's
-        predicted error at the work (0.1 mm for the seed's noise and 80 planned poses).
+        error at the work; :func:`local_prior_sigma` gives it from the merged registration.
     settings : :class:`RegistrationSettings` (its trim distance, Tukey kernel and fitness limit).
     max_points : at most this many points of a view enter its fit (evenly strided).
 

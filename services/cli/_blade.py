@@ -33,7 +33,13 @@ from pydantic import (
 from libcal.blade import GrindingPath, Mesh, raster_path
 from libcal.frames import matrix_to_rotvec
 from libcal.path import CheckViews, JointPath, default_belt_frame
-from libcal.registration import RegistrationModel, RegistrationSettings, prepare_model, register_scan
+from libcal.registration import (
+    RegistrationModel,
+    RegistrationSettings,
+    local_prior_sigma,
+    prepare_model,
+    register_scan,
+)
 from libcal.simulation import clamping_error, nominal_blade_clamping
 from schemas.geometry import Transform
 from schemas.path_transform import RegistrationFigures
@@ -400,8 +406,8 @@ def register_command(
         raise typer.Exit(EXIT_NEGATIVE)
 
 
-def _clamping(registration: Path, calibration: Path, sha256: str) -> np.ndarray:
-    """``T_E_W`` (4, 4) of an accepted registration made on the calibration with digest ``sha256``."""
+def _registration(registration: Path, calibration: Path, sha256: str) -> RegistrationFigures:
+    """The figures of an accepted registration made on the calibration with digest ``sha256``."""
     record = read_registration(registration)
     fig = record.figures
     if not fig.accepted:
@@ -415,7 +421,7 @@ def _clamping(registration: Path, calibration: Path, sha256: str) -> np.ndarray:
             f"(sha256:{record.calibration_sha256[:12]}), not {calibration} (sha256:{sha256[:12]}); "
             "T_E_W holds on that calibration only — register again with this one",
         )
-    return np.asarray(fig.T_E_W, dtype=np.float64)
+    return fig
 
 
 class _CheckViewRow(BaseModel):
@@ -566,7 +572,8 @@ def check_views_command(
         steps = Steps(2)
         lib, doc = load_result(calibration)
         sha256 = result_content_sha256(doc)
-        T_E_W = _clamping(registration, calibration, sha256)
+        merged = _registration(registration, calibration, sha256)
+        T_E_W = np.asarray(merged.T_E_W, dtype=np.float64)
         grinding = read_path(path_file)
         T_T_S = _belt_frame(belt)
         steps(f"planning {per_strip} check views per strip of {path_file}, {retract:g} mm off the belt")
@@ -732,12 +739,13 @@ def path_command(
     ] = None,
     model_spacing: ModelSpacingOpt = 0.7,
     prior_sigma: Annotated[
-        float,
+        float | None,
         typer.Option(
             "--prior-sigma",
-            help="How far a check view may move the registered clamping, mm (one σ, > 0).",
+            help="How far a check view may move the registered clamping, mm (one σ, > 0) "
+            "[default: the registration's view spread, clipped to 0.005–0.3 mm].",
         ),
-    ] = 0.1,
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Joint targets of a grinding path on the calibrated robot (seed eq. 1: T_T_W = T_T_B · T_B_E · T_E_W).
@@ -757,12 +765,13 @@ def path_command(
             raise ValueError(
                 f"--check-scan, --check-views and --model go together; missing {', '.join(missing)}"
             )
-        if not prior_sigma > 0:
+        if prior_sigma is not None and not prior_sigma > 0:
             raise ValueError(f"--prior-sigma: must be positive (mm), got {prior_sigma:g}")
         steps = Steps(2 if missing else 4)
         lib, doc = load_result(calibration)
         sha256 = result_content_sha256(doc)
-        T_E_W = _clamping(registration, calibration, sha256)
+        merged = _registration(registration, calibration, sha256)
+        T_E_W = np.asarray(merged.T_E_W, dtype=np.float64)
         grinding = read_path(path_file)
         T_T_S = None if belt is None else read_transform(belt, "T_T_S")
         checked, figures = None, None
@@ -784,7 +793,8 @@ def path_command(
             with about_file(check_scan):
                 checked = check_clampings(
                     reg_model, lib.model, record.views, data_scan.points_S, data_scan.pose_index,
-                    data_scan.q, T_E_W, prior_sigma=prior_sigma,
+                    data_scan.q, T_E_W,
+                    prior_sigma=local_prior_sigma(merged.view_spread) if prior_sigma is None else prior_sigma,
                     settings=RegistrationSettings(inlier_distance=INLIER_DISTANCE),
                 )  # fmt: skip
             figures = check_figures(checked)

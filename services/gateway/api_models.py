@@ -297,13 +297,14 @@ class BladeRegistrationCreate(MesIdentifiers):
         le=500.0,
         description="With check views: how far they back the blade off the belt along its normal, mm.",
     )
-    check_prior_sigma: float = Field(
-        default=0.1,
+    check_prior_sigma: float | None = Field(
+        default=None,
         gt=0.0,
         le=10.0,
         description=(
             "With check views: how far a view may move the clamping from the registration (one "
-            "sigma in translation), mm — about the calibration's predicted error at the work."
+            "sigma in translation), mm — about the calibration's error at the work; null: the "
+            "merged scan views' spread, clipped to 0.005-0.3 mm."
         ),
     )
 

@@ -31,7 +31,9 @@ from libcal.path import path_to_csv, path_to_dict, rapid_module
 from libcal.registration import (
     LocalClampings,
     RegistrationModel,
+    RegistrationResult,
     RegistrationSettings,
+    local_prior_sigma,
     prepare_model,
     register_locally,
     register_scan,
@@ -263,18 +265,20 @@ def check_clamping(
     model: RegistrationModel,
     path: GrindingPath,
     cal: Calibration,
-    T_E_W: FloatArray,
+    merged: RegistrationResult,
     T_T_S: FloatArray | None,
     registration: RegistrationSettings,
     check_scan: CheckScanner,
 ) -> tuple[CheckedClamping, CheckViewFigures]:
-    """Plan, take and register the check views of ``path`` for the blade registered at ``T_E_W``.
+    """Plan, take and register the check views of ``path`` for the blade registered as ``merged``.
 
-    ``T_E_W`` (4, 4) mm is the accepted merged registration on ``cal.calibrated``; ``T_T_S``
+    ``merged`` is the accepted merged registration on ``cal.calibrated`` (its ``T_E_W`` (4, 4) mm
+    the prior's mean, its view spread the prior's σ unless ``spec.check_prior_sigma`` gives it,
+    :func:`libcal.registration.local_prior_sigma`); ``T_T_S``
     (4, 4) mm the belt in {S} (None: the simulated cell's). The views are planned on the
     calibrated cell (``spec.check_views_per_strip`` per strip, ``spec.check_retract`` mm off the
     belt), scanned by ``check_scan`` and each registered on its own with the merged registration
-    as prior (``spec.check_prior_sigma`` mm).
+    as prior.
 
     Raises
     ------
@@ -288,7 +292,7 @@ def check_clamping(
             cal.calibrated,
             cal.nominal,
             path,
-            T_E_W,
+            merged.T_E_W,
             T_T_S,
             per_strip=spec.check_views_per_strip,
             retract=spec.check_retract,
@@ -302,6 +306,9 @@ def check_clamping(
         views.retract,
     )
     scan = check_scan(views.q)
+    prior_sigma = (
+        local_prior_sigma(merged.view_spread) if spec.check_prior_sigma is None else spec.check_prior_sigma
+    )
     log.info("check views: %d points at %d views, registering each", len(scan.points_S), len(scan.q))
     try:
         local = register_locally(
@@ -310,8 +317,8 @@ def check_clamping(
             scan.points_S,
             scan.pose_index,
             scan.q,
-            T_E_W,
-            prior_sigma=spec.check_prior_sigma,
+            merged.T_E_W,
+            prior_sigma=prior_sigma,
             settings=registration,
         )
     except ValueError as exc:
@@ -416,7 +423,7 @@ def transform(
             raise Refused("scan: check views need a scanner; this path transformer has none")
         try:
             checked, check_figures = check_clamping(
-                spec, model, path, cal, res.T_E_W, T_T_S, registration, check_scan
+                spec, model, path, cal, res, T_T_S, registration, check_scan
             )
         except UnreachableCheckViewsError as exc:
             log.warning("check views: %s; refused", exc)

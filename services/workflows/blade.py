@@ -135,14 +135,15 @@ def check_clampings(
     q: FloatArray,
     T_E_W: FloatArray,
     *,
-    prior_sigma: float = 0.1,
+    prior_sigma: float,
     settings: RegistrationSettings | None = None,
 ) -> CheckedClamping:
     """The clampings seen at the check ``views`` from their scan, for :func:`plan_blade_path`.
 
     ``points_S`` (M, 3) mm in {S}, ``pose_index`` (M,) and ``q`` (K, n) rad are the scan taken at
     the K views (:func:`libcal.registration.register_locally` on the ``calibrated`` cell, the
-    merged registration ``T_E_W`` (4, 4) mm as the prior with ``prior_sigma`` mm).
+    merged registration ``T_E_W`` (4, 4) mm as the prior with ``prior_sigma`` mm, e.g.
+    :func:`libcal.registration.local_prior_sigma` of its view spread).
 
     Raises
     ------

@@ -135,7 +135,7 @@ class FakeBus:
             n = 4 * scan.check_views_per_strip
             checks = CheckViewFigures(
                 n_views=n, n_accepted=n, per_strip=scan.check_views_per_strip, retract=scan.check_retract,
-                prior_sigma=scan.check_prior_sigma, waypoints=tuple(range(n)), accepted=(True,) * n,
+                prior_sigma=scan.check_prior_sigma or 0.02, waypoints=tuple(range(n)), accepted=(True,) * n,
                 shift=(0.03,) * n, shift_median=0.03, shift_max=0.03, n_points=500 * n,
             )  # fmt: skip
         return PathTransformReply(

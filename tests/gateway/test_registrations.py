@@ -199,11 +199,11 @@ def test_check_views_travel_with_a_scan_now_and_their_figures_show_in_the_outcom
     assert r.status_code == 202, r.text
     reg = _wait(gw, r.json()["href"])
     assert reg["status"] == "succeeded"
-    assert reg["request"]["check_views_per_strip"] == 2 and reg["request"]["check_prior_sigma"] == 0.1
+    assert reg["request"]["check_views_per_strip"] == 2 and reg["request"]["check_prior_sigma"] is None
     message, _ = gw.bus.transforms[-1]
     assert message.scan.kind == "scanner"
     assert (message.scan.check_views_per_strip, message.scan.check_retract) == (2, 30.0)
-    assert message.scan.check_prior_sigma == 0.1
+    assert message.scan.check_prior_sigma is None  # the path transformer takes it from the view spread
     checks = reg["outcome"]["check_views"]
     assert checks["n_views"] == checks["n_accepted"] == 8 and checks["retract"] == 30.0
     assert checks["shift_median"] == 0.03 and checks["messages"] == []

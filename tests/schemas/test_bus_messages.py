@@ -84,7 +84,7 @@ def test_check_views_are_off_unless_asked_for_and_bounded() -> None:
         '{"request_id": "r", "blade": "nuclear-900", "scan": {"kind": "scanner", "views_per_side": 2}}'
     )
     assert isinstance(old.scan, ScanNow) and old.scan.check_views_per_strip == 0
-    assert (old.scan.check_retract, old.scan.check_prior_sigma) == (50.0, 0.1)
+    assert (old.scan.check_retract, old.scan.check_prior_sigma) == (50.0, None)
     asked = ScanNow(check_views_per_strip=3, check_retract=0.0, check_prior_sigma=0.05)
     request = PathTransformRequest(request_id="r", blade="nuclear-900", scan=asked)
     assert PathTransformRequest.model_validate_json(request.model_dump_json()) == request

@@ -328,7 +328,10 @@ def test_check_views_make_the_path_follow_the_calibration_error(
     assert 10.0 < figures["median_shift_um"] <= figures["max_shift_um"] < 500.0
     assert figures["file"] == str(check.views) and figures["scan"] == str(check.scan)
     code, stdout, stderr = run_cli(*_path_args(files, check, tmp_path / "text"), *_check_args(files, check))
-    assert code == 0 and "check views  8 of 8 accepted (prior σ 0.1 mm): clamping moved" in stdout
+    # The prior's σ from the registration's view spread (no --prior-sigma), within its bounds.
+    assert 0.005 <= figures["prior_sigma_mm"] <= 0.3
+    sigma = f"{figures['prior_sigma_mm']:g}"
+    assert code == 0 and f"check views  8 of 8 accepted (prior σ {sigma} mm): clamping moved" in stdout
 
     q_plain = np.array([w["q_rad"] for w in json.loads((plain / "joints.json").read_text())["waypoints"]])
     q_checked = np.array([w["q_rad"] for w in json.loads((checked / "joints.json").read_text())["waypoints"]])

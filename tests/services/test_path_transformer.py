@@ -13,7 +13,13 @@ from pydantic import ValidationError
 from libcal.blade import Blade, raster_path
 from libcal.kinematics import forward_kinematics
 from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
-from libcal.registration import RegistrationSettings, prepare_model, register_locally, register_scan
+from libcal.registration import (
+    RegistrationSettings,
+    local_prior_sigma,
+    prepare_model,
+    register_locally,
+    register_scan,
+)
 from libcal.simulation import (
     BladeScanner,
     blade_scan_poses,
@@ -176,7 +182,7 @@ def test_check_views_refine_the_clamping_next_to_the_path_as_libcal_does(
     assert plain_cell.targets == ["blade"] * 4
 
     cell = SimulatedBladeCell(small_run, blade, clamping)
-    scan = ScanNow(check_views_per_strip=2, check_retract=40.0, check_prior_sigma=0.1)
+    scan = ScanNow(check_views_per_strip=2, check_retract=40.0)  # the prior's σ from the view spread
     request = PathTransformRequest(
         request_id="checked", blade="nuclear-900", scan=scan, path=RASTER, calibration=carried
     )
@@ -185,7 +191,8 @@ def test_check_views_refine_the_clamping_next_to_the_path_as_libcal_does(
     checks = reply.check_views
     assert checks is not None
     # Two views on each of the 4 strips, all accepted; the main scan is the plain request's.
-    assert checks.per_strip == 2 and checks.retract == 40.0 and checks.prior_sigma == 0.1
+    assert checks.per_strip == 2 and checks.retract == 40.0
+    assert checks.prior_sigma == local_prior_sigma(reply.registration.view_spread)
     assert checks.n_views == 8 and len(checks.waypoints) == len(checks.accepted) == len(checks.shift) == 8
     assert checks.n_accepted == 8 and all(checks.accepted) and checks.messages == ()
     assert cell.targets == ["blade"] * (4 + 8)
@@ -209,7 +216,7 @@ def test_check_views_refine_the_clamping_next_to_the_path_as_libcal_does(
     model = prepare_model(blade.mesh, np.random.default_rng(0), spacing=SPACING)
     local = register_locally(
         model, calibrated, taken["points_S"], taken["pose_index"], taken["q"], T_E_W,
-        prior_sigma=0.1, settings=settings.registration(),
+        prior_sigma=checks.prior_sigma, settings=settings.registration(),
     )  # fmt: skip
     np.testing.assert_allclose(checks.shift, local.shift, rtol=0, atol=1e-9)
     plan = plan_blade_path(calibrated, nominal, path, T_E_W, checked=CheckedClamping(views, local))

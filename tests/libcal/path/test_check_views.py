@@ -24,7 +24,13 @@ from libcal.path import (
     tool_in_base,
     waypoint_clampings,
 )
-from libcal.registration import RegistrationModel, prepare_model, register_locally, register_scan
+from libcal.registration import (
+    RegistrationModel,
+    local_prior_sigma,
+    prepare_model,
+    register_locally,
+    register_scan,
+)
 from libcal.simulation import (
     BladeScan,
     BladeScanner,
@@ -242,3 +248,12 @@ def test_flange_targets_take_one_clamping_per_waypoint(path: GrindingPath) -> No
     np.testing.assert_allclose(each, single)
     with pytest.raises(ValueError, match="T_E_W: 3 clampings"):
         flange_targets(path, np.stack([T_E_W] * 3), T_T_B)
+
+
+def test_the_prior_follows_the_merged_views_spread_within_bounds() -> None:
+    assert local_prior_sigma(0.04) == 0.04
+    assert local_prior_sigma(0.0) == 0.005  # a perfect calibration still leaves single-view noise
+    assert local_prior_sigma(2.0) == 0.3  # views millimetres apart: a calibration to redo, not to follow
+    for bad in (-0.1, float("nan")):
+        with pytest.raises(ValueError, match="view_spread"):
+            local_prior_sigma(bad)
