@@ -8,9 +8,11 @@ from datetime import datetime, timedelta
 from typing import Any, Protocol
 
 from fastapi import Request
+from sqlalchemy import Engine, FromClause, Row, select
+from starlette.concurrency import run_in_threadpool
 
 from services.gateway.api_models import CalibrationRefOut
-from services.gateway.db import CalibrationJob
+from services.gateway.db import CalibrationJob, Database
 from services.gateway.db.models import FINAL_STATUSES
 from services.gateway.problems import ProblemError
 from services.gateway.settings import GatewaySettings
@@ -22,6 +24,28 @@ def settings_of(request: Request) -> GatewaySettings:
     """The running gateway's settings."""
     settings: GatewaySettings = request.app.state.settings
     return settings
+
+
+def _row_by_id(engine: Engine, table: FromClause, key: str) -> Row[Any] | None:
+    with engine.connect() as conn:
+        return conn.execute(select(table).where(table.c.id == key)).one_or_none()
+
+
+async def read_by_id(request: Request, table: FromClause, key: str, what: str) -> Row[Any]:
+    """The row of ``table`` whose ``id`` is ``key``: one Core read, on the event loop with SQLite
+    (:attr:`Database.loop_engine`: cheaper than a thread hop, never waits for a writer in WAL
+    mode), else in the thread pool. A 404 problem naming ``what`` when there is none.
+
+    For the resources the MES polls; the row's columns carry the ORM attributes' names.
+    """
+    db: Database = request.app.state.db
+    if db.loop_engine is not None:
+        row = _row_by_id(db.loop_engine, table, key)
+    else:
+        row = await run_in_threadpool(_row_by_id, db.engine, table, key)
+    if row is None:
+        raise ProblemError("not-found", 404, f"{what} {key!r} does not exist")
+    return row
 
 
 def calibration_id(cell_id: str, version: int) -> str:

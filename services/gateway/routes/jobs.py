@@ -7,9 +7,8 @@ from typing import Annotated, Any, cast
 
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import JSONResponse
-from sqlalchemy import Engine, select
+from sqlalchemy import select
 from sqlalchemy.orm import Session
-from starlette.concurrency import run_in_threadpool
 
 from schemas.jobs import StartCalibration
 from services.gateway.api_models import (
@@ -20,9 +19,17 @@ from services.gateway.api_models import (
 )
 from services.gateway.auth import Principal, require
 from services.gateway.db import CalibrationJob as JobRow
-from services.gateway.db import Database, Observation
+from services.gateway.db import Observation
 from services.gateway.db.models import JobStatus
-from services.gateway.deps import API, JobColumns, decode_cursor, encode_cursor, job_out, settings_of
+from services.gateway.deps import (
+    API,
+    JobColumns,
+    decode_cursor,
+    encode_cursor,
+    job_out,
+    read_by_id,
+    settings_of,
+)
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.jobs import JobEngine, new_job_id
 from services.gateway.problems import ProblemError, problem_responses
@@ -115,24 +122,10 @@ async def get_job(
     job_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
 ) -> JSONResponse:
     """Status, progress, timestamps, error and the result link of one job."""
-    # The MES polls this: one Core read (on the event loop with SQLite, see Database.loop_engine;
-    # else in the thread pool) and the dict as JSON (job_out writes what the response model would),
-    # without the ORM or a second pass through the model.
-    db: Database = request.app.state.db
-    if db.loop_engine is not None:
-        return JSONResponse(_read_job(db.loop_engine, job_id))
-    return JSONResponse(await run_in_threadpool(_read_job, db.engine, job_id))
-
-
-_JOBS = JobRow.__table__
-
-
-def _read_job(engine: Engine, job_id: str) -> dict[str, Any]:
-    with engine.connect() as conn:
-        row = conn.execute(select(_JOBS).where(_JOBS.c.id == job_id)).one_or_none()
-    if row is None:
-        raise ProblemError("not-found", 404, f"calibration job {job_id!r} does not exist")
-    return job_out(cast(JobColumns, row))
+    # The MES polls this: one Core read (read_by_id) and the dict as JSON (job_out writes what the
+    # response model would), without the ORM or a second pass through the model.
+    row = await read_by_id(request, JobRow.__table__, job_id, "calibration job")
+    return JSONResponse(job_out(cast(JobColumns, row)))
 
 
 #: An ISO 8601 timestamp with a zone (``Z`` or ``±hh:mm``).

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, cast
 
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import JSONResponse, Response
@@ -20,6 +20,7 @@ from services.gateway.deps import (
     iso,
     iso_or_none,
     parse_calibration_id,
+    read_by_id,
     settings_of,
 )
 from services.gateway.idempotency import Created, body_digest, run_once
@@ -157,12 +158,13 @@ def _load(s: Session, reg_id: str) -> Registration:
     summary="Get a blade registration",
     responses=problem_responses(401, 403, 404),
 )
-def get_registration(
+async def get_registration(
     registration_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
-) -> dict[str, Any]:
+) -> JSONResponse:
     """Status, figures, links to the robot targets, error."""
-    with request.app.state.db.session() as s:
-        return registration_out(_load(s, registration_id))
+    # Polled by the MES like a job: one Core read, no ORM (see read_by_id).
+    row = await read_by_id(request, Registration.__table__, registration_id, "blade registration")
+    return JSONResponse(registration_out(cast(Registration, row)))
 
 
 @router.get(
