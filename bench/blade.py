@@ -319,7 +319,7 @@ def path_accuracy(true, nominal, blade, model_reg, q_scan, seeds: int, per_strip
     q_work, p_work = job_workspace(nominal, blade, q_scan, path)
     goals = {
         "identified": "goal ≤ 0.05 mm RMS",
-        "identified + check views": "goal ≤ 0.05 mm RMS",
+        "identified + check views": "goal ≤ 0.05 mm RMS (a refused registration plans no path)",
         "paper": "",
         "nominal": "expect > 1 mm",
     }
