@@ -92,7 +92,7 @@ def register_locally(
     q: FloatArray,
     T_E_W: FloatArray,
     *,
-    prior_sigma: float = 0.1,
+    prior_sigma: float,
     settings: RegistrationSettings | None = None,
     max_points: int = 20_000,
 ) -> LocalClampings:

@@ -17,7 +17,13 @@ from typer.testing import CliRunner
 
 from libcal.blade import raster_path
 from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
-from libcal.registration import RegistrationSettings, prepare_model, register_locally, register_scan
+from libcal.registration import (
+    RegistrationSettings,
+    local_prior_sigma,
+    prepare_model,
+    register_locally,
+    register_scan,
+)
 from schemas.calibration import CalibrationResultDocument
 from schemas.jobs import StartCalibration
 from schemas.path_transform import (
@@ -125,6 +131,7 @@ def test_check_views_across_the_processes_refine_the_clamping_as_libcal_does(cel
     checks = reply.check_views
     assert checks is not None and checks.n_views == 4  # one on each of the 4 strips
     assert checks.n_accepted == 4, checks.messages
+    assert checks.prior_sigma == local_prior_sigma(reply.registration.view_spread)  # none asked for
     taken = np.load(checks.archive or "")
     assert taken["q"].shape == (4, 6) and len(taken["points_S"]) == checks.n_points
 
@@ -137,7 +144,7 @@ def test_check_views_across_the_processes_refine_the_clamping_as_libcal_does(cel
     np.testing.assert_array_equal(views.waypoint, checks.waypoints)
     local = register_locally(
         model, calibrated, taken["points_S"], taken["pose_index"], taken["q"], T_E_W,
-        settings=PathTransformerSettings().registration(),
+        prior_sigma=checks.prior_sigma, settings=PathTransformerSettings().registration(),
     )  # fmt: skip
     np.testing.assert_allclose(checks.shift, local.shift, rtol=0, atol=1e-9)
     plan = plan_blade_path(calibrated, nominal, path, T_E_W, checked=CheckedClamping(views, local))

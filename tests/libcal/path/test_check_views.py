@@ -116,7 +116,10 @@ def test_check_views_cancel_the_calibration_error_at_the_path(
         occluders_S=belt_occluder(default_belt_frame()),
     )  # fmt: skip
     assert np.any(check.source == 3)  # the belt is in the check views
-    local = register_locally(reg_model, noisy_model, check.points_S, check.pose_index, check.q, merged.T_E_W)
+    sigma = local_prior_sigma(merged.view_spread)
+    local = register_locally(
+        reg_model, noisy_model, check.points_S, check.pose_index, check.q, merged.T_E_W, prior_sigma=sigma
+    )
     assert local.accepted.all(), local.messages
     # The model's error moves the clamping between postures by tenths of a millimetre, no more.
     assert 0.02 < np.median(local.shift) < 0.5
@@ -144,7 +147,10 @@ def test_with_the_true_cell_the_views_agree_with_the_merged_registration(
     paper: tuple[CellModel, CellModel], blade: Blade, reg_model: RegistrationModel, path: GrindingPath
 ) -> None:
     T_true, check = _check_scan_on_the_true_cell(paper, blade, path, seed=12)
-    local = register_locally(reg_model, paper[0], check.points_S, check.pose_index, check.q, T_true)
+    # A loose prior (0.1 mm): even so, nothing moves where there is nothing to correct.
+    local = register_locally(
+        reg_model, paper[0], check.points_S, check.pose_index, check.q, T_true, prior_sigma=0.1
+    )
     assert local.accepted.all()
     assert np.max(local.shift) < 0.01  # mm: noise only (a coarse mesh, few rays), nothing to correct
     assert np.all(local.fitness > 0.9) and np.all(local.inlier_rmse < 0.03)
@@ -156,7 +162,7 @@ def test_a_view_without_the_blade_keeps_the_merged_clamping(
     T_true, check = _check_scan_on_the_true_cell(paper, blade, path, seed=13)
     points = check.points_S.copy()
     points[check.pose_index == 1] += 500.0  # view 1 sees nothing of the blade
-    local = register_locally(reg_model, paper[0], points, check.pose_index, check.q, T_true)
+    local = register_locally(reg_model, paper[0], points, check.pose_index, check.q, T_true, prior_sigma=0.1)
     assert not local.accepted[1] and local.accepted[[0, 2, 3]].all()
     assert "global clamping kept" in local.messages[1]
     np.testing.assert_array_equal(local.T_E_W[1], T_true)
@@ -175,7 +181,7 @@ def test_register_locally_rejects_bad_settings(
             np.zeros(10, int),
             np.zeros((1, 6)),
             np.eye(4),
-            **{key: value},  # type: ignore[arg-type]
+            **{"prior_sigma": 0.1, key: value},  # type: ignore[arg-type]
         )
 
 
