@@ -39,9 +39,9 @@ def local_prior_sigma(view_spread: float) -> float:
     The merged views disagree (:attr:`RegistrationResult.view_spread`, mm) by about the
     calibration's error between poses, which is what a check view is there to measure: a good
     calibration (µm spread) lets the views move the clamping by little, so single-view noise in
-    the weakly measured directions stays out; clipped to :data:`PRIOR_SIGMA_RANGE`. On the seed's
-    cell this takes the path error with ideal calibration data from 0.015 to 0.002 mm and with the
-    seed's noise from 0.022 to 0.021 mm (against 0.1 mm fixed).
+    the weakly measured directions stays out; clipped to :data:`PRIOR_SIGMA_RANGE`. In
+    ``bench/blade.py`` (80 planned poses) this takes the path error with ideal calibration data from
+    0.014 to 0.0016 mm and with the seed's noise from 0.026 to 0.025 mm (against 0.1 mm fixed).
     """
     if not np.isfinite(view_spread) or view_spread < 0:
         raise ValueError(f"view_spread: must be a finite length ≥ 0 mm, got {view_spread}")
