@@ -1,0 +1,61 @@
+"""The attack suite's tally: every hostile test records what it tried and what came back, and the
+session ends with one summary line per figure the trust issue asks for (inputs tried, 5xx, lost
+jobs, forgeries accepted, worst event-loop stall). The tests assert their own outcomes; the tally
+only reports them."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import pytest
+
+
+@dataclass
+class AttackTally:
+    """Counts accumulated across the attack suite (one instance per session)."""
+
+    inputs_tried: int = 0
+    server_errors: int = 0
+    lost_jobs: int = 0
+    forgeries_tried: int = 0
+    forgeries_accepted: int = 0
+    worst_stall_ms: float = 0.0
+
+    def tried(self, n: int = 1, *, server_errors: int = 0) -> None:
+        """Record ``n`` hostile inputs of which ``server_errors`` were answered with a 5xx."""
+        self.inputs_tried += n
+        self.server_errors += server_errors
+
+    def forged(self, n: int = 1, *, accepted: int = 0) -> None:
+        """Record ``n`` forged messages of which ``accepted`` changed stored state."""
+        self.forgeries_tried += n
+        self.forgeries_accepted += accepted
+
+    def lost(self, n: int) -> None:
+        """Record ``n`` submitted jobs that were neither finished nor failed with a reason."""
+        self.lost_jobs += n
+
+    def stall(self, ms: float) -> None:
+        """Record one measured event-loop stall, in milliseconds."""
+        self.worst_stall_ms = max(self.worst_stall_ms, ms)
+
+
+_TALLY = AttackTally()
+
+
+@pytest.fixture(scope="session")
+def attack_tally() -> Iterator[AttackTally]:
+    """The session's tally, shared by every attack test."""
+    yield _TALLY
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    if _TALLY.inputs_tried == 0 and _TALLY.forgeries_tried == 0:
+        return
+    terminalreporter.write_sep("-", "attack suite")
+    terminalreporter.write_line(
+        f"inputs tried {_TALLY.inputs_tried}, 5xx {_TALLY.server_errors}, lost jobs {_TALLY.lost_jobs}, "
+        f"forgeries tried {_TALLY.forgeries_tried}, accepted {_TALLY.forgeries_accepted}, "
+        f"worst event-loop stall {_TALLY.worst_stall_ms:.1f} ms"
+    )
