@@ -1,4 +1,5 @@
-"""``python -m services.robot_adapter``: the simulated robot on the bus (state and move queryables)."""
+"""``python -m services.robot_adapter``: the robot on the bus (state and move queryables) — the
+simulated robot, or an ABB controller over Robot Web Services (``GRINDCELL_ROBOT_URL``)."""
 
 from __future__ import annotations
 
@@ -9,23 +10,42 @@ from schemas.topics import Topics
 from services.bus import Route, ServiceHost, bus_session
 from services.cell.simulated import simulated_cell
 from services.config import startup
-from services.robot_adapter.driver import SimulatedRobot
+from services.robot_adapter.driver import RobotDriver, SimulatedRobot
 from services.robot_adapter.handlers import move, read_state
 from services.robot_adapter.settings import RobotAdapterSettings
+
+
+def make_driver(settings: RobotAdapterSettings) -> RobotDriver:
+    """The driver ``settings.robot_url`` names; the joint limits are the model's."""
+    if settings.robot_url == "simulated":
+        true, nominal = simulated_cell(settings)
+        return SimulatedRobot(
+            true,
+            nominal,
+            np.random.default_rng(settings.robot_seed),
+            speed=settings.robot_speed,
+            time_scale=settings.robot_time_scale,
+            repeatability=settings.robot_repeatability,
+        )
+    from services.robot_adapter.abb.rws_connect import connect_rws
+
+    return connect_rws(
+        settings.robot_url,
+        settings.nominal().robot.joint_limits,
+        user=settings.robot_rws_user,
+        password=settings.robot_rws_password.get_secret_value(),
+        ca=settings.robot_rws_ca,
+        insecure=settings.robot_rws_insecure,
+        timeout_s=settings.robot_rws_timeout_s,
+        move_timeout_s=settings.robot_move_timeout_s,
+        simulation_truth=settings.robot_simulation_truth,
+    )
 
 
 def main() -> None:
     """Serve ``robot/state`` and ``robot/move`` until SIGTERM."""
     settings = startup(RobotAdapterSettings, "robot_adapter")
-    true, nominal = simulated_cell(settings)
-    driver = SimulatedRobot(
-        true,
-        nominal,
-        np.random.default_rng(settings.robot_seed),
-        speed=settings.robot_speed,
-        time_scale=settings.robot_time_scale,
-        repeatability=settings.robot_repeatability,
-    )
+    driver = make_driver(settings)
     topics = Topics(settings.cell_id)
     with bus_session(settings) as session, ServiceHost(session, topics, "robot_adapter") as host:
         host.serve(Route(topics.robot_state, (StateRequest,), lambda frame: (read_state(driver), {})))
