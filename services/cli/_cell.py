@@ -36,11 +36,36 @@ def _client(cell: str, base_port: int) -> BusSettings:
     return BusSettings(cell_id=cell, connect=tuple(endpoints(base_port)))
 
 
+RobotOpt = Annotated[
+    str,
+    typer.Option(
+        "--robot",
+        help="simulated, or an ABB controller abb-rws1://HOST:PORT (RobotWare 6, HTTP) or "
+        "abb-rws2://HOST:PORT (RobotWare 7, HTTPS; GRINDCELL_ROBOT_RWS_CA); user and password from "
+        "GRINDCELL_ROBOT_RWS_USER / _PASSWORD (docs/abb.md).",
+    ),
+]
+
+
+def _robot_env(robot: str) -> dict[str, str]:
+    """The robot adapter's ``GRINDCELL_ROBOT_URL``; ValueError for a URL that names no controller."""
+    if robot != "simulated":
+        from services.robot_adapter.abb.rws_connect import parse_robot_url
+
+        parse_robot_url(robot)
+    return {"GRINDCELL_ROBOT_URL": robot}
+
+
 @cell_app.command("up")
-def up(cell: CellOpt = "cell1", base_port: PortOpt = 7460) -> None:
+def up(cell: CellOpt = "cell1", base_port: PortOpt = 7460, robot: RobotOpt = "simulated") -> None:
     """Start adapters, solver and path transformer; restart crashed ones; stop on Ctrl-C/SIGTERM."""
+    try:
+        env = _robot_env(robot)
+    except ValueError as exc:
+        typer.echo(f"error: --robot: {exc}", err=True)
+        raise typer.Exit(2) from None
     configure_logging("INFO")
-    Launcher(cell, base_port).run()
+    Launcher(cell, base_port, extra_env=env).run()
 
 
 @cell_app.command("status")
