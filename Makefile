@@ -9,8 +9,10 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
+# make demo ROBOT=emulated-rws1|emulated-rws2: the same cell against an emulated ABB controller
+ROBOT ?= simulated
 demo: $(STAMP)
-	$(PYTHON) -m services.cli cell-demo
+	$(PYTHON) -m services.cli cell-demo --robot $(ROBOT)
 
 test: $(STAMP)
 	$(PYTHON) -m pytest

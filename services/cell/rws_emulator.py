@@ -62,10 +62,12 @@ class RwsEmulator:
         """Start and wait for the readiness line (deadline grows with the machine's load)."""
         command = [sys.executable, "-m", "emulators.abb_rws", "--version", self.version]
         command += ["--user", self.user, "--password", self.password]
-        stderr = subprocess.DEVNULL if self.log is None else self.log.open("ab")
-        self._process = subprocess.Popen(
-            command, env=self.env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=stderr, text=True
-        )
+        if self.log is not None:
+            self.log.parent.mkdir(parents=True, exist_ok=True)
+        with open(os.devnull if self.log is None else self.log, "ab") as stderr:
+            self._process = subprocess.Popen(
+                command, env=self.env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=stderr, text=True
+            )
         line = self._line(startup_budget_s(1))
         try:
             ready = json.loads(line)

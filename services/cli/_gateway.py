@@ -115,14 +115,23 @@ def cell_demo_command(
         "out/cell-demo"
     ),
     poses: Annotated[int, typer.Option("--poses", min=20, max=200, help="Planned calibration poses.")] = 24,
+    robot: Annotated[
+        str,
+        typer.Option(
+            "--robot",
+            help="simulated, or emulated-rws1 / emulated-rws2: the simulated robot behind an emulated "
+            "ABB controller over Robot Web Services 1.0 / 2.0.",
+        ),
+    ] = "simulated",
 ) -> None:
     """The whole simulated cell as an MES drives it: start every process and the gateway, run a
     calibration job and a blade registration through REST, print the figures, stop everything."""
     from services.cell.readiness import StartupError
+    from services.cell.rws_emulator import EmulatorError
     from services.gateway.demo import run_demo
 
     try:
-        run_demo(output, typer.echo, poses)
-    except (StartupError, TimeoutError) as exc:
+        run_demo(output, typer.echo, poses, robot)
+    except (StartupError, TimeoutError, ValueError, EmulatorError) as exc:
         typer.echo(f"grindcell: cell-demo: {exc}", err=True)
         raise typer.Exit(EXIT_NEGATIVE) from exc

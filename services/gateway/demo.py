@@ -1,6 +1,7 @@
 """The whole simulated cell driven as an MES would: every process and the gateway on loopback,
 a calibration job and a blade registration (with a check view per path strip) through REST, the
-figures printed, all stopped."""
+figures printed, all stopped. The robot is the simulated one or an emulated ABB controller
+(Robot Web Services 1.0 or 2.0)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from schemas.topics import SERVICES
 from services.cell.launcher import Launcher, endpoints
 from services.cell.ports import free_base_port
 from services.cell.readiness import Child, startup_budget_s, wait_ready
+from services.cell.rws_emulator import RwsEmulator
 from services.gateway.client import MesClient
 from services.gateway.process import GatewayProcess
 
@@ -64,17 +66,39 @@ def _progress(say: Callable[[str], None]) -> Callable[[dict[str, Any]], None]:
     return show
 
 
-def run_demo(out: Path, say: Callable[[str], None], poses: int = 24) -> dict[str, Any]:
-    """Run the demo into ``out``; the figures it printed, as data."""
+#: The robots of the demo: the simulated robot, or the emulated ABB controller of either RWS version
+#: (``python -m emulators.abb_rws``, the same simulated robot behind Robot Web Services).
+DEMO_ROBOTS = ("simulated", "emulated-rws1", "emulated-rws2")
+
+
+def run_demo(
+    out: Path, say: Callable[[str], None], poses: int = 24, robot: str = "simulated"
+) -> dict[str, Any]:
+    """Run the demo into ``out`` with ``robot`` (one of :data:`DEMO_ROBOTS`); the figures it
+    printed, as data."""
+    if robot not in DEMO_ROBOTS:
+        raise ValueError(f"robot: expected one of {', '.join(DEMO_ROBOTS)}, got {robot!r}")
     out.mkdir(parents=True, exist_ok=True)
+    logs = out / "logs"
+    if robot == "simulated":
+        return _run_cell(out, logs, say, poses, {})
+    logs.mkdir(parents=True, exist_ok=True)
+    with RwsEmulator(robot.removeprefix("emulated-"), CELL_ENV, log=logs / "rws-emulator.log") as emulator:
+        say(f"robot: the emulated ABB controller at {emulator.url} (python -m emulators.abb_rws)")
+        return _run_cell(out, logs, say, poses, emulator.robot_env())
+
+
+def _run_cell(
+    out: Path, logs: Path, say: Callable[[str], None], poses: int, robot_env: dict[str, str]
+) -> dict[str, Any]:
     base = free_base_port(5)
     env = {
         **CELL_ENV,
+        **robot_env,
         "GRINDCELL_SOLVER_ARCHIVE_DIR": str(out / "runs"),
         "GRINDCELL_TRANSFORMER_ARCHIVE_DIR": str(out / "transforms"),
         "GRINDCELL_DATA_DIR": str(out / "store"),
     }
-    logs = out / "logs"
     launcher = Launcher(CELL, base, extra_env=env, max_restarts=0, log_dir=logs)
     key = "gck_" + secrets.token_urlsafe(24)
     gateway = GatewayProcess(

@@ -3,6 +3,8 @@ simulated robot, or an ABB controller over Robot Web Services (``GRINDCELL_ROBOT
 
 from __future__ import annotations
 
+from contextlib import ExitStack
+
 import numpy as np
 
 from schemas.motion import MoveRequest, StateRequest
@@ -15,8 +17,9 @@ from services.robot_adapter.handlers import move, read_state
 from services.robot_adapter.settings import RobotAdapterSettings
 
 
-def make_driver(settings: RobotAdapterSettings) -> RobotDriver:
-    """The driver ``settings.robot_url`` names; the joint limits are the model's."""
+def make_driver(settings: RobotAdapterSettings, stack: ExitStack) -> RobotDriver:
+    """The driver ``settings.robot_url`` names (joint limits: the model's); ``stack`` closes it
+    (an RWS session logs out: an IRC5 keeps a bounded number of them)."""
     if settings.robot_url == "simulated":
         true, nominal = simulated_cell(settings)
         return SimulatedRobot(
@@ -27,9 +30,9 @@ def make_driver(settings: RobotAdapterSettings) -> RobotDriver:
             time_scale=settings.robot_time_scale,
             repeatability=settings.robot_repeatability,
         )
-    from services.robot_adapter.abb.rws_connect import connect_rws
+    from services.robot_adapter.abb.rws_connect import connect_rws  # httpx: a controller only
 
-    return connect_rws(
+    driver = connect_rws(
         settings.robot_url,
         settings.nominal().robot.joint_limits,
         user=settings.robot_rws_user,
@@ -40,14 +43,18 @@ def make_driver(settings: RobotAdapterSettings) -> RobotDriver:
         move_timeout_s=settings.robot_move_timeout_s,
         simulation_truth=settings.robot_simulation_truth,
     )
+    stack.callback(driver.close)
+    return driver
 
 
 def main() -> None:
     """Serve ``robot/state`` and ``robot/move`` until SIGTERM."""
     settings = startup(RobotAdapterSettings, "robot_adapter")
-    driver = make_driver(settings)
     topics = Topics(settings.cell_id)
-    with bus_session(settings) as session, ServiceHost(session, topics, "robot_adapter") as host:
+    with ExitStack() as stack:
+        driver = make_driver(settings, stack)
+        session = stack.enter_context(bus_session(settings))
+        host = stack.enter_context(ServiceHost(session, topics, "robot_adapter"))
         host.serve(Route(topics.robot_state, (StateRequest,), lambda frame: (read_state(driver), {})))
         host.serve(Route(topics.robot_move, (MoveRequest,), lambda frame: (move(driver, frame.message), {})))
         host.wait()

@@ -129,8 +129,8 @@ def test_calibration_and_registration_over_rws_equal_the_simulated_robot(tmp_pat
             assert got_doc.keys() == want_doc.keys()
             keys = sorted(want_doc)
             diff = np.abs(np.array([got_doc[k] for k in keys]) - np.array([want_doc[k] for k in keys]))
-            worst = int(np.argmax(diff))
-            assert diff[worst] <= 1e-9, f"{robot}: {keys[worst]} differs by {diff[worst]:.3g}"
+            worst = [f"{keys[i]} by {diff[i]:.3g}" for i in np.argsort(-diff)[:8]]
+            assert diff.max() <= 1e-9, f"{robot}: " + ", ".join(worst)
 
 
 def _stored(mes: MesClient) -> int:
