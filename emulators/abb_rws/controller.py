@@ -17,6 +17,7 @@ from functools import partial
 
 import numpy as np
 
+from services.robot_adapter.abb.rws_units import radians_from_text
 from services.robot_adapter.driver import SimulatedRobot
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
@@ -193,7 +194,8 @@ class Controller:
     def _move(self, request: int, target: str) -> None:
         match = _JOINTTARGET.match(target)
         assert match is not None  # writes are checked
-        deg = np.array([float(v) for v in match.group(1).split(",")])
+        axes = match.group(1).split(",")
+        deg = np.array([float(v) for v in axes])
         limits = np.rad2deg(self.robot.joint_limits)
         outside = np.flatnonzero((deg < limits[:, 0]) | (deg > limits[:, 1]))
         with self._cond:
@@ -207,7 +209,7 @@ class Controller:
                 )
                 self.variables["gc_error"] = str(request)
                 return
-        self.robot.move(np.deg2rad(deg), None)
+        self.robot.move(np.array([radians_from_text(v) for v in axes]), None)
         with self._cond:
             self.variables["gc_done"] = str(request)
             self.moves += 1

@@ -13,10 +13,9 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
-import numpy as np
-
 from emulators.abb_rws.controller import Controller, Event, RapidError
 from libcal.orientations import matrix_to_abb_quaternion
+from services.robot_adapter.abb.rws_units import degrees_text
 
 REALM = "validusers@robapi.abb"
 TASK, MODULE, MECHUNIT = "T_ROB1", "GcServer", "ROB_1"
@@ -238,8 +237,7 @@ class Handler(BaseHTTPRequestHandler):
             return [{"_type": "msh-resource", "_title": "rapid" if v1 else "edit", "mastership": state,
                      "mastershipheldbyme": "TRUE" if mine else "FALSE"}]  # fmt: skip
         if path == f"/rw/motionsystem/mechunits/{MECHUNIT}/jointtarget":
-            deg = np.rad2deg(ctrl.robot.read().q)
-            fields = {f"rax_{i + 1}": repr(float(d)) for i, d in enumerate(deg)}
+            fields = {f"rax_{i + 1}": degrees_text(x) for i, x in enumerate(ctrl.robot.read().q)}
             return [{"_type": "ms-jointtarget", "_title": MECHUNIT, **fields,
                      **{f"eax_{c}": "9E+09" for c in "abcdef"}}]  # fmt: skip
         if path == f"/rw/motionsystem/mechunits/{MECHUNIT}/robtarget":

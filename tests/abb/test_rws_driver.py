@@ -3,6 +3,7 @@ simulated robot's, and each fault a clear error within 2 s after which the next 
 
 from __future__ import annotations
 
+import math
 import re
 import time
 from collections.abc import Iterator
@@ -17,6 +18,7 @@ from services.cell.simulated import simulated_cell
 from services.robot_adapter.abb.rws import RwsRobot, jointtarget_value
 from services.robot_adapter.abb.rws_client import ControllerError
 from services.robot_adapter.abb.rws_connect import connect_rws, parse_robot_url
+from services.robot_adapter.abb.rws_units import degrees_text, radians_from_text
 from services.robot_adapter.driver import SimulatedRobot
 from services.robot_adapter.settings import RobotAdapterSettings
 
@@ -68,10 +70,10 @@ def test_moves_and_readings_equal_the_simulated_robot(emulator: RwsEmulator, rob
         robot.move(q, None)
         reference.move(q, None)
         got, want = robot.read(), reference.read()
-        np.testing.assert_allclose(got.q, want.q, rtol=0, atol=1e-13)
+        np.testing.assert_array_equal(got.q, want.q)  # bit for bit: degrees on the wire, losslessly
         np.testing.assert_allclose(got.T_B_E, want.T_B_E, rtol=0, atol=1e-9)
         assert got.simulated_T_B_E is not None and want.simulated_T_B_E is not None
-        np.testing.assert_allclose(got.simulated_T_B_E, want.simulated_T_B_E, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(got.simulated_T_B_E, want.simulated_T_B_E)
         # the flange pose is the nominal FK at the readings, independently of the emulator
         fk = forward_kinematics(RobotAdapterSettings().nominal().robot, got.q[None])[0]
         np.testing.assert_allclose(got.T_B_E, fk, rtol=0, atol=1e-9)
@@ -141,13 +143,26 @@ def test_targets_outside_the_limits_are_refused_before_sending(robot: RwsRobot) 
         robot.move(q, None)
 
 
-def test_jointtarget_literal_in_degrees_at_full_precision() -> None:
+def test_jointtarget_literal_in_degrees_losslessly() -> None:
     q = np.array([np.pi / 2, -np.pi / 4, 0.1, 0.0, 1e-7, -3.0])
     literal = jointtarget_value(q)
-    assert literal.startswith("[[90.0,-45.0,5.729577951308233,0.0,")
+    assert literal.startswith("[[89.9999999999999964916453507326,-44.9999999999999982458226753663,")
     assert literal.endswith("],[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]]")
-    back = np.deg2rad([float(v) for v in literal[2:].split("]")[0].split(",")])
-    np.testing.assert_allclose(back, q, rtol=1e-15, atol=0)
+    axes = literal[2:].split("]")[0].split(",")
+    np.testing.assert_allclose(np.deg2rad([float(v) for v in axes]), q, rtol=1e-15, atol=0)
+
+
+def test_degrees_round_trip_is_the_identity_where_float_arithmetic_is_not() -> None:
+    rng = np.random.default_rng(0)
+    q = np.concatenate([rng.uniform(-7.0, 7.0, 20000), [0.0, np.pi, -np.pi, 1e-300, 5e-324]])
+    assert all(radians_from_text(degrees_text(x)) == x for x in q)
+    assert sum(np.deg2rad(np.rad2deg(x)) != x for x in q) > 1000  # what a float64 round trip does
+    # the text is the angle in degrees, checked against the definition with Python's own π
+    assert float(degrees_text(1.0)) == pytest.approx(180.0 / math.pi, rel=1e-15)
+    with pytest.raises(ValueError, match="not a finite number of degrees"):
+        radians_from_text("nan")
+    with pytest.raises(ValueError, match="'12,5' is not a number of degrees"):
+        radians_from_text("12,5")
 
 
 @pytest.mark.parametrize(

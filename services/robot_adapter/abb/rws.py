@@ -13,13 +13,15 @@ The move protocol, one request at a time (the module's header says the same from
 4. the adapter polls ``gc_done`` / ``gc_error`` (and the execution state) until its deadline, and
    on a failure reports the newest event-log message.
 
-Units change here and nowhere else: RWS gives degrees and mm; the driver gives rad and mm.
+Units change here and nowhere else: RWS gives degrees and mm; the driver gives rad and mm
+(degrees losslessly: :mod:`services.robot_adapter.abb.rws_units`).
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,6 +31,7 @@ from libcal._validation import FloatArray
 from libcal.frames import make_transform
 from libcal.orientations import abb_quaternion_to_matrix
 from services.robot_adapter.abb.rws_client import ControllerError, RwsClient
+from services.robot_adapter.abb.rws_units import degrees_text, radians_from_text
 from services.robot_adapter.driver import Reading, check_targets
 
 #: Where the shipped RAPID module runs and what it is called.
@@ -73,17 +76,17 @@ class ControllerStatus:
         return out
 
 
-def _num(entry: dict[str, Any], key: str, where: str) -> float:
+def _num(entry: dict[str, Any], key: str, where: str, parse: Callable[[str], float] = float) -> float:
     try:
-        return float(entry[key])
-    except (KeyError, TypeError, ValueError):
+        return parse(str(entry[key]))
+    except (KeyError, ValueError):
         raise ControllerError(f"{where}: field {key!r} missing or not a number: {entry.get(key)!r}") from None
 
 
 def jointtarget_value(q: FloatArray) -> str:
-    """The RAPID literal of the jointtarget at ``q`` (n,) rad: robot axes in degrees at full
-    double precision, external axes unused."""
-    axes = ",".join(repr(float(d)) for d in np.rad2deg(np.asarray(q, dtype=np.float64)))
+    """The RAPID literal of the jointtarget at ``q`` (n,) rad: robot axes in degrees, losslessly
+    (:func:`degrees_text`), external axes unused."""
+    axes = ",".join(degrees_text(x) for x in np.asarray(q, dtype=np.float64))
     return f"[[{axes}],[{','.join([_NO_AXIS] * 6)}]]"
 
 
@@ -145,8 +148,8 @@ class RwsRobot:
     def _joints(self) -> FloatArray:
         path = f"rw/motionsystem/mechunits/{MECHUNIT}/jointtarget"
         entry = self._client.state(path, "ms-jointtarget")
-        deg = [_num(entry, f"rax_{i + 1}", path) for i in range(len(self._limits))]
-        return np.deg2rad(np.array(deg))
+        keys = [f"rax_{i + 1}" for i in range(len(self._limits))]
+        return np.array([_num(entry, key, path, radians_from_text) for key in keys])
 
     def _flange(self) -> FloatArray:
         path = f"rw/motionsystem/mechunits/{MECHUNIT}/robtarget"
