@@ -87,7 +87,8 @@ class RwsEmulator:
             if ready:
                 line = self._process.stdout.readline()
                 if not line:
-                    raise EmulatorError(f"RWS emulator exited with {self._process.wait()}")
+                    where = "" if self.log is None else f" (its log: {self.log})"
+                    raise EmulatorError(f"RWS emulator exited with {self._process.wait()}{where}")
                 return line.strip()
             if left <= 0:
                 raise EmulatorError(f"RWS emulator: no answer within {timeout_s:.0f} s")

@@ -113,11 +113,13 @@ def _run(tmp: Path, robot: str) -> tuple[dict[str, float], dict[str, float]]:
     return _numbers(cal), _numbers(outcome)
 
 
+#: Wall-clock figures (durations, seconds, the registration's timings) that no two runs share.
+CLOCK = ("duration", "_s", "elapsed", "time", "timings")
+
+
 def _time_figures(numbers: dict[str, float]) -> dict[str, float]:
-    """Leave out wall-clock figures (durations, seconds) that no two runs share."""
-    return {
-        k: v for k, v in numbers.items() if not any(w in k for w in ("duration", "_s", "elapsed", "time"))
-    }
+    """``numbers`` without the wall-clock figures."""
+    return {k: v for k, v in numbers.items() if not any(w in k for w in CLOCK)}
 
 
 def test_calibration_and_registration_over_rws_equal_the_simulated_robot(tmp_path: Path) -> None:
