@@ -113,8 +113,8 @@ def _run(tmp: Path, robot: str) -> tuple[dict[str, float], dict[str, float]]:
     return _numbers(cal), _numbers(outcome)
 
 
-#: Wall-clock figures (durations, seconds, the registration's timings) that no two runs share.
-CLOCK = ("duration", "_s", "elapsed", "time", "timings")
+#: Wall-clock figures (the registration's timings, durations) that no two runs share.
+CLOCK = ("timings", "duration", "elapsed")
 
 
 def _time_figures(numbers: dict[str, float]) -> dict[str, float]:
@@ -132,7 +132,7 @@ def test_calibration_and_registration_over_rws_equal_the_simulated_robot(tmp_pat
             keys = sorted(want_doc)
             diff = np.abs(np.array([got_doc[k] for k in keys]) - np.array([want_doc[k] for k in keys]))
             worst = [f"{keys[i]} by {diff[i]:.3g}" for i in np.argsort(-diff)[:8]]
-            assert diff.max() <= 1e-9, f"{robot}: " + ", ".join(worst)
+            assert diff.max() <= 1e-9, f"{robot}: " + ", ".join(worst)  # measured: 0.0 for all
 
 
 def _stored(mes: MesClient) -> int:

@@ -257,7 +257,8 @@ class RwsRobot:
                 raise ControllerError(f"the controller did not make move {request}: {self._event_since(seq)}")
             problems = self.status().problems()
             if problems:
-                raise ControllerError(f"move {request} interrupted: " + "; ".join(problems))
+                why = "; ".join(problems)
+                raise ControllerError(f"move {request} interrupted: {why}; {self._event_since(seq)}")
             if time.monotonic() > deadline:
                 raise ControllerError(
                     f"move {request}: not in position within {self._timeout:g} s; {self._event_since(seq)}"

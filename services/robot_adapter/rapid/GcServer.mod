@@ -6,7 +6,8 @@ MODULE GcServer
     !      motion configuration, moves there with MoveAbsJ ... fine, and sets gc_done := gc_request;
     !   3. a target outside the bounds or a move that fails sets gc_error := gc_request and writes
     !      the reason to the event log (ErrWrite), which the adapter reports.
-    ! One request at a time; the adapter waits for gc_done or gc_error before the next one.
+    ! One request at a time; the adapter waits for gc_done or gc_error before the next one. A motion
+    ! error that stops execution is seen by the adapter as RAPID stopped, with the event log's message.
     ! Tested against grindcell's RWS emulators only, not on a controller.
 
     PERS jointtarget gc_target := [[0,0,0,0,0,0],[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]];
@@ -24,7 +25,7 @@ MODULE GcServer
         gc_seen := gc_request;
         gc_done := gc_request;
         WHILE TRUE DO
-            WaitUntil gc_request <> gc_seen \PollRate:=0.01;
+            WaitUntil gc_request <> gc_seen \PollRate:=0.04;
             gc_seen := gc_request;
             gc_move;
         ENDWHILE
@@ -45,15 +46,29 @@ MODULE GcServer
         RETURN value >= gc_lower{axis} AND value <= gc_upper{axis};
     ENDFUNC
 
+    FUNC num gc_axis(num axis)
+        TEST axis
+        CASE 1:
+            RETURN gc_target.robax.rax_1;
+        CASE 2:
+            RETURN gc_target.robax.rax_2;
+        CASE 3:
+            RETURN gc_target.robax.rax_3;
+        CASE 4:
+            RETURN gc_target.robax.rax_4;
+        CASE 5:
+            RETURN gc_target.robax.rax_5;
+        DEFAULT:
+            RETURN gc_target.robax.rax_6;
+        ENDTEST
+    ENDFUNC
+
     PROC gc_move()
-        VAR num axes{6};
-        axes := [gc_target.robax.rax_1, gc_target.robax.rax_2, gc_target.robax.rax_3,
-                 gc_target.robax.rax_4, gc_target.robax.rax_5, gc_target.robax.rax_6];
         FOR i FROM 1 TO 6 DO
-            IF NOT gc_inside(i, axes{i}) THEN
+            IF NOT gc_inside(i, gc_axis(i)) THEN
                 ErrWrite \W, "grindcell target outside joint bounds",
                     "request " + NumToStr(gc_seen, 0) + ": axis " + NumToStr(i, 0) + " at "
-                    + NumToStr(axes{i}, 4) + " deg" \RL2:="bounds " + NumToStr(gc_lower{i}, 4)
+                    + NumToStr(gc_axis(i), 4) + " deg" \RL2:="bounds " + NumToStr(gc_lower{i}, 4)
                     + " .. " + NumToStr(gc_upper{i}, 4) + " deg";
                 gc_error := gc_seen;
                 RETURN;
