@@ -143,6 +143,7 @@ FAULTS = [
     ("manual", "auto", "manual mode (MANR)"),
     ("motors-off", "motors-on", "the motors are off"),
     ("mastership-held", "mastership-free", "another client holds the mastership"),
+    ("rapid-stopped", "rapid-running", "RAPID is stopped"),
     ("auth-fail", "auth-ok", "refused the credentials of RWS user"),
 ]
 
