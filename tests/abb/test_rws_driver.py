@@ -185,3 +185,25 @@ def test_default_ports_and_rws2_needs_a_certificate(monkeypatch: pytest.MonkeyPa
     monkeypatch.setenv("GRINDCELL_ROBOT_URL", "abb-rws2://robot")
     with pytest.raises(ValueError, match="GRINDCELL_ROBOT_RWS_CA"):
         RobotAdapterSettings()
+
+
+def test_the_wrong_rws_version_is_a_clear_error(emulator: RwsEmulator) -> None:
+    other = "abb-rws2" if emulator.version == "rws1" else "abb-rws1"
+    url = other + emulator.url[len("abb-rwsN") :]
+    nominal = RobotAdapterSettings().nominal().robot
+    driver = connect_rws(
+        url,
+        nominal.joint_limits,
+        user="Default User",
+        password="robotics",
+        ca=None,
+        insecure=True,
+        timeout_s=1.0,
+        move_timeout_s=10.0,
+        simulation_truth=False,
+    )
+    start = time.monotonic()
+    with pytest.raises(ControllerError, match=r"at https?://127\.0\.0\.1:\d+: connection failed on GET"):
+        driver.read()
+    assert time.monotonic() - start < 2.0
+    driver.close()
