@@ -1,7 +1,7 @@
 """The robot-controller interface, and a simulated robot behind it.
 
-:class:`RobotDriver` is what a real controller adapter (e.g. ABB RWS for readings and joint-target
-moves, EGM for streaming) would implement; only :class:`SimulatedRobot` exists here.
+:class:`RobotDriver` is what a controller adapter implements: :class:`SimulatedRobot` here, the
+ABB controller over Robot Web Services in :mod:`services.robot_adapter.abb.rws`.
 """
 
 from __future__ import annotations
