@@ -34,6 +34,7 @@ from libcal.simulation._poses import (
     physical_poses,
     uniform_joint_poses,
 )
+from libcal.simulation._profiles import scan_profiles, sweep_motion
 from libcal.simulation._scanner import (
     LaserScanner,
     ScanCloud,
@@ -75,7 +76,9 @@ __all__ = [
     "repeatability_sigma",
     "scan_area",
     "scan_blade",
+    "scan_profiles",
     "scan_sweep",
+    "sweep_motion",
     "true_robot",
     "uniform_joint_poses",
     "ur10_cell",

@@ -227,7 +227,7 @@ def _tangent_range(corners: FloatArray, limit: float) -> tuple[FloatArray, Float
     return np.maximum(tan.min(axis=0), -limit), np.minimum(tan.max(axis=0), limit)
 
 
-def _measure(
+def _measure_rays(
     scanner: LaserScanner,
     o: FloatArray,
     d: FloatArray,
@@ -238,18 +238,19 @@ def _measure(
     target: SphereTarget,
     rng: np.random.Generator,
     lateral_axes: FloatArray,
-) -> ScanCloud:
+) -> tuple[ScanCloud, np.ndarray]:
     """Cast rays (origins ``o``, unit directions ``d`` in the scene frame), keep the valid hits,
     add noise, dropouts and spikes. ``shift`` ``(M, 3)`` maps scene points into the sensor's frame
     at the time of the ray (zero for a snapshot), ``error`` ``(M, 3)`` is the part of it that the
     returned points keep (the uncompensated motion); ``lateral_axes`` ``(M, k, 3)`` are the noise
-    directions across the ray."""
+    directions across the ray. Also returns the indices ``(K,)`` of the rays the points come from."""
     t, n, labels = _cast(o, d, centre, stem, target)
     hit = np.isfinite(t)
     hit[hit] &= -_dot(d[hit], n[hit]) >= np.cos(scanner.max_incidence)
     p = o + np.where(hit, t, 0.0)[:, None] * d
     hit[hit] &= scanner.volume.contains(p[hit] + shift[hit])
     hit &= rng.random(len(hit)) >= scanner.dropout
+    kept = np.flatnonzero(hit)
     depth = (p + shift)[hit, 2]
     p, d, labels, lateral_axes = p[hit] + error[hit], d[hit], labels[hit], lateral_axes[hit]
     p = p + (rng.normal(size=len(p)) * scanner.sigma_z(depth))[:, None] * d
@@ -264,7 +265,12 @@ def _measure(
         size = rng.uniform(*scanner.spike_range, size=n_out) * rng.choice([-1.0, 1.0], n_out)
         p[idx] += size[:, None] * d[idx]
         labels[idx] = ScanLabel.OUTLIER
-    return ScanCloud(points=p, labels=labels)
+    return ScanCloud(points=p, labels=labels), kept
+
+
+def _measure(*args: Any) -> ScanCloud:
+    """:func:`_measure_rays` without the ray indices."""
+    return _measure_rays(*args)[0]
 
 
 def _check_scene(centre_S: Any, stem_S: Any) -> tuple[FloatArray, FloatArray]:

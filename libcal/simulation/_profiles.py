@@ -1,0 +1,125 @@
+"""A simulated line profiler and the robot's sweep: timestamped profiles of the moving sphere.
+
+The profiler is the sensor of :mod:`libcal.simulation._scanner` reduced to its laser plane
+``y_S = 0`` (a fan of rays from the origin of {S}); the sphere is wherever the robot has it at the
+instant of each profile. Clocks are the caller's: the profiles carry the stamps it gives.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from libcal._validation import FloatArray, as_array, as_transform
+from libcal.profiles import ProfileSet
+from libcal.simulation._scanner import (
+    LaserScanner,
+    SphereTarget,
+    _check_scale,
+    _check_scene,
+    _footprint_corners,
+    _measure_rays,
+    _tangent_range,
+)
+
+
+def sweep_motion(T_B_E_ref: Any, direction_B: Any, amplitude: float, period: float, times: Any) -> FloatArray:
+    """Flange poses ``(N, 4, 4)`` of a sweep forward and back: ``T_B_E_ref`` translated by
+    ``s(t)·direction_B`` with ``s(t) = −amplitude·cos(2πt/period)``.
+
+    Over one period the flange goes from ``−amplitude`` through the reference (``s = 0``, at
+    ``t = period/4``) to ``+amplitude`` (forward pass) and back (through the reference at
+    ``3·period/4``). Speed at the reference: ``2π·amplitude/period`` mm/s.
+
+    Parameters
+    ----------
+    T_B_E_ref : (4, 4) the reference flange pose in {B}, mm.
+    direction_B : (3,) unit vector in {B}, the sweep direction.
+    amplitude : mm, > 0.
+    period : s, > 0.
+    times : (N,) s.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, a direction that is not unit, or a non-positive amplitude or period.
+    """
+    ref = as_transform(T_B_E_ref, "T_B_E_ref")
+    v = as_array(direction_B, (3,), "direction_B")
+    if abs(np.linalg.norm(v) - 1.0) > 1e-6:
+        raise ValueError(f"direction_B: expected a unit vector, got norm {np.linalg.norm(v):.6g}")
+    if not (amplitude > 0 and period > 0):
+        raise ValueError(f"amplitude, period: must be positive, got {amplitude} mm, {period} s")
+    t = as_array(times, (None,), "times")
+    s = -amplitude * np.cos(2.0 * np.pi * t / period)
+    T = np.repeat(ref[None], len(t), axis=0)
+    T[:, :3, 3] += s[:, None] * v
+    return T
+
+
+def scan_profiles(
+    centres_S: Any,
+    stem_S: Any,
+    stamps: Any,
+    rng: np.random.Generator,
+    *,
+    scanner: LaserScanner | None = None,
+    target: SphereTarget | None = None,
+    pitch_scale: float = 1.0,
+) -> ProfileSet:
+    """Profiles of the sphere in the laser plane ``y_S = 0``, one per row of ``centres_S``.
+
+    Profile ``k`` sees the sphere (with its stem and chuck, which occlude) centred at
+    ``centres_S[k]``, stem along ``stem_S``: the part moves by translation between profiles. The
+    noise, dropouts and spikes are those of ``scanner`` (:func:`~libcal.simulation.scan_sweep`'s
+    model); points are kept in the plane's coordinates ``(x_S, z_S)``.
+
+    Parameters
+    ----------
+    centres_S : (K, 3) mm, the sphere centre in {S} at each profile's instant.
+    stem_S : (3,) unit vector in {S}, from the sphere centre towards the flange.
+    stamps : (K,) s, each profile's stamp (the scanner's clock).
+    rng : the generator of all noise, dropouts and outliers.
+    scanner : the sensor; ``LaserScanner()`` when None.
+    target : the sphere and its mounting; ``SphereTarget()`` when None.
+    pitch_scale : ≥ 1, coarsens the points along each profile.
+
+    Returns
+    -------
+    ProfileSet
+        ``times`` = ``stamps``; profiles that miss everything are kept with no points.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes or non-finite values, ``stem_S`` not unit, ``pitch_scale`` < 1.
+    """
+    c = as_array(centres_S, (None, 3), "centres_S")
+    t = as_array(stamps, (len(c),), "stamps")
+    c0, s = _check_scene(c[0] if len(c) else np.zeros(3), stem_S)
+    _check_scale(pitch_scale)
+    scanner = LaserScanner() if scanner is None else scanner
+    target = SphereTarget() if target is None else target
+    empty = ProfileSet(t, np.empty((0, 2)), np.empty(0, dtype=np.int64))
+    if len(c) == 0 or np.any(c[:, 2] <= 0):
+        return empty
+    vol = scanner.volume
+    limit = float(vol.half_width(np.array(vol.near)) / vol.near)
+    box = _tangent_range(
+        np.concatenate([_footprint_corners(ck, s, target) for ck in (c.min(0), c.max(0))]), limit
+    )
+    if box is None:
+        return empty
+    du = float(scanner.pitch(np.array(np.mean(c[:, 2])))) * pitch_scale / float(np.mean(c[:, 2]))
+    u = np.arange(box[0][0], box[1][0] + du, du)
+    fan = np.column_stack([u, np.zeros_like(u), np.ones_like(u)])
+    fan /= np.linalg.norm(fan, axis=1)[:, None]
+    across = np.column_stack([fan[:, 2], np.zeros_like(u), -fan[:, 0]])
+    # The scene frozen at profile 0's centre; profile k's rays start at −motion_k, and the point
+    # keeps +motion_k: it is returned where the sensor saw it, at its own instant.
+    motion = np.repeat(c - c0, len(fan), axis=0)
+    d = np.tile(fan, (len(c), 1))
+    lateral = np.tile(across, (len(c), 1))[:, None, :]
+    cloud, kept = _measure_rays(scanner, -motion, d, motion, motion, c0, s, target, rng, lateral)
+    return ProfileSet(t, cloud.points[:, [0, 2]], kept // len(fan))
