@@ -34,7 +34,7 @@ from libcal.simulation._poses import (
     physical_poses,
     uniform_joint_poses,
 )
-from libcal.simulation._profiles import scan_profiles, sweep_motion
+from libcal.simulation._profiles import scan_profiles, simulate_sweep, sweep_motion
 from libcal.simulation._scanner import (
     LaserScanner,
     ScanCloud,
@@ -78,6 +78,7 @@ __all__ = [
     "scan_blade",
     "scan_profiles",
     "scan_sweep",
+    "simulate_sweep",
     "sweep_motion",
     "true_robot",
     "uniform_joint_poses",

@@ -12,7 +12,9 @@ from typing import Any
 import numpy as np
 
 from libcal._validation import FloatArray, as_array, as_transform
-from libcal.profiles import ProfileSet
+from libcal.cell import CellModel
+from libcal.frames import transform_points
+from libcal.profiles import ProfileSet, Sweep
 from libcal.simulation._scanner import (
     LaserScanner,
     SphereTarget,
@@ -123,3 +125,54 @@ def scan_profiles(
     lateral = np.tile(across, (len(c), 1))[:, None, :]
     cloud, kept = _measure_rays(scanner, -motion, d, motion, motion, c0, s, target, rng, lateral)
     return ProfileSet(t, cloud.points[:, [0, 2]], kept // len(fan))
+
+
+def simulate_sweep(
+    true: CellModel,
+    T_B_E_ref: Any,
+    direction_B: Any,
+    latency: float,
+    rng: np.random.Generator,
+    *,
+    amplitude: float = 40.0,
+    period: float = 2.0,
+    robot_rate: float = 250.0,
+    profile_rate: float = 500.0,
+    scanner: LaserScanner | None = None,
+    pitch_scale: float = 1.0,
+) -> Sweep:
+    """One sweep forward and back (:func:`sweep_motion`) of the criterion sphere through the laser
+    plane: the robot's stream (its clock is the true clock, ``robot_rate`` Hz, 0.1 s beyond the
+    profiles on either side) and the profiles (``profile_rate`` Hz) stamped ``latency`` s behind.
+
+    The sphere is where the true cell puts it: centre ``T_S_B·T_B_E(t)·c_E``, the stem from it
+    towards the flange.
+
+    Parameters
+    ----------
+    true : the true cell (``T_S_B``, ``c_E``).
+    T_B_E_ref : (4, 4) the reference flange pose, mm; the sweep's middle.
+    direction_B : (3,) unit vector in {B}, the sweep direction (it must cross the plane ``y_S = 0``).
+    latency : s, ``t_robot − t_scanner``.
+    rng : all scanner noise.
+    amplitude, period : of the sweep, mm and s.
+    robot_rate, profile_rate : Hz.
+    scanner, pitch_scale : as :func:`scan_profiles`.
+
+    Returns
+    -------
+    Sweep
+        With ``T_B_E_ref`` as the reference.
+    """
+    if not (robot_rate > 0 and profile_rate > 0):
+        raise ValueError(f"robot_rate, profile_rate: must be positive Hz, got {robot_rate}, {profile_rate}")
+    t_robot = np.arange(-0.1, period + 0.1, 1.0 / robot_rate)
+    t_true = np.arange(0.0, period, 1.0 / profile_rate)
+    T_S_E = true.T_S_B @ sweep_motion(T_B_E_ref, direction_B, amplitude, period, t_true)
+    centres = transform_points(T_S_E, true.c_E)
+    stem = T_S_E[0, :3, 3] - centres[0]
+    profiles = scan_profiles(
+        centres, stem / np.linalg.norm(stem), t_true - latency, rng, scanner=scanner, pitch_scale=pitch_scale
+    )
+    robot = sweep_motion(T_B_E_ref, direction_B, amplitude, period, t_robot)
+    return Sweep(profiles, t_robot, robot, as_transform(T_B_E_ref, "T_B_E_ref"))
