@@ -19,6 +19,7 @@ import numpy as np
 
 from libcal import RobotModel, forward_kinematics, load_robot
 from libcal._validation import FloatArray
+from libcal.simulation import joint_sweep
 from services.robot_adapter.egm.receiver import encode
 
 
@@ -32,8 +33,8 @@ class Motion:
     epoch: float
 
     def q(self, t: float) -> FloatArray:
-        """Joints (n,) rad at wall-clock time ``t``."""
-        return np.asarray(self.q_ref + np.sin(2.0 * np.pi * (t - self.epoch) / self.period) * self.dq)
+        """Joints (n,) rad at wall-clock time ``t`` (:func:`libcal.simulation.joint_sweep`)."""
+        return joint_sweep(self.q_ref, self.dq, self.period, self.epoch, np.array([t]))[0]
 
 
 @dataclass(frozen=True)

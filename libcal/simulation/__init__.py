@@ -34,7 +34,7 @@ from libcal.simulation._poses import (
     physical_poses,
     uniform_joint_poses,
 )
-from libcal.simulation._profiles import scan_profiles, simulate_sweep, sweep_motion
+from libcal.simulation._profiles import joint_sweep, scan_profiles, simulate_sweep, sweep_motion
 from libcal.simulation._scanner import (
     LaserScanner,
     ScanCloud,
@@ -65,6 +65,7 @@ __all__ = [
     "clamping_error",
     "equal_posture_pairs",
     "equal_posture_partners",
+    "joint_sweep",
     "measure_centres",
     "nominal_blade_clamping",
     "paper_cell",

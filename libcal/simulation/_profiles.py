@@ -60,6 +60,23 @@ def sweep_motion(T_B_E_ref: Any, direction_B: Any, amplitude: float, period: flo
     return T
 
 
+def joint_sweep(q_ref: Any, dq: Any, period: float, epoch: float, times: Any) -> FloatArray:
+    """Joints ``(N, n)`` rad of a robot swinging about ``q_ref``:
+    ``q(t) = q_ref + sin(2π(t − epoch)/period)·dq`` (``t`` s on any clock, ``epoch`` on the same).
+
+    Raises
+    ------
+    ValueError
+        ``q_ref`` and ``dq`` of different lengths, non-finite values, or a non-positive period.
+    """
+    q0 = as_array(q_ref, (None,), "q_ref")
+    amp = as_array(dq, (len(q0),), "dq")
+    if not period > 0:
+        raise ValueError(f"period: must be positive s, got {period}")
+    t = as_array(times, (None,), "times")
+    return np.asarray(q0 + np.sin(2.0 * np.pi * (t - epoch) / period)[:, None] * amp)
+
+
 def scan_profiles(
     centres_S: Any,
     stem_S: Any,

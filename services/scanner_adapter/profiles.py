@@ -1,0 +1,164 @@
+"""The line-profile scanner: profiles taken while the robot sweeps the part through the laser
+line, assembled into a cloud in {S} on the robot's EGM pose stream.
+
+A scan records one sweep forward and back (``sweep_s``): the profiles the source delivered in
+that time and the EGM samples around it. The latency ``τ = t_robot − t_scanner`` is the one given,
+or estimated from the sweep itself (:func:`libcal.profiles.estimate_latency`: both passes must
+put the sphere in one place). Both passes are then assembled (:func:`libcal.profiles.
+assemble_profiles`) at the reference pose — the robot adapter's reading of the pose the sweep is
+about — which is the pose the cloud is paired with.
+
+:class:`SimulatedProfiler` is a profile source with its own clock: it profiles the sphere the
+simulated robot swings (:func:`libcal.simulation.joint_sweep`, the motion the emulated
+controller streams) and stamps the profiles on a clock ``clock_offset`` s off this host's.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from libcal import CellModel, RobotModel, forward_kinematics
+from libcal._validation import FloatArray
+from libcal.frames import transform_points
+from libcal.profiles import ProfileSet, Sweep, assemble_profiles, estimate_latency
+from libcal.simulation import LaserScanner, joint_sweep, scan_profiles
+from services.bus import Refused
+from services.robot_adapter.egm import EgmReceiver, EgmStreamError
+from services.robot_adapter.egm.receiver import stream_arrays
+
+
+class ProfileSource(Protocol):
+    """A line profiler: the profiles it took between two host times."""
+
+    def profiles(self, start: float, stop: float) -> ProfileSet:
+        """Profiles acquired between ``time.monotonic()`` values ``start`` and ``stop``, stamped
+        on the profiler's clock (s), points ``(x_L, z_L)`` mm in the laser plane."""
+        ...
+
+
+@dataclass(frozen=True)
+class SimulatedProfiler:
+    """A profiler at the origin of {S}, laser plane ``y_S = 0``, seeing the criterion sphere on a
+    robot that swings its joints (``q_ref``, ``dq`` rad, ``period`` s, ``epoch`` wall-clock s).
+
+    ``robot`` and ``cell`` (``T_S_B``, ``c_E``) place the sphere; stamps are wall-clock time plus
+    ``clock_offset``; ``rate`` profiles per second.
+    """
+
+    robot: RobotModel
+    cell: CellModel
+    q_ref: FloatArray
+    dq: FloatArray
+    period: float
+    epoch: float
+    clock_offset: float
+    rng: np.random.Generator
+    rate: float = 500.0
+    pitch_scale: float = 3.0
+    scanner: LaserScanner | None = None
+
+    def profiles(self, start: float, stop: float) -> ProfileSet:
+        """The profiles of the window, computed from the motion at the wall-clock instants."""
+        to_wall = time.time() - time.monotonic()
+        t = np.arange(start + to_wall, stop + to_wall, 1.0 / self.rate)
+        q = joint_sweep(self.q_ref, self.dq, self.period, self.epoch, t)
+        T_S_E = self.cell.T_S_B @ forward_kinematics(self.robot, q)
+        centres = transform_points(T_S_E, self.cell.c_E)
+        stem = T_S_E[0, :3, 3] - centres[0]
+        return scan_profiles(
+            centres,
+            stem / np.linalg.norm(stem),
+            t + self.clock_offset,
+            self.rng,
+            scanner=self.scanner,
+            pitch_scale=self.pitch_scale,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class ProfileScan:
+    """An assembled scan: the cloud ``(M, 3)`` float32 mm in {S} at the reference pose, the latency
+    used (s), its σ (s; 0 when given) and whether it was estimated."""
+
+    points: np.ndarray
+    latency: float
+    latency_std: float
+    estimated: bool
+
+    @property
+    def source(self) -> str:
+        how = f"estimated ±{1e3 * self.latency_std:.3f} ms" if self.estimated else "given"
+        return f"profiles: latency {1e3 * self.latency:.3f} ms ({how}), {len(self.points)} points"
+
+
+class ProfileScanner:
+    """Records a sweep from a profile source and the EGM stream, and assembles it.
+
+    Parameters
+    ----------
+    egm : the running EGM receiver.
+    source : the profiler.
+    T_S_B : (4, 4) the prior scanner pose (its rotation carries the robot's motion into {S}).
+    sweep_s : s, the sweep's duration (forward and back).
+    latency : s, given; None to estimate it from every scan.
+    initial_latency : s, where the estimate starts (it need only be right to tens of ms).
+    margin_s : s of EGM stream kept either side of the sweep.
+    """
+
+    def __init__(
+        self,
+        egm: EgmReceiver,
+        source: ProfileSource,
+        T_S_B: FloatArray,
+        rng: np.random.Generator,
+        *,
+        sweep_s: float = 2.0,
+        latency: float | None = None,
+        initial_latency: float = 0.0,
+        margin_s: float = 0.1,
+    ) -> None:
+        self.egm, self.source, self.T_S_B, self.rng = egm, source, np.asarray(T_S_B), rng
+        self.sweep_s, self.latency, self.initial_latency, self.margin_s = (
+            sweep_s,
+            latency,
+            initial_latency,
+            margin_s,
+        )
+
+    def scan(self, T_B_E_ref: FloatArray) -> ProfileScan:
+        """One sweep assembled at ``T_B_E_ref`` (4, 4) mm.
+
+        Raises
+        ------
+        Refused
+            The EGM stream lost packets, delivered late or fell silent during the sweep, the
+            profiler delivered too little, or the latency could not be estimated: the cause named.
+        """
+        try:
+            self.egm.latest(timeout=1.0)
+        except EgmStreamError as exc:
+            raise Refused(f"profiles: {exc}") from exc
+        begin = time.monotonic()
+        time.sleep(self.sweep_s + 2 * self.margin_s)
+        end = time.monotonic()
+        try:
+            samples = self.egm.window(begin, end)
+        except EgmStreamError as exc:
+            raise Refused(f"profiles: the sweep's pose stream is broken: {exc}") from exc
+        profiles = self.source.profiles(begin + self.margin_s, end - self.margin_s)
+        times, _, poses = stream_arrays(samples)
+        try:
+            sweep = Sweep(profiles, times, poses, T_B_E_ref)
+            if self.latency is None:
+                est = estimate_latency([sweep], self.T_S_B, self.rng, initial=self.initial_latency)
+                latency, std = est.latency, est.std
+            else:
+                latency, std = self.latency, 0.0
+            cloud = assemble_profiles(profiles, times, poses, self.T_S_B, T_B_E_ref, latency)
+        except ValueError as exc:
+            raise Refused(f"profiles: {exc}") from exc
+        return ProfileScan(np.asarray(cloud, dtype=np.float32), latency, std, self.latency is None)
