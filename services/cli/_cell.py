@@ -24,6 +24,7 @@ from schemas.topics import Topics
 from services.bus import BusError, BusSettings, bus_session, configure_logging, live_services
 from services.cell.client import JobFollower, submit, transform
 from services.cell.launcher import Launcher, endpoints
+from services.cell.scanner_url import scanner_env
 from services.io import DocumentError, load_document
 
 cell_app = typer.Typer(help="Run the cell's processes on the bus (peers on loopback).", no_args_is_help=True)
@@ -36,11 +37,26 @@ def _client(cell: str, base_port: int) -> BusSettings:
     return BusSettings(cell_id=cell, connect=tuple(endpoints(base_port)))
 
 
+ScannerOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--scanner",
+        help="The scanner adapter: simulated://, replay:///FOLDER, export-folder:///FOLDER?timeout_s=2, "
+        "profiles://HOST:PORT?latency_ms=…&sweep_s=… (see services/cell/scanner_url.py).",
+    ),
+]
+
+
 @cell_app.command("up")
-def up(cell: CellOpt = "cell1", base_port: PortOpt = 7460) -> None:
+def up(cell: CellOpt = "cell1", base_port: PortOpt = 7460, scanner: ScannerOpt = None) -> None:
     """Start adapters, solver and path transformer; restart crashed ones; stop on Ctrl-C/SIGTERM."""
+    try:
+        extra = {} if scanner is None else scanner_env(scanner)
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
     configure_logging("INFO")
-    Launcher(cell, base_port).run()
+    Launcher(cell, base_port, extra_env=extra).run()
 
 
 @cell_app.command("status")

@@ -1,7 +1,9 @@
 """``python -m services.scanner_adapter``: a scanner on the bus (``scanner/scan`` queryable).
 
 The simulated scanner asks the robot adapter where the robot is (``robot/state``) for every scan
-and scans what the request's ``target`` says the robot holds: the sphere, or the blade.
+and scans what the request's ``target`` says the robot holds: the sphere, or the blade. The
+export-folder scanner writes the robot's pose into each trigger; the profiles scanner assembles its
+sweep at the robot's reported flange pose.
 """
 
 from __future__ import annotations
@@ -20,13 +22,24 @@ from libcal.simulation import (
 from schemas.motion import RobotState, StateRequest
 from schemas.scan import ScanRequest
 from schemas.topics import Topics
-from services.bus import Frame, Route, ServiceHost, bus_session, request
+from services.bus import Frame, Refused, Route, ServiceHost, bus_session, request
 from services.bus.rpc import Reply
 from services.cell.blades import named_blade
 from services.cell.simulated import simulated_cell
 from services.config import startup
+from services.robot_adapter.egm import EgmReceiver
+from services.scanner_adapter.export_folder import ExportFolderScanner
 from services.scanner_adapter.handlers import ReplayScanner, blade_scan, scan_reply, sphere_scan
+from services.scanner_adapter.profiles import ProfileScanner, SimulatedProfiler
 from services.scanner_adapter.settings import ScannerAdapterSettings
+
+
+def _robot_pose(
+    session: zenoh.Session, topics: Topics, settings: ScannerAdapterSettings, rid: str
+) -> RobotState:
+    return request(
+        session, topics.robot_state, StateRequest(request_id=rid), (RobotState,), settings.request_timeout_s
+    ).message
 
 
 def _simulated(session: zenoh.Session, topics: Topics, settings: ScannerAdapterSettings) -> Any:
@@ -39,13 +52,7 @@ def _simulated(session: zenoh.Session, topics: Topics, settings: ScannerAdapterS
 
     def scan(frame: Frame[Any]) -> Reply:
         req: ScanRequest = frame.message
-        state = request(
-            session,
-            topics.robot_state,
-            StateRequest(request_id=req.request_id),
-            (RobotState,),
-            settings.request_timeout_s,
-        ).message
+        state = _robot_pose(session, topics, settings, req.request_id)
         if req.target == "blade":
             points = blade_scan(state, true, blade, T_E_W, fixture, scanner, rng)
             return scan_reply(req, f"simulated:blade:{blade.spec.name}"), {"points": points}
@@ -66,13 +73,77 @@ def _replay(settings: ScannerAdapterSettings) -> Any:
     return scan
 
 
+def _export_folder(session: zenoh.Session, topics: Topics, settings: ScannerAdapterSettings) -> Any:
+    assert settings.scanner_export_dir is not None  # the settings validator guarantees it
+    scanner = ExportFolderScanner(settings.scanner_export_dir, settings.scanner_export_timeout_s)
+
+    def scan(frame: Frame[Any]) -> Reply:
+        req: ScanRequest = frame.message
+        state = _robot_pose(session, topics, settings, req.request_id)
+        points, name = scanner.scan(req.request_id, {"q": list(state.q), "T_B_E": state.T_B_E})
+        return scan_reply(req, f"export-folder:{name}"), {"points": points}
+
+    return scan
+
+
+def _profiles(
+    session: zenoh.Session, topics: Topics, settings: ScannerAdapterSettings, egm: EgmReceiver
+) -> Any:
+    assert settings.scanner_profiler_swing is not None  # the settings validator guarantees it
+    true, nominal = simulated_cell(settings)
+    q_ref, dq, period, epoch = settings.scanner_profiler_swing
+    rng = np.random.default_rng(settings.scanner_seed)
+    profiler = SimulatedProfiler(
+        true.robot,
+        true,
+        np.asarray(q_ref),
+        np.asarray(dq),
+        period,
+        epoch,
+        settings.scanner_profiler_clock_offset_s,
+        rng,
+    )
+    scanner = ProfileScanner(
+        egm,
+        profiler,
+        nominal.T_S_B,
+        rng,
+        sweep_s=settings.scanner_sweep_s,
+        latency=settings.scanner_latency_s,
+    )
+
+    def scan(frame: Frame[Any]) -> Reply:
+        req: ScanRequest = frame.message
+        state = _robot_pose(session, topics, settings, req.request_id)
+        if state.T_B_E is None:
+            raise Refused("profiles: the robot reports no flange pose to assemble the sweep at")
+        result = scanner.scan(np.asarray(state.T_B_E))
+        return scan_reply(req, result.source), {"points": result.points}
+
+    return scan
+
+
 def main() -> None:
     """Serve ``scanner/scan`` until SIGTERM."""
     settings = startup(ScannerAdapterSettings, "scanner_adapter")
     topics = Topics(settings.cell_id)
     with bus_session(settings) as session, ServiceHost(session, topics, "scanner_adapter") as host:
-        simulated = settings.scanner_mode == "simulated"
-        scan = _simulated(session, topics, settings) if simulated else _replay(settings)
+        mode = settings.scanner_mode
+        if mode == "profiles":
+            with EgmReceiver(
+                settings.scanner_egm_host,
+                settings.scanner_egm_port,
+                max_delay=settings.scanner_egm_max_delay_s,
+            ) as egm:
+                host.serve(
+                    Route(topics.scanner_scan, (ScanRequest,), _profiles(session, topics, settings, egm))
+                )
+                host.wait()
+            return
+        if mode == "export-folder":
+            scan = _export_folder(session, topics, settings)
+        else:
+            scan = _simulated(session, topics, settings) if mode == "simulated" else _replay(settings)
         host.serve(Route(topics.scanner_scan, (ScanRequest,), scan))
         host.wait()
 

@@ -20,7 +20,7 @@ class ScannerAdapterSettings(BladeSettings, SimulatedCellSettings):
     random error (seeded by ``scanner_clamping_seed``) in the clamping fixture.
     """
 
-    scanner_mode: Literal["simulated", "replay"] = "simulated"
+    scanner_mode: Literal["simulated", "replay", "profiles", "export-folder"] = "simulated"
     scanner_replay_dir: Path | None = Field(
         default=None,
         description=(
@@ -40,8 +40,45 @@ class ScannerAdapterSettings(BladeSettings, SimulatedCellSettings):
         default=(400, 240), description="Simulated blade scanner: ray grid (columns, rows) per view."
     )
 
+    # export-folder: the vendor software writes one cloud per trigger (export_folder.py)
+    scanner_export_dir: Path | None = Field(
+        default=None, description="Export folder: where triggers are written and scans appear."
+    )
+    scanner_export_timeout_s: PositiveFloat = Field(
+        default=2.0, description="Export folder: how long to wait for the scan file after a trigger, s."
+    )
+    # profiles: a line profiler swept by the robot, poses from the controller's EGM stream (profiles.py)
+    scanner_egm_host: str = Field(default="127.0.0.1", description="Profiles: the EGM receiver's address.")
+    scanner_egm_port: int = Field(
+        default=6510, ge=0, le=65535, description="Profiles: UDP port the controller's EGM sends to."
+    )
+    scanner_egm_max_delay_s: PositiveFloat = Field(
+        default=0.05, description="Profiles: an EGM packet later than this (s) fails the scan."
+    )
+    scanner_latency_s: float | None = Field(
+        default=None, description="Profiles: t_robot − t_scanner, s; None: estimated from every sweep."
+    )
+    scanner_sweep_s: PositiveFloat = Field(default=2.5, description="Profiles: the sweep's duration, s.")
+    scanner_profiler_swing: tuple[tuple[float, ...], tuple[float, ...], PositiveFloat, float] | None = Field(
+        default=None,
+        description=(
+            "Profiles, simulated profiler: the robot's swing (q_ref rad, dq rad, period s, epoch "
+            "wall-clock s), the same the EGM emulator is started with."
+        ),
+    )
+    scanner_profiler_clock_offset_s: float = Field(
+        default=0.0, description="Profiles, simulated profiler: its clock minus this host's, s."
+    )
+
     @model_validator(mode="after")
-    def _replay_needs_a_folder(self) -> ScannerAdapterSettings:
+    def _modes_need_their_settings(self) -> ScannerAdapterSettings:
         if self.scanner_mode == "replay" and self.scanner_replay_dir is None:
             raise ValueError("scanner_replay_dir: the replay scanner needs a folder of clouds")
+        if self.scanner_mode == "export-folder" and self.scanner_export_dir is None:
+            raise ValueError("scanner_export_dir: the export-folder scanner needs the vendor's export folder")
+        if self.scanner_mode == "profiles" and self.scanner_profiler_swing is None:
+            raise ValueError(
+                "scanner_profiler_swing: the profiles scanner has only the simulated profiler, "
+                "which needs the robot's swing"
+            )
         return self
