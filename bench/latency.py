@@ -9,6 +9,7 @@ back (2 s, ~107 mm/s across the plane), its pose stream at 250 Hz on the true cl
 * the sphere centre of the whole sweep assembled with the estimate, its error to the truth beside
   the error of a static snapshot (an area scan of the sphere at rest at the reference pose, same
   noise and pitch), RMS over the trials;
+* and of the same profiles assembled at the true latency (what the estimate costs);
 * beside it, the shift the latency causes without the estimate (each pass assembled at τ = 0).
 """
 
@@ -40,7 +41,7 @@ def main() -> None:
     T_B_E_ref = invert(true.T_S_B) @ make_transform(R_S_E, centre_S - R_S_E @ true.c_E)
     d_B = true.T_S_B[:3, :3].T @ np.array([0.0, 1.0, 0.0])
     stem = -R_S_E @ true.c_E / np.linalg.norm(true.c_E)
-    rows, swept, static, shifts = [], [], [], []
+    rows, swept, exact, static, shifts = [], [], [], [], []
     t0 = time.perf_counter()
     for tau_ms in LATENCIES_MS:
         for seed in range(a.seeds):
@@ -50,6 +51,8 @@ def main() -> None:
             args = (sweep.robot_times, sweep.T_B_E, nominal.T_S_B, T_B_E_ref)
             cloud = assemble_profiles(sweep.profiles, *args, est.latency)
             swept.append(fit_sphere(cloud, rng).centre - centre_S)
+            at_truth = assemble_profiles(sweep.profiles, *args, 1e-3 * tau_ms)
+            exact.append(fit_sphere(at_truth, rng).centre - centre_S)
             snap = scan_area(centre_S, stem, rng, pitch_scale=a.pitch_scale)
             static.append(fit_sphere(snap.points, rng).centre - centre_S)
             fwd, _ = split_passes(sweep.profiles, sweep.robot_times, sweep.T_B_E, nominal.T_S_B)
@@ -71,13 +74,18 @@ def main() -> None:
     worst = float(np.abs(errors).max())
     ok = "ok" if worst <= TOLERANCE_MS else "FAILS"
     print(f"  worst latency error {worst:.4f} ms (bound {TOLERANCE_MS} ms): {ok}")
-    rms_sweep = float(np.sqrt(np.mean(np.sum(np.square(swept), axis=1))))
-    rms_static = float(np.sqrt(np.mean(np.sum(np.square(static), axis=1))))
+    rms_sweep, rms_exact, rms_static = (
+        float(np.sqrt(np.mean(np.sum(np.square(c), axis=1)))) for c in (swept, exact, static)
+    )
     ratio = rms_sweep / rms_static
     verdict = "ok" if ratio <= CENTRE_RATIO else "FAILS"
     print(
         f"  sphere centre RMS error: swept with the estimate {1e3 * rms_sweep:.2f} µm, "
         f"static snapshot {1e3 * rms_static:.2f} µm: {ratio:.3f}× (bound {CENTRE_RATIO}×): {verdict}"
+    )
+    print(
+        f"  the same profiles at the true latency: {1e3 * rms_exact:.2f} µm "
+        f"(the estimate costs {rms_sweep / rms_exact:.3f}×)"
     )
     print(
         f"  without the estimate at 40 ms each pass's centre moves {shifts[-1]:.3f} mm "
