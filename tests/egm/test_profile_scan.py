@@ -75,7 +75,16 @@ def test_profile_scan_estimates_the_latency_and_places_the_sphere() -> None:
     assert "profiles: latency 17." in scan.source
 
 
-def test_lost_packets_fail_the_scan_clearly_and_the_next_scan_works() -> None:
+@pytest.mark.parametrize(
+    ("fault", "message"),
+    [
+        (("--loss", "0.02"), r"EGM: packet \d+ lost between"),
+        (("--late-every", "50", "--late-by", "0.6"), r"EGM: packet \d+ arrived \d+ ms late"),
+    ],
+)
+def test_lost_or_late_packets_fail_the_scan_clearly_and_the_next_scan_works(
+    fault: tuple[str, ...], message: str
+) -> None:
     cell, dq = _cell()
     epoch = time.time()
     rng = np.random.default_rng(8)
@@ -83,10 +92,12 @@ def test_lost_packets_fail_the_scan_clearly_and_the_next_scan_works() -> None:
     T_B_E_ref = forward_kinematics(ROBOT, Q_REF[None])[0]
     with EgmReceiver(max_delay=0.25) as rx:
         scanner = ProfileScanner(rx, profiler, cell.T_S_B, rng, sweep_s=2.5, latency=0.0173)
-        with controller(rx.port, dq, epoch, "--loss", "0.02"):
+        with controller(rx.port, dq, epoch, *fault):
             rx.latest(timeout=15.0)
-            with pytest.raises(Refused, match=r"the sweep's pose stream is broken: EGM: packet \d+ lost"):
+            t0 = time.monotonic()
+            with pytest.raises(Refused, match="the sweep's pose stream is broken: " + message):
                 scanner.scan(T_B_E_ref)
+            assert time.monotonic() - t0 < 2.5 + 0.2 + 2.0  # the sweep and its margins, then within 2 s
         restarted = time.monotonic()
         with controller(rx.port, dq, epoch):
             while rx.latest(timeout=15.0).received <= restarted:

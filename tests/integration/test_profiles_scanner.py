@@ -93,9 +93,7 @@ def _scan(cell: Cell, rid: str) -> ScanReply:
 def test_profile_scans_on_the_bus(profiles_cell: tuple[Cell, int, np.ndarray, np.ndarray, float]) -> None:
     cell, port, q, dq, epoch = profiles_cell
     _, _, centre = _on_the_plane()
-    request(
-        cell.session, cell.topics.robot_move, MoveRequest(request_id="m", q=tuple(q)), (MoveReply,), 30.0
-    )
+    request(cell.session, cell.topics.robot_move, MoveRequest(request_id="m", q=tuple(q)), (MoveReply,), 30.0)
     lossy = _controller(port, q, dq, epoch, "--loss", "0.02")
     try:
         time.sleep(3.0)  # the process is up and streaming
