@@ -141,13 +141,14 @@ def split_passes(
     Raises
     ------
     ValueError
-        As :func:`assemble_profiles`.
+        As :func:`assemble_profiles`, or fewer than 2 profiles.
     """
     t, P = check_stream(robot_times, T_B_E, "T_B_E")
     S_B = as_transform(T_S_B, "T_S_B")
     S_L = np.eye(4) if T_S_L is None else as_transform(T_S_L, "T_S_L")
+    if len(profiles.times) < 2:
+        raise ValueError(f"profiles: a sweep needs at least 2 profiles, got {len(profiles.times)}")
     normal_B = S_B[:3, :3].T @ S_L[:3, 1]
     origin = interpolate_poses(t, P, np.clip(profiles.times + latency, t[0], t[-1]))[:, :3, 3]
-    dt = np.gradient(profiles.times) if len(profiles.times) > 1 else np.ones(len(profiles.times))
-    speed = np.gradient(origin @ normal_B) / dt if len(profiles.times) > 1 else np.zeros(1)
+    speed = np.gradient(origin @ normal_B) / np.gradient(profiles.times)
     return profiles.subset(speed > min_speed), profiles.subset(speed < -min_speed)

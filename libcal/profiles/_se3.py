@@ -15,13 +15,18 @@ import numpy as np
 from libcal._validation import FloatArray, as_array
 from libcal.frames import invert, make_transform, matrix_to_rotvec, rotvec_to_matrix, skew
 
+#: rad; below it the coefficients of exp and log come from their series (truncation < 1e-17).
+_SERIES = 1e-2
+
 
 def _coefficients(theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``(1 − cos θ)/θ²`` and ``(θ − sin θ)/θ³`` with their series near 0; ``theta`` (...,)."""
-    small = theta < 1e-6
+    """``(1 − cos θ)/θ²`` and ``(θ − sin θ)/θ³``, ``theta`` (...,); below ``_SERIES`` rad by their
+    Taylor series to θ⁴ (the closed forms cancel there: at θ = 1e-6 they lose 4 digits)."""
+    small = theta < _SERIES
     safe = np.where(small, 1.0, theta)
-    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    c = np.where(small, 1.0 / 6.0 - theta**2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    t2 = theta**2
+    b = np.where(small, 0.5 - t2 / 24.0 + t2**2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
+    c = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2**2 / 5040.0, (safe - np.sin(safe)) / safe**3)
     return b, c
 
 
@@ -33,11 +38,12 @@ def se3_log(T: FloatArray) -> FloatArray:
     w = matrix_to_rotvec(T[..., :3, :3])
     theta = np.linalg.norm(w, axis=-1)
     K = skew(w)
-    small = theta < 1e-6
+    small = theta < _SERIES
     safe = np.where(small, 1.0, theta)
     half = safe / 2.0
+    t2 = theta**2
     # V⁻¹ = I − K/2 + (1/θ²)(1 − (θ/2)·cot(θ/2)) K²
-    d = np.where(small, 1.0 / 12.0 + theta**2 / 720.0, (1.0 - half / np.tan(half)) / safe**2)
+    d = np.where(small, 1.0 / 12.0 + t2 / 720.0 + t2**2 / 30240.0, (1.0 - half / np.tan(half)) / safe**2)
     V_inv = np.eye(3) - 0.5 * K + d[..., None, None] * (K @ K)
     v = np.einsum("...ij,...j->...i", V_inv, T[..., :3, 3])
     return np.concatenate([v, w], axis=-1)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.linalg import expm
 
 from libcal.fitting import fit_sphere
@@ -15,6 +17,8 @@ from libcal.profiles import (
     assemble_profiles,
     estimate_latency,
     interpolate_poses,
+    se3_exp,
+    se3_log,
     split_passes,
 )
 from libcal.simulation import LaserScanner, paper_cell, scan_profiles, sweep_motion
@@ -112,3 +116,23 @@ def test_profile_set_checks_its_indices() -> None:
         ProfileSet(np.array([0.0, 1.0]), np.zeros((2, 2)), np.array([0, 2]))
     with pytest.raises(ValueError, match=r"points: expected shape \(N, 2\), got \(2, 3\)"):
         ProfileSet(np.array([0.0, 1.0]), np.zeros((2, 3)), np.array([0, 1]))
+
+
+_TWIST = st.lists(st.floats(-500.0, 500.0), min_size=3, max_size=3).flatmap(
+    lambda v: st.lists(st.floats(-1.8, 1.8), min_size=3, max_size=3).map(lambda w: np.array([*v, *w]))
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(_TWIST)
+def test_se3_log_inverts_exp_below_pi(xi: np.ndarray) -> None:
+    T = expm(_twist_matrix(xi))  # independent exponential
+    assert np.allclose(se3_exp(xi), T, atol=1e-9)
+    assert np.allclose(se3_exp(se3_log(T)), T, atol=1e-9)
+
+
+def test_split_passes_needs_two_profiles() -> None:
+    one = ProfileSet(np.array([0.0]), np.zeros((3, 2)), np.zeros(3, dtype=np.int64))
+    stream = np.repeat(np.eye(4)[None], 2, axis=0)
+    with pytest.raises(ValueError, match="profiles: a sweep needs at least 2 profiles, got 1"):
+        split_passes(one, [0.0, 1.0], stream, np.eye(4))
