@@ -17,6 +17,7 @@ given as mm; the fix is printed); 3 ``calibrate``: NO-GO, a fit not to be believ
 or its χ² inconsistent with the declared or expected noise), each reason printed and nothing
 written (``--accept-warnings`` writes it with the verdict recorded and exits 0). Typer's own usage
 errors exit 2 as well. ``plan`` and ``calibrate`` warn of σ over the limits on stderr and still exit 0.
+``cell up --scanner URL`` exits 2 on a URL it cannot use, naming the problem, before anything starts.
 
 Every command that takes ``--robot`` takes a built-in robot name or a robot file, and
 ``--setup`` a cell-set-up file (``grindcell setup new``); ``verify``, ``correct`` and
