@@ -136,3 +136,12 @@ def test_split_passes_needs_two_profiles() -> None:
     stream = np.repeat(np.eye(4)[None], 2, axis=0)
     with pytest.raises(ValueError, match="profiles: a sweep needs at least 2 profiles, got 1"):
         split_passes(one, [0.0, 1.0], stream, np.eye(4))
+
+
+def test_a_wrong_prior_rotation_does_not_bias_the_latency() -> None:
+    # Both passes cover the same positions, so a prior T_S_B rotated by 2° maps them alike: the
+    # gap, and so the latency, does not see it (the cloud is then sheared about the reference).
+    rng = np.random.default_rng(9)
+    tilted = make_transform(rot_x(np.deg2rad(2.0)), np.zeros(3)) @ NOMINAL.T_S_B
+    est = estimate_latency([_sweep(0.025, rng)], tilted, rng)
+    assert abs(est.latency - 0.025) < 0.5e-3 and est.converged
