@@ -106,7 +106,9 @@ class ProfileScanner:
     sweep_s : s, the sweep's duration (forward and back).
     latency : s, given; None to estimate it from every scan.
     initial_latency : s, where the estimate starts (it need only be right to tens of ms).
-    margin_s : s of EGM stream kept either side of the sweep.
+    margin_s : s of EGM stream kept either side of the sweep; profiles closer than this to
+        either end of the stream (at ``initial_latency``) are left out, so the latency may be off
+        its starting value by up to this.
     """
 
     def __init__(
@@ -145,12 +147,16 @@ class ProfileScanner:
         begin = time.monotonic()
         time.sleep(self.sweep_s + 2 * self.margin_s)
         end = time.monotonic()
+        time.sleep(self.egm.max_delay)  # the stream's last packets may still be on their way
         try:
-            samples = self.egm.window(begin, end)
+            samples = self.egm.window(begin, end + self.egm.max_delay)
         except EgmStreamError as exc:
             raise Refused(f"profiles: the sweep's pose stream is broken: {exc}") from exc
-        profiles = self.source.profiles(begin + self.margin_s, end - self.margin_s)
         times, _, poses = stream_arrays(samples)
+        profiles = self.source.profiles(begin + self.margin_s, end - self.margin_s)
+        # Only profiles the stream covers, with the margin to spare for the latency still unknown.
+        on = profiles.times + self.initial_latency
+        profiles = profiles.subset((on >= times[0] + self.margin_s) & (on <= times[-1] - self.margin_s))
         try:
             sweep = Sweep(profiles, times, poses, T_B_E_ref)
             if self.latency is None:

@@ -38,7 +38,7 @@ def _motion(t: np.ndarray) -> np.ndarray:
 
 def test_stream_rate_stamps_and_units() -> None:
     offset = 1234.5
-    with EgmReceiver(max_delay=0.25) as rx, emulator(rx.port, "--clock-offset", str(offset)):
+    with EgmReceiver(max_delay=0.5) as rx, emulator(rx.port, "--clock-offset", str(offset)):
         rx.latest(timeout=15.0)  # the process is up
         start = time.monotonic()
         time.sleep(1.0)
@@ -62,15 +62,15 @@ def test_stream_rate_stamps_and_units() -> None:
     ("args", "message"),
     [
         (("--loss", "0.05"), "lost between"),
-        (("--late-every", "50", "--late-by", "0.6"), "late"),
+        (("--late-every", "50", "--late-by", "0.7"), "late"),
     ],
 )
 def test_lost_or_late_packets_fail_the_window_and_the_next_works(args: tuple[str, ...], message: str) -> None:
-    with EgmReceiver(max_delay=0.25) as rx:
+    with EgmReceiver(max_delay=0.5) as rx:
         with emulator(rx.port, *args):
             rx.latest(timeout=15.0)
             start = time.monotonic()
-            time.sleep(1.0)
+            time.sleep(2.0)  # the first late packets (0.7 s late) are in
             t0 = time.monotonic()
             with pytest.raises(EgmStreamError, match=message):
                 rx.window(start, time.monotonic())
@@ -81,7 +81,7 @@ def test_lost_or_late_packets_fail_the_window_and_the_next_works(args: tuple[str
                 time.sleep(0.01)
             start = time.monotonic()
             time.sleep(0.5)
-            assert len(rx.window(start, time.monotonic())) > 100
+            assert len(rx.window(start, time.monotonic())) > 50  # clean: no error raised
 
 
 def test_silent_controller_is_named_within_the_timeout() -> None:

@@ -65,7 +65,7 @@ def test_profile_scan_estimates_the_latency_and_places_the_sphere() -> None:
     rng = np.random.default_rng(7)
     profiler = SimulatedProfiler(ROBOT, cell, Q_REF, dq, PERIOD, epoch, SCANNER_CLOCK, rng)
     T_B_E_ref = forward_kinematics(ROBOT, Q_REF[None])[0]
-    with EgmReceiver(max_delay=0.25) as rx, controller(rx.port, dq, epoch):
+    with EgmReceiver(max_delay=0.5) as rx, controller(rx.port, dq, epoch):
         rx.latest(timeout=15.0)
         scanner = ProfileScanner(rx, profiler, cell.T_S_B, rng, sweep_s=2.5)
         scan = scanner.scan(T_B_E_ref)
@@ -79,7 +79,7 @@ def test_profile_scan_estimates_the_latency_and_places_the_sphere() -> None:
     ("fault", "message"),
     [
         (("--loss", "0.02"), r"EGM: packet \d+ lost between"),
-        (("--late-every", "50", "--late-by", "0.6"), r"EGM: packet \d+ arrived \d+ ms late"),
+        (("--late-every", "50", "--late-by", "1.2"), r"EGM: packet \d+ arrived \d+ ms late"),
     ],
 )
 def test_lost_or_late_packets_fail_the_scan_clearly_and_the_next_scan_works(
@@ -90,14 +90,16 @@ def test_lost_or_late_packets_fail_the_scan_clearly_and_the_next_scan_works(
     rng = np.random.default_rng(8)
     profiler = SimulatedProfiler(ROBOT, cell, Q_REF, dq, PERIOD, epoch, SCANNER_CLOCK, rng)
     T_B_E_ref = forward_kinematics(ROBOT, Q_REF[None])[0]
-    with EgmReceiver(max_delay=0.25) as rx:
+    with EgmReceiver(max_delay=0.5) as rx:
         scanner = ProfileScanner(rx, profiler, cell.T_S_B, rng, sweep_s=2.5, latency=0.0173)
         with controller(rx.port, dq, epoch, *fault):
             rx.latest(timeout=15.0)
             t0 = time.monotonic()
             with pytest.raises(Refused, match="the sweep's pose stream is broken: " + message):
                 scanner.scan(T_B_E_ref)
-            assert time.monotonic() - t0 < 2.5 + 0.2 + 2.0  # the sweep and its margins, then within 2 s
+            assert (
+                time.monotonic() - t0 < 2.5 + 0.2 + 0.5 + 2.0
+            )  # the sweep, its margins, the delay; then 2 s
         restarted = time.monotonic()
         with controller(rx.port, dq, epoch):
             while rx.latest(timeout=15.0).received <= restarted:

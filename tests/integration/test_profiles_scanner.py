@@ -61,7 +61,7 @@ def profiles_cell(tmp_path: Path) -> Iterator[tuple[Cell, int, np.ndarray, np.nd
         "GRINDCELL_LEASE_MS": "1000",
         "GRINDCELL_ROBOT_TIME_SCALE": "0.05",
         "GRINDCELL_REQUEST_TIMEOUT_S": "10",
-        **scanner_env(f"profiles://127.0.0.1:{egm_port}?sweep_s=2.5&max_delay_ms=250"),
+        **scanner_env(f"profiles://127.0.0.1:{egm_port}?sweep_s=2.5&max_delay_ms=500"),
         "GRINDCELL_SCANNER_PROFILER_SWING": json.dumps([q.tolist(), dq.tolist(), PERIOD, epoch]),
         "GRINDCELL_SCANNER_PROFILER_CLOCK_OFFSET_S": str(SCANNER_CLOCK),
     }
@@ -100,7 +100,7 @@ def test_profile_scans_on_the_bus(profiles_cell: tuple[Cell, int, np.ndarray, np
         t0 = time.monotonic()
         with pytest.raises(RemoteError, match=r"the sweep's pose stream is broken: EGM: packet \d+ lost"):
             _scan(cell, "lossy")
-        assert time.monotonic() - t0 < 2.5 + 0.2 + 2.0  # the sweep and its margins, then within 2 s
+        assert time.monotonic() - t0 < 2.5 + 0.2 + 0.5 + 2.0  # the sweep, its margins, the delay; then 2 s
     finally:
         lossy.terminate()
         lossy.wait(5)

@@ -109,11 +109,10 @@ def encode(seqno: int, stamp: float, q: FloatArray, T_B_E: FloatArray) -> bytes:
 
 @dataclass(frozen=True)
 class _Event:
-    """A lost or late packet (or a bad datagram: ``seqno`` −1), by host arrival time."""
+    """A lost or late packet, or a bad datagram, by host arrival time."""
 
     received: float
     what: str
-    seqno: int = -1
 
 
 class EgmReceiver:
@@ -145,6 +144,11 @@ class EgmReceiver:
         #: seqno → (host time the gap was seen, the packets before and after it, the gap in s)
         self._missing: dict[int, tuple[float, int, int, float]] = {}
         self._thread = threading.Thread(target=self._run, name="egm-receiver", daemon=True)
+
+    @property
+    def max_delay(self) -> float:
+        """s, how much later than the stream's fastest delivery a packet may arrive."""
+        return self._max_delay
 
     def __enter__(self) -> EgmReceiver:
         self._thread.start()
@@ -196,7 +200,6 @@ class EgmReceiver:
                         now,
                         f"EGM: packet {s.seqno} arrived {1e3 * late:.0f} ms late "
                         f"(allowed {1e3 * self._max_delay:.0f} ms)",
-                        s.seqno,
                     )
                 )
             if last is not None and s.seqno <= last.seqno:
@@ -221,7 +224,6 @@ class EgmReceiver:
                     seen,
                     f"EGM: packet {k} lost between {before} and {after} "
                     f"({1e3 * gap:.0f} ms without feedback)",
-                    k,
                 )
             )
 
@@ -244,16 +246,16 @@ class EgmReceiver:
         ------
         EgmStreamError
             No sample in the window, or a lost or late packet (or an undecodable datagram) in it:
-            the first such event.
+            the first late packet, else the first event (a packet still missing may be late).
         """
         with self._lock:
             self._declare_lost(time.monotonic())
             events = [e for e in self._events if start <= e.received <= stop + self._max_delay]
             got = [s for s in self._samples if start <= s.received <= stop]
         if events:
-            # A packet first missed, then delivered past the allowed delay, is reported as late.
-            late = {e.seqno: e for e in events if "late" in e.what and e.seqno >= 0}
-            first = late.get(events[0].seqno, events[0])
+            # Packets that came, but late, are named first: one still missing may be late too.
+            late = [e for e in events if " late " in e.what]
+            first = late[0] if late else events[0]
             more = f" (and {len(events) - 1} more)" if len(events) > 1 else ""
             raise EgmStreamError(first.what + more)
         if len(got) < 2:
