@@ -34,6 +34,7 @@ from libcal.simulation._poses import (
     physical_poses,
     uniform_joint_poses,
 )
+from libcal.simulation._profiles import joint_sweep, scan_profiles, simulate_sweep, sweep_motion
 from libcal.simulation._scanner import (
     LaserScanner,
     ScanCloud,
@@ -64,6 +65,7 @@ __all__ = [
     "clamping_error",
     "equal_posture_pairs",
     "equal_posture_partners",
+    "joint_sweep",
     "measure_centres",
     "nominal_blade_clamping",
     "paper_cell",
@@ -75,7 +77,10 @@ __all__ = [
     "repeatability_sigma",
     "scan_area",
     "scan_blade",
+    "scan_profiles",
     "scan_sweep",
+    "simulate_sweep",
+    "sweep_motion",
     "true_robot",
     "uniform_joint_poses",
     "ur10_cell",

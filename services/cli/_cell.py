@@ -24,6 +24,7 @@ from schemas.topics import Topics
 from services.bus import BusError, BusSettings, bus_session, configure_logging, live_services
 from services.cell.client import JobFollower, submit, transform
 from services.cell.launcher import Launcher, endpoints
+from services.cell.scanner_url import scanner_env
 from services.io import DocumentError, load_document
 
 cell_app = typer.Typer(help="Run the cell's processes on the bus (peers on loopback).", no_args_is_help=True)
@@ -45,6 +46,14 @@ RobotOpt = Annotated[
         "GRINDCELL_ROBOT_RWS_USER / _PASSWORD (docs/abb.md).",
     ),
 ]
+ScannerOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--scanner",
+        help="The scanner adapter: simulated://, replay:///FOLDER, export-folder:///FOLDER?timeout_s=2, "
+        "profiles://HOST:PORT?latency_ms=…&sweep_s=… (see services/cell/scanner_url.py).",
+    ),
+]
 
 
 def _robot_env(robot: str) -> dict[str, str]:
@@ -57,12 +66,22 @@ def _robot_env(robot: str) -> dict[str, str]:
 
 
 @cell_app.command("up")
-def up(cell: CellOpt = "cell1", base_port: PortOpt = 7460, robot: RobotOpt = "simulated") -> None:
+def up(
+    cell: CellOpt = "cell1",
+    base_port: PortOpt = 7460,
+    robot: RobotOpt = "simulated",
+    scanner: ScannerOpt = None,
+) -> None:
     """Start adapters, solver and path transformer; restart crashed ones; stop on Ctrl-C/SIGTERM."""
     try:
         env = _robot_env(robot)
     except ValueError as exc:
         typer.echo(f"error: --robot: {exc}", err=True)
+        raise typer.Exit(2) from None
+    try:
+        env |= {} if scanner is None else scanner_env(scanner)
+    except ValueError as exc:
+        typer.echo(f"error: --scanner: {exc}", err=True)
         raise typer.Exit(2) from None
     configure_logging("INFO")
     Launcher(cell, base_port, extra_env=env).run()
