@@ -81,7 +81,7 @@ def up(
     try:
         env |= {} if scanner is None else scanner_env(scanner)
     except ValueError as exc:
-        typer.echo(f"error: --scanner: {exc}", err=True)
+        typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     configure_logging("INFO")
     Launcher(cell, base_port, extra_env=env).run()
