@@ -19,7 +19,7 @@ from libcal.fitting._geometric import _Solution, solve_lm
 _BATCH = 32
 _SCORE_SUBSET = 2000
 #: MAD of a normal distribution is 0.6745σ.
-_MAD_TO_SIGMA = 1.4826
+MAD_TO_SIGMA = 1.4826
 
 
 def _centres_fixed(samples: FloatArray, radius: float) -> FloatArray:
@@ -156,7 +156,7 @@ def trimmed_refit(
         r_in = r[inliers]
         med = float(np.median(r_in))
         mad = float(np.median(np.abs(r_in - med)))
-        new = np.abs(r - med) <= max(trim * _MAD_TO_SIGMA * mad, 1e-6)
+        new = np.abs(r - med) <= max(trim * MAD_TO_SIGMA * mad, 1e-6)
         if np.array_equal(new, inliers):
             return TrimmedFit(sol, inliers, iterations, rounds, True)
         if np.count_nonzero(new) < 4:

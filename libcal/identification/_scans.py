@@ -11,7 +11,7 @@ import numpy as np
 from libcal._threads import one_blas_thread
 from libcal._validation import FloatArray, as_batch
 from libcal.cell import CellModel
-from libcal.fitting import SphereAcceptance, SphereFit, fit_sphere
+from libcal.fitting import ScannerNoise, SphereAcceptance, SphereFit, fit_sphere
 from libcal.identification._choice import ParameterChoice
 from libcal.identification._data import Observations
 from libcal.identification._identified import calibrate_identified
@@ -74,8 +74,12 @@ def fit_scans(
     *,
     radius: float = 30.0,
     acceptance: SphereAcceptance | None = None,
+    noise: ScannerNoise | None = None,
 ) -> ScanFits:
     """Fit the criterion sphere to each cloud ``(M_j, 3)`` mm in {S}; judge each one.
+
+    ``noise``, the scanner's noise model when it is declared, weights every fit by it
+    (:func:`~libcal.fitting.fit_sphere`); None (the default) fits with equal weights.
 
     A cloud that cannot be fitted (empty, NaN, planar, …) is rejected with the fitter's message;
     one whose fit misses the acceptance thresholds with the verdict's reason. Nothing raises for
@@ -85,7 +89,7 @@ def fit_scans(
     rejected: list[ScanRejection] = []
     for j, cloud in enumerate(clouds):
         try:
-            fit = fit_sphere(cloud, rng, radius=radius, acceptance=acceptance)
+            fit = fit_sphere(cloud, rng, radius=radius, acceptance=acceptance, noise=noise)
         except ValueError as exc:
             fits.append(None)
             rejected.append(ScanRejection(j, str(exc)))
@@ -139,6 +143,7 @@ def calibrate_from_scans(
     radius: float = 30.0,
     repeatability: float = 0.11,
     acceptance: SphereAcceptance | None = None,
+    noise: ScannerNoise | None = None,
     scans: ScanFits | None = None,
     fix: Sequence[str] = (),
     outlier_rejection: bool = True,
@@ -148,8 +153,9 @@ def calibrate_from_scans(
     """Calibrate from one raw scan per pose: joint readings ``q`` (N, n) rad, clouds in {S} mm.
 
     Every scan is fitted and judged (:func:`fit_scans`) unless ``scans`` gives those fits
-    already (then ``rng``, ``radius`` and ``acceptance`` are not used for fitting); the accepted
-    ones are used.
+    already (then ``rng``, ``radius``, ``acceptance`` and ``noise`` are not used for fitting);
+    the accepted ones are used. ``noise`` (the scanner's declared noise model) weights the sphere
+    fits; the direct approach's point residuals stay unweighted.
 
     ``"two-stage"``: the fitted centres go to :func:`calibrate_identified`, each weighted by its
     fit covariance plus the robot's repeatability scatter (``repeatability`` is the ISO 9283 RP in
@@ -176,7 +182,7 @@ def calibrate_from_scans(
     if approach not in ("two-stage", "direct"):
         raise ValueError(f"approach: unknown {approach!r}; choose 'two-stage' or 'direct'")
     if scans is None:
-        scans = fit_scans(clouds, rng, radius=radius, acceptance=acceptance)
+        scans = fit_scans(clouds, rng, radius=radius, acceptance=acceptance, noise=noise)
     elif len(scans.fits) != len(q):
         raise ValueError(f"scans: {len(scans.fits)} fits for {len(q)} poses; give one per pose")
     used = np.flatnonzero(scans.accepted)
