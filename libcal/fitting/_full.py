@@ -8,12 +8,17 @@ inliers, and the gradient of the (weighted) least-squares cost comes from two mo
 
 ``Σ a u r = (Σ a p − c Σ a) − R (Σ (a/d) p − c Σ a/d)``, ``u = (p − c)/d``, ``r = d − R``.
 
-The Gauss–Newton matrix ``Σ a u uᵀ`` (with ``Σ a u`` and ``Σ a`` when the radius is free) is
-computed exactly in the first pass and whenever a step is large; from within a few µm of the
-optimum a fixed matrix changes the convergence rate, not the optimum, which is where the
-gradient vanishes. The trim is that of :func:`~libcal.fitting._robust.trimmed_refit` on the
-(normalised, when weighted) residuals, its median and MAD taken over an evenly strided subset of
-about :data:`STATS_SAMPLE` inlier residuals.
+and the Gauss–Newton matrix ``Σ a u uᵀ`` (with ``Σ a u`` and ``Σ a`` when the radius is free)
+from ``Σ (a/d²) p pᵀ`` and its first moments. The trim is that of
+:func:`~libcal.fitting._robust.trimmed_refit` on the (normalised, when weighted) residuals, its
+median and MAD taken over an evenly strided subset of about :data:`STATS_SAMPLE` of them.
+
+Between passes the trim's re-selection runs on the Gauss–Newton model of the pass: only points
+within :data:`BAND` of the cut can change sides while the parameters and the cut move by less
+than that, so those are re-evaluated exactly and their entry or exit corrects the model's
+gradient and matrix; the next pass then checks the result on every point (the inlier set
+unchanged, the step below the tolerance). From a sample's fit two passes usually suffice; the
+model is exact to second order in the step (µm² / R, far below the tolerance).
 
 Rounding: ``|p|² − 2p·c + |c|²`` loses the digits of ``|p|²`` — about 1e-11 mm² for a cloud 250 mm
 from the origin, 1e-13 mm in the distance, far below the 1e-7 mm step tolerance.
@@ -29,13 +34,14 @@ from libcal._validation import FloatArray
 from libcal.fitting._robust import MAD_TO_SIGMA
 
 #: Residuals behind the trim's median and MAD (an evenly strided subset of the inliers).
-STATS_SAMPLE = 50_000
-#: Re-selections of the trim on the strided subset within one pass.
+STATS_SAMPLE = 20_000
+#: Re-selections of the trim on the strided subset at one set of parameters.
 SUBSET_ROUNDS = 10
-#: mm; the size check's free-radius fit stops at steps below this (its verdict is on 0.1 mm).
+#: mm (of normalised residual); the points this close to the cut are re-selected between passes.
+BAND = 2e-3
+#: mm; the size check's free-radius fit stops when its next step would be below this (its
+#: verdict is on 0.1 mm): a Gauss–Newton step ``δ`` is exact up to about ``|δ|²/R``.
 CHECK_TOLERANCE = 1e-6
-#: mm; a step longer than this re-evaluates the exact Gauss–Newton matrix in the next pass.
-_FRESH_MATRIX_STEP = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,8 +51,7 @@ class FullFit:
     Attributes
     ----------
     centre : (3,) mm; radius : mm.
-    JtJ : (k, k), ``Σ a JᵢᵀJᵢ`` over the inliers (k = 3, or 4 with the radius free), from the last
-        exact evaluation (within a few µm of the optimum).
+    JtJ : (k, k), ``Σ a JᵢᵀJᵢ`` over the inliers at the solution (k = 3, or 4 with the radius free).
     inliers : (N,) bool; s2 : σ̂², ``Σ a r² / (n_in − k)`` (mm² per unit weight).
     form_rms : mm, RMS of ``|p − c| − R`` over the inliers (unweighted).
     free_radius : mm, the free-radius optimum on the same inliers and weights (``radius`` when free).
@@ -74,7 +79,10 @@ class _Cloud:
         self.pp = np.einsum("ij,ij->i", p, p)
         self.weights = weights
         self.root_w = None if weights is None else np.sqrt(weights)
+        self.max_root_w = 1.0 if self.root_w is None else float(self.root_w.max())
         self.stride = max(1, len(p) // STATS_SAMPLE)
+        self.subset = p[:: self.stride]
+        self.subset_root_w = None if self.root_w is None else self.root_w[:: self.stride]
 
     def distances(self, c: FloatArray) -> FloatArray:
         """``|p − c|`` (N,) mm."""
@@ -84,66 +92,127 @@ class _Cloud:
         np.maximum(d2, 0.0, out=d2)
         return np.sqrt(d2, out=d2)
 
-    def select(
-        self, r: FloatArray, base: np.ndarray | None, rule: tuple[float, float], trim: float
-    ) -> np.ndarray:
-        """Inliers ``|z − med| ≤ cut`` of the (normalised) residuals ``z`` at one set of parameters.
+    def normalised(self, r: FloatArray, idx: slice | np.ndarray = slice(None)) -> FloatArray:
+        """``z = r·√w`` of the points ``idx`` (``r`` already restricted to them)."""
+        return r if self.root_w is None else r * self.root_w[idx]
 
-        ``(med, cut)`` come from the strided subset of ``z`` over the ``base`` inliers (over the
-        points within ``rule`` = (median, cut) when ``base`` is None), re-selected on that subset
-        until it is stable (at most :data:`SUBSET_ROUNDS` times), then applied to every point.
-        """
-        z = r if self.root_w is None else r * self.root_w
-        sub = z[:: self.stride]
-        keep = np.abs(sub - rule[0]) <= rule[1] if base is None else base[:: self.stride]
-        med, cut = rule
-        for _ in range(SUBSET_ROUNDS):
-            kept = sub[keep]
-            med = float(np.median(kept))
-            cut = max(trim * MAD_TO_SIGMA * float(np.median(np.abs(kept - med))), 1e-6)
-            again = np.abs(sub - med) <= cut
-            if np.array_equal(again, keep):
-                break
-            keep = again
-        dev = z - med
-        np.abs(dev, out=dev)
-        return np.asarray(dev <= cut)
+    def weights_of(self, mask: np.ndarray, idx: slice | np.ndarray = slice(None)) -> FloatArray:
+        """Per-point weights ``a`` of the points ``idx``: ``w`` where ``mask``, else 0."""
+        if self.weights is None:
+            return mask.astype(np.float64)
+        return np.where(mask, self.weights[idx], 0.0)
 
-    def inlier_weights(self, mask: np.ndarray) -> FloatArray:
-        return mask.astype(np.float64) if self.weights is None else np.where(mask, self.weights, 0.0)
-
-    def gauss_newton_matrix(self, c: FloatArray, dist: FloatArray, a: FloatArray) -> FloatArray:
-        """``Σ a u uᵀ`` (3, 3) from ``Σ (a/d²) p pᵀ`` and its first moments (one ``(N, 3)`` pass)."""
-        v = a / (dist * dist)
-        m1 = self.p.T @ v
-        m2 = (self.p * v[:, None]).T @ self.p
-        return np.asarray(m2 - np.outer(c, m1) - np.outer(m1, c) + float(v.sum()) * np.outer(c, c))
-
-    def gradient_terms(
-        self, c: FloatArray, radius: float, dist: FloatArray, a: FloatArray
-    ) -> tuple[FloatArray, FloatArray, float, float]:
-        """``(Σ a u r, Σ a u, Σ a r, Σ a)`` at ``(c, radius)`` over weights ``a``."""
-        inv = a / dist
-        s_a, s_inv = float(a.sum()), float(inv.sum())
-        sum_u = self.p.T @ inv - c * s_inv
-        sum_ur = (self.p.T @ a - c * s_a) - radius * sum_u
-        sum_r = float(a @ dist) - radius * s_a
-        return sum_ur, sum_u, sum_r, s_a
+    def subset_rule(self, x: FloatArray, keep: np.ndarray, trim: float) -> tuple[float, float, np.ndarray]:
+        """(median, cut, kept) of the trim on the strided subset at parameters ``x``."""
+        d = self.subset - x[:3]
+        z = np.sqrt(np.einsum("ij,ij->i", d, d)) - x[3]
+        if self.subset_root_w is not None:
+            z *= self.subset_root_w
+        return _rule_fixed_point(z, keep, trim)
 
 
-def _normal(uu: FloatArray, sum_u: FloatArray, s_a: float, k: int) -> FloatArray:
-    if k == 3:
-        return uu
+def _rule_fixed_point(z: FloatArray, keep: np.ndarray, trim: float) -> tuple[float, float, np.ndarray]:
+    """Re-select ``|z − med| ≤ trim·1.4826·MAD`` over ``keep`` until stable (≤ SUBSET_ROUNDS)."""
+    med, cut = 0.0, 0.0
+    for _ in range(SUBSET_ROUNDS):
+        kept = z[keep]
+        med = float(np.median(kept))
+        cut = max(trim * MAD_TO_SIGMA * float(np.median(np.abs(kept - med))), 1e-6)
+        again = np.abs(z - med) <= cut
+        if np.array_equal(again, keep):
+            break
+        keep = again
+    return med, cut, keep
+
+
+@dataclass(frozen=True, eq=False)
+class _Pass:
+    """One pass over the cloud at ``x``: the inliers, their trim and the normal equations."""
+
+    x: FloatArray
+    mask: np.ndarray
+    z: FloatArray
+    r: FloatArray
+    a: FloatArray
+    med: float
+    cut: float
+    H4: FloatArray
+    g4: FloatArray
+
+
+def _equations(
+    cloud: _Cloud, x: FloatArray, dist: FloatArray, a: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """``JᵀWJ`` (4, 4) and ``JᵀWr`` (4,), ``J = [−u, −1]``, at ``x`` with distances ``dist`` and
+    per-point weights ``a`` (0 outside the inliers), from matrix–vector products with ``p``."""
+    c, radius, p = x[:3], float(x[3]), cloud.p
+    v = a / (dist * dist)
+    m1 = p.T @ v
+    inv = a / dist
+    s_a, s_inv = float(a.sum()), float(inv.sum())
+    sum_u = p.T @ inv - c * s_inv
+    sum_ur = (p.T @ a - c * s_a) - radius * sum_u
     H = np.empty((4, 4))
-    H[:3, :3] = uu
+    H[:3, :3] = (p * v[:, None]).T @ p - np.outer(c, m1) - np.outer(m1, c) + float(v.sum()) * np.outer(c, c)
     H[:3, 3] = H[3, :3] = sum_u
     H[3, 3] = s_a
-    return H
+    return H, np.append(-sum_ur, -(float(a @ dist) - radius * s_a))
 
 
-def _gradient(sum_ur: FloatArray, sum_r: float, k: int) -> FloatArray:
-    """``Jᵀ W r`` with ``J = [−u, −1]``: ``(−Σ a u r, −Σ a r)``."""
-    return -sum_ur if k == 3 else np.append(-sum_ur, -sum_r)
+def _full_pass(cloud: _Cloud, x: FloatArray, keep: np.ndarray, trim: float) -> _Pass:
+    """Residuals at ``x``, the trim (its rule from the subset, started from ``keep``), then the
+    normal equations over the inliers."""
+    dist = cloud.distances(x[:3])
+    r = dist - float(x[3])
+    z = cloud.normalised(r)
+    med, cut, _ = _rule_fixed_point(z[:: cloud.stride], keep, trim)
+    dev = np.abs(z - med)
+    mask = np.asarray(dev <= cut)
+    a = cloud.weights_of(mask)
+    H4, g4 = _equations(cloud, x, dist, a)
+    return _Pass(x.copy(), mask, z, r, a, med, cut, H4, g4)
+
+
+def _band_trim(
+    cloud: _Cloud, ev: _Pass, k: int, trim: float, max_rounds: int
+) -> tuple[FloatArray, np.ndarray, bool]:
+    """Trim re-selection on the Gauss–Newton model of pass ``ev``: ``(x, inliers, safe)``.
+
+    Only the points within :data:`BAND` of the pass's cut are re-evaluated; ``safe`` is False
+    when the parameters or the cut moved so far that a point outside the band could have changed
+    sides (the caller then re-selects in a full pass).
+    """
+    band = np.flatnonzero(np.abs(np.abs(ev.z - ev.med) - ev.cut) < BAND)
+    pb = cloud.p[band]
+    d = pb - ev.x[:3]
+    dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+    Jb = np.column_stack([-d / dist[:, None], -np.ones(len(band))])[:, :k]
+    rb = dist - ev.x[3]
+    in0 = ev.mask[band]
+    wb = cloud.weights_of(np.ones(len(band), dtype=bool), band)
+    H, g = ev.H4[:k, :k], ev.g4[:k]
+    keep = ev.mask[:: cloud.stride]
+    m = in0
+    x = ev.x.copy()
+    for _ in range(max_rounds):
+        change = (m.astype(np.float64) - in0) * wb
+        H_m = H + (Jb * change[:, None]).T @ Jb
+        g_m = g + Jb.T @ (change * rb)
+        x = ev.x.copy()
+        x[:k] -= np.linalg.solve(H_m, g_m)
+        med, cut, keep = cloud.subset_rule(x, keep, trim)
+        moved = float(np.linalg.norm(x[:3] - ev.x[:3]) + abs(x[3] - ev.x[3])) * cloud.max_root_w
+        if moved + abs(med - ev.med) + abs(cut - ev.cut) >= BAND:
+            return x, ev.mask, False
+        db = pb - x[:3]
+        zb = cloud.normalised(np.sqrt(np.einsum("ij,ij->i", db, db)) - x[3], band)
+        new = np.abs(zb - med) <= cut
+        if np.array_equal(new, m):
+            break
+        m = new
+    mask = ev.mask.copy()
+    mask[band] = m
+    return x, mask, True
 
 
 def full_fit(
@@ -157,65 +226,49 @@ def full_fit(
     trim: float,
     max_rounds: int,
     tolerance: float = 1e-7,
-    max_iterations: int = 50,
+    max_passes: int = 20,
 ) -> FullFit:
     """Carry a sample's fit ``(centre, radius)`` and trim ``rule`` (median, cut) to the cloud ``p``.
 
-    Each pass re-selects the inliers at the current parameters and takes one Gauss–Newton step;
-    it stops when the inlier set is unchanged and the step is below ``tolerance`` mm (the
-    parameters returned are those of that pass), after ``max_rounds`` changes of the set, or
-    after ``max_iterations`` passes. ``weights`` (N,), mean about 1, are the inverse variances of
-    the residuals (None: equal). Then, with the radius fixed, the free-radius optimum on the same
-    inliers (the size check) by the same passes, started from the fixed-radius solution.
+    Each pass evaluates the trim and the normal equations at the current parameters; it stops
+    when the inlier set is the one the pass started from and the step is below ``tolerance`` mm
+    (the parameters returned are those of that pass), or after ``max_passes``. Between passes
+    the trim is iterated on the pass's model (at most ``max_rounds`` re-selections, see the
+    module). ``weights`` (N,), mean about 1, are the inverse variances of the residuals (None:
+    equal). With the radius fixed, the free-radius optimum on the same inliers follows (the size
+    check), by Gauss–Newton from the fixed-radius solution.
     """
     cloud = _Cloud(p, weights)
     k = 3 if fix_radius else 4
     x = np.append(np.asarray(centre, dtype=np.float64), radius)
-    mask: np.ndarray | None = None
-    uu: FloatArray = np.zeros((3, 3))
-    fresh = True
-    changes, passes, stable, converged = 0, 0, False, False
-    while passes < max_iterations:
+    d = cloud.subset - x[:3]
+    z0 = cloud.normalised(np.sqrt(np.einsum("ij,ij->i", d, d)) - x[3], slice(None, None, cloud.stride))
+    keep = np.abs(z0 - rule[0]) <= rule[1]
+    base: np.ndarray | None = None
+    passes, stable, converged = 0, False, False
+    while True:
         passes += 1
-        dist = cloud.distances(x[:3])
-        r = dist - x[3]
-        new = cloud.select(r, mask, rule, trim)
-        stable = mask is not None and bool(np.array_equal(new, mask))
-        if mask is not None and not stable:
-            changes += 1
-        mask = new
-        a = cloud.inlier_weights(mask)
-        if fresh:
-            uu = cloud.gauss_newton_matrix(x[:3], dist, a)
-        sum_ur, sum_u, sum_r, s_a = cloud.gradient_terms(x[:3], x[3], dist, a)
-        H = _normal(uu, sum_u, s_a, k)
-        step = np.linalg.solve(H, -_gradient(sum_ur, sum_r, k))
-        size = float(np.linalg.norm(step))
-        if size < tolerance and stable:
-            converged = True
+        ev = _full_pass(cloud, x, keep if base is None else base[:: cloud.stride], trim)
+        stable = base is not None and bool(np.array_equal(ev.mask, base))
+        step = np.linalg.solve(ev.H4[:k, :k], -ev.g4[:k])
+        if (stable and float(np.linalg.norm(step)) < tolerance) or passes >= max_passes:
+            converged = stable and float(np.linalg.norm(step)) < tolerance
             break
-        if changes >= max_rounds and size < tolerance:
-            break
-        fresh = size > _FRESH_MATRIX_STEP
-        x[:k] += step
-    assert mask is not None
-    n_in = int(np.count_nonzero(mask))
-    wr = a * r
-    s2 = float(wr @ r) / max(n_in - k, 1)
-    r_in = r[mask]
-    form = float(np.sqrt(np.mean(r_in * r_in)))
-    free = float(x[3])
-    if fix_radius:
-        free = _free_radius(
-            cloud, x.copy(), uu, a, (sum_ur, sum_u, sum_r, s_a), CHECK_TOLERANCE, max_iterations
-        )
+        x, base, safe = _band_trim(cloud, ev, k, trim, max_rounds)
+        if not safe:
+            x, base = ev.x.copy(), ev.mask
+            x[:k] += step
+    n_in = int(np.count_nonzero(ev.mask))
+    s2 = float((ev.a * ev.r) @ ev.r) / max(n_in - k, 1)
+    r_in = ev.r[ev.mask]
+    free = float(ev.x[3]) if not fix_radius else _free_radius(cloud, ev)
     return FullFit(
-        centre=x[:3].copy(),
-        radius=float(x[3]),
-        JtJ=H,
-        inliers=mask,
+        centre=ev.x[:3].copy(),
+        radius=float(ev.x[3]),
+        JtJ=ev.H4[:k, :k].copy(),
+        inliers=ev.mask,
         s2=s2,
-        form_rms=form,
+        form_rms=float(np.sqrt(np.mean(r_in * r_in))),
         free_radius=free,
         passes=passes,
         stable=stable,
@@ -223,24 +276,19 @@ def full_fit(
     )
 
 
-def _free_radius(
-    cloud: _Cloud,
-    x: FloatArray,
-    uu: FloatArray,
-    a: FloatArray,
-    terms: tuple[FloatArray, FloatArray, float, float],
-    tolerance: float,
-    max_iterations: int,
-) -> float:
-    """The free-radius optimum's radius from ``x`` on fixed weights ``a``; ``terms`` are at ``x``."""
-    for _ in range(max_iterations):
-        sum_ur, sum_u, sum_r, s_a = terms
-        step = np.linalg.solve(_normal(uu, sum_u, s_a, 4), -_gradient(sum_ur, sum_r, 4))
+def _free_radius(cloud: _Cloud, ev: _Pass, max_steps: int = 50) -> float:
+    """The free-radius optimum's radius on the inliers and weights of the fixed-radius pass ``ev``.
+
+    Gauss–Newton from ``ev.x``; a step ``δ`` is final when its second-order error ``|δ|²/R`` is
+    below :data:`CHECK_TOLERANCE` (the first one, for a sphere of the nominal size), else the
+    normal equations are re-evaluated at the new point on the same inliers.
+    """
+    x, H, g = ev.x.copy(), ev.H4, ev.g4
+    for _ in range(max_steps):
+        step = np.linalg.solve(H, -g)
         x += step
-        if float(np.linalg.norm(step)) < tolerance:
+        size = float(np.linalg.norm(step))
+        if size * size / max(x[3], 1e-300) < CHECK_TOLERANCE or size < CHECK_TOLERANCE:
             break
-        dist = cloud.distances(x[:3])
-        if float(np.linalg.norm(step)) > _FRESH_MATRIX_STEP:
-            uu = cloud.gauss_newton_matrix(x[:3], dist, a)
-        terms = cloud.gradient_terms(x[:3], x[3], dist, a)
+        H, g = _equations(cloud, x, cloud.distances(x[:3]), ev.a)
     return float(x[3])
