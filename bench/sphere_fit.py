@@ -15,9 +15,19 @@ estimator sees the same clouds in this run:
 
 The error is the RMS over seeds of the centre error's length, against the CRB of the same
 quantity (``√(2σ_lat² + σ_ax²)``, radius fixed or free, for the 98 % inliers); over 20 seeds an
-RMS has a statistical spread of about ±16 %, and the caps share their seeds. Last, the
-throughput of the fixed-radius geometric fit on 1M clean points. Timings are medians (best of 5
-for the throughput) on whatever else the machine is running.
+RMS has a statistical spread of about ±16 %, and the caps share their seeds. Then the
+throughput on a 1M-point 60° cap with 2 % outliers: ``fit_sphere`` end to end (RANSAC, trim,
+size check, verdict; unweighted and weighted), its sample stage alone (the same call on the
+10k-point strided sample it starts from), the fixed-radius geometric fit ``refine_sphere``,
+plain least squares (Kåsa, ``numpy.linalg.lstsq`` on all points) as the peer and the floor of one
+NumPy pass over the points (``einsum`` row norms), all from the same run (best of 5; issue 20).
+
+Issue 20's anisotropic rows: the scanner at the origin of {S}, noise 0.03 mm along each point's
+view ray and 0.01 mm across it (3×), 20k points on caps of 60°, 75° and 90° facing the scanner
+(drawn by this file's own sampler), 2 % outliers; the weighted fit (``noise=ScannerNoise``)
+and the unweighted one beside the Cramér–Rao bound of the same points
+(``centre_covariance_bound``) and the best an unweighted least-squares fit can do (its sandwich
+covariance). Timings are medians on whatever else the machine is running.
 """
 
 from __future__ import annotations
@@ -30,7 +40,7 @@ from importlib import metadata
 
 import numpy as np
 
-from libcal.fitting import centre_crb, fit_sphere, refine_sphere
+from libcal.fitting import ScannerNoise, centre_covariance_bound, centre_crb, fit_sphere, refine_sphere
 
 N_POINTS = 20_000
 SIGMA = 0.02
@@ -115,16 +125,109 @@ def run(fitter: Fitter, clouds: list[np.ndarray]) -> tuple[float, float, float]:
     return float(np.sqrt(np.mean(e**2))), float(np.mean(e)), float(np.median(times) * 1e3)
 
 
-def throughput(n: int = 1_000_000, repeats: int = 5) -> tuple[float, float]:
-    """Fixed-radius geometric fit on ``n`` clean points of a 60° cap: (ms, M points/s)."""
-    p = cap_cloud(n, np.deg2rad(60), np.random.default_rng(0), 0.0)
-    start = CENTRE + np.array([0.05, -0.05, 0.1])
+def _best(call: Callable[[], object], repeats: int) -> float:
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        refine_sphere(p, start, RADIUS)
+        call()
         best = min(best, time.perf_counter() - t0)
-    return best * 1e3, n / best / 1e6
+    return best
+
+
+def throughput(n: int = 1_000_000, repeats: int = 5) -> None:
+    """End-to-end and per-stage speed on ``n`` points of a 60° cap with 2 % outliers, beside the
+    peer and the floor, from one run (best of ``repeats``)."""
+    p = cap_cloud(n, np.deg2rad(60), np.random.default_rng(0), OUTLIERS)
+    clean = cap_cloud(n, np.deg2rad(60), np.random.default_rng(0), 0.0)
+    start = CENTRE + np.array([0.05, -0.05, 0.1])
+    noise = ScannerNoise()
+    rows = [
+        ("fit_sphere end to end (robust stage included)", lambda: fit_sphere(p, np.random.default_rng(1)), n),
+        (
+            "fit_sphere weighted by ScannerNoise, end to end",
+            lambda: fit_sphere(p, np.random.default_rng(1), noise=noise),
+            n,
+        ),
+        (
+            "  its sample stage alone (RANSAC + trim, 10k strided)",
+            lambda: fit_sphere(p[:: n // 10_000], np.random.default_rng(1)),
+            n,
+        ),
+        ("refine_sphere, fixed radius, clean points", lambda: refine_sphere(clean, start, RADIUS), n),
+        ("plain least squares (Kåsa lstsq, peer)", lambda: kasa(p, 0), n),
+        ("floor: one NumPy pass (einsum row norms)", lambda: np.einsum("ij,ij->i", p, p), n),
+    ]
+    print(
+        f"\nThroughput, {n // 1_000_000}M points, 60° cap, {OUTLIERS:.0%} outliers (best of {repeats}; goal: "
+        "fit_sphere end to end ≥ 10 M points/s)"
+    )
+    fit = fit_sphere(p, np.random.default_rng(1))
+    for name, call, m in rows:
+        t = _best(call, repeats)
+        print(f"  {name:55s} {t * 1e3:8.1f} ms {m / t / 1e6:7.1f} M points/s")
+    print(f"  ({fit.message})")
+
+
+def _ray_noise_cap(
+    n: int, half_angle: float, rng: np.random.Generator, s_ray: float, s_lat: float, outliers: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact and measured points (n, 3): the cap facing the scanner at the origin, σ ``s_ray``
+    along each point's view ray and ``s_lat`` on each axis across it, some outliers."""
+    axis = -CENTRE / np.linalg.norm(CENTRE)
+    e1 = np.cross(axis, [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    cos_t = rng.uniform(np.cos(half_angle), 1.0, n)
+    sin_t = np.sqrt(1.0 - cos_t**2)
+    psi = rng.uniform(0.0, 2.0 * np.pi, n)
+    u = cos_t[:, None] * axis + (sin_t * np.cos(psi))[:, None] * e1 + (sin_t * np.sin(psi))[:, None] * e2
+    exact = CENTRE + RADIUS * u
+    ray = exact / np.linalg.norm(exact, axis=1)[:, None]
+    a = np.cross(ray, [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a, axis=1)[:, None]
+    b = np.cross(ray, a)
+    e = rng.normal(size=(n, 3)) * [s_ray, s_lat, s_lat]
+    p = exact + e[:, :1] * ray + e[:, 1:2] * a + e[:, 2:] * b
+    k = round(outliers * n)
+    idx = rng.choice(n, k, replace=False)
+    p[idx] += rng.uniform(-5.0, 5.0, (k, 3))
+    return exact, p
+
+
+def anisotropic(seeds: int) -> None:
+    """Issue 20: weighted and unweighted fits beside the bound, noise along the ray 3× lateral."""
+    s_ray, s_lat = 0.03, 0.01
+    noise = ScannerNoise(sigma_ray=s_ray, sigma_lateral=s_lat)
+    print(
+        f"\nAnisotropic noise: σ {s_ray} mm along the view ray, {s_lat} mm across (3×), scanner at the "
+        f"origin, {N_POINTS} points, {OUTLIERS:.0%} outliers, {seeds} seeds (goal: weighted ≤ 1.05× the bound)"
+    )
+    print(
+        f"  {'cap':>5s} {'CRB µm':>8s} {'weighted ×CRB':>14s} {'unweighted ×CRB':>16s} {'best unweighted ×CRB':>21s}"
+    )
+    for cap in (60, 75, 90):
+        phi = np.deg2rad(cap)
+        sq_w, sq_u, crb, sandwich = [], [], [], []
+        for s in range(seeds):
+            exact, p = _ray_noise_cap(
+                N_POINTS, phi, np.random.default_rng(30_000 + s), s_ray, s_lat, OUTLIERS
+            )
+            good = exact[np.abs(np.linalg.norm(p - CENTRE, axis=1) - RADIUS) < 0.5]
+            var = noise.residual_variance(good, CENTRE)
+            crb.append(np.trace(centre_covariance_bound(good, CENTRE, var)))
+            u = (good - CENTRE) / RADIUS
+            A_inv = np.linalg.inv(u.T @ u)
+            sandwich.append(np.trace(A_inv @ ((u * var[:, None]).T @ u) @ A_inv))
+            sq_w.append(np.sum((fit_sphere(p, np.random.default_rng(s), noise=noise).centre - CENTRE) ** 2))
+            sq_u.append(np.sum((fit_sphere(p, np.random.default_rng(s)).centre - CENTRE) ** 2))
+        bound = np.sqrt(np.mean(crb))
+        print(
+            f"  {cap:4d}° {bound * 1e3:8.3f} {np.sqrt(np.mean(sq_w)) / bound:14.3f} "
+            f"{np.sqrt(np.mean(sq_u)) / bound:16.3f} {np.sqrt(np.mean(sandwich)) / bound:21.3f}"
+        )
+    print(
+        f"  (Monte Carlo spread of each ratio ≈ ±{100 / np.sqrt(2 * seeds):.0f} %; the caps share their seeds)"
+    )
 
 
 def bound_grid(seeds: int) -> None:
@@ -199,11 +302,8 @@ def main() -> None:
             rms, mean, ms = run(fitter, clouds)
             bound = free.total if "free" in name else fixed.total
             print(f"  {name:52s} {rms:10.3f} {mean:9.3f} {rms / (bound * 1e3):7.2f} {ms:8.2f}")
-    ms, mps = throughput()
-    print(
-        f"\nfixed-radius geometric fit (refine_sphere), 1M points: {ms:.1f} ms, "
-        f"{mps:.1f} M points/s (best of 5; goal ≥ 10 M points/s)"
-    )
+    throughput()
+    anisotropic(max(args.seeds, 100))
     bound_grid(max(args.seeds, 60))
     print()
     axial_bias(max(args.seeds, 100))

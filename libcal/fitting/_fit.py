@@ -22,7 +22,7 @@ from libcal.fitting._quality import SphereAcceptance, SphereFit, cap_half_angle
 from libcal.fitting._robust import MAD_TO_SIGMA, TrimmedFit, ransac_sphere, trimmed_refit
 
 #: Clouds above this many points are first fitted on an evenly strided sample of about this size.
-SAMPLE_SIZE = 20_000
+SAMPLE_SIZE = 10_000
 #: Points the cap half-angle's quantile is taken over (an evenly strided subset of the inliers).
 _CAP_SAMPLE = 50_000
 

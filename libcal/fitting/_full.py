@@ -71,12 +71,26 @@ class FullFit:
     converged: bool
 
 
+#: The index pairs (j ≤ k) of the second moments, in the order of the rows of ``_Cloud.M``.
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
 class _Cloud:
     """A trusted cloud ``(N, 3)`` mm with ``|p|²`` and the per-point weights (None: all 1)."""
 
     def __init__(self, p: FloatArray, weights: FloatArray | None) -> None:
         self.p = p
-        self.pp = np.einsum("ij,ij->i", p, p)
+        # The monomials as contiguous N-long rows (10, N): 1, x, y, z, xx, xy, xz, yy, yz, zz.
+        # Every sum a pass needs is then one BLAS matrix–vector product with them, at memory
+        # speed (NumPy's kernels on the 3-wide rows of (N, 3) are several times slower).
+        M = np.empty((10, len(p)))
+        M[0] = 1.0
+        M[1:4] = p.T
+        for row, (j, k) in enumerate(_PAIRS, start=4):
+            np.multiply(M[1 + j], M[1 + k], out=M[row])
+        self.M = M
+        self.P = M[1:4]
+        self.pp = M[4] + M[7] + M[9]
         self.weights = weights
         self.root_w = None if weights is None else np.sqrt(weights)
         self.max_root_w = 1.0 if self.root_w is None else float(self.root_w.max())
@@ -86,7 +100,7 @@ class _Cloud:
 
     def distances(self, c: FloatArray) -> FloatArray:
         """``|p − c|`` (N,) mm."""
-        d2 = self.p @ (-2.0 * c)
+        d2 = (-2.0 * c) @ self.P
         d2 += self.pp
         d2 += float(c @ c)
         np.maximum(d2, 0.0, out=d2)
@@ -145,15 +159,19 @@ def _equations(
 ) -> tuple[FloatArray, FloatArray]:
     """``JᵀWJ`` (4, 4) and ``JᵀWr`` (4,), ``J = [−u, −1]``, at ``x`` with distances ``dist`` and
     per-point weights ``a`` (0 outside the inliers), from matrix–vector products with ``p``."""
-    c, radius, p = x[:3], float(x[3]), cloud.p
-    v = a / (dist * dist)
-    m1 = p.T @ v
+    c, radius, M = x[:3], float(x[3]), cloud.M
     inv = a / dist
-    s_a, s_inv = float(a.sum()), float(inv.sum())
-    sum_u = p.T @ inv - c * s_inv
-    sum_ur = (p.T @ a - c * s_a) - radius * sum_u
+    mv = M @ (inv / dist)  # Σ v·(1, p, p pᵀ) with v = a/d²
+    m_inv, m_a = M[:4] @ inv, M[:4] @ a
+    m2 = np.empty((3, 3))
+    for row, (j, k) in enumerate(_PAIRS, start=4):
+        m2[j, k] = m2[k, j] = mv[row]
+    m1 = mv[1:4]
+    s_a, s_inv = float(m_a[0]), float(m_inv[0])
+    sum_u = m_inv[1:4] - c * s_inv
+    sum_ur = (m_a[1:4] - c * s_a) - radius * sum_u
     H = np.empty((4, 4))
-    H[:3, :3] = (p * v[:, None]).T @ p - np.outer(c, m1) - np.outer(m1, c) + float(v.sum()) * np.outer(c, c)
+    H[:3, :3] = m2 - np.outer(c, m1) - np.outer(m1, c) + float(mv[0]) * np.outer(c, c)
     H[:3, 3] = H[3, :3] = sum_u
     H[3, 3] = s_a
     return H, np.append(-sum_ur, -(float(a @ dist) - radius * s_a))
