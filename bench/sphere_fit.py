@@ -200,10 +200,12 @@ def anisotropic(seeds: int) -> None:
     noise = ScannerNoise(sigma_ray=s_ray, sigma_lateral=s_lat)
     print(
         f"\nAnisotropic noise: σ {s_ray} mm along the view ray, {s_lat} mm across (3×), scanner at the "
-        f"origin, {N_POINTS} points, {OUTLIERS:.0%} outliers, {seeds} seeds (goal: weighted ≤ 1.05× the bound)"
+        f"origin, {N_POINTS} points, {OUTLIERS:.0%} outliers, {seeds} seeds "
+        "(goal: weighted ≤ 1.05× the bound)"
     )
     print(
-        f"  {'cap':>5s} {'CRB µm':>8s} {'weighted ×CRB':>14s} {'unweighted ×CRB':>16s} {'best unweighted ×CRB':>21s}"
+        f"  {'cap':>5s} {'CRB µm':>8s} {'weighted ×CRB':>14s} {'unweighted ×CRB':>16s} "
+        f"{'best unweighted ×CRB':>21s}"
     )
     for cap in (60, 75, 90):
         phi = np.deg2rad(cap)
@@ -226,7 +228,8 @@ def anisotropic(seeds: int) -> None:
             f"{np.sqrt(np.mean(sq_u)) / bound:16.3f} {np.sqrt(np.mean(sandwich)) / bound:21.3f}"
         )
     print(
-        f"  (Monte Carlo spread of each ratio ≈ ±{100 / np.sqrt(2 * seeds):.0f} %; the caps share their seeds)"
+        f"  (Monte Carlo spread of each ratio ≈ ±{100 / np.sqrt(2 * seeds):.0f} %; "
+        "the caps share their seeds)"
     )
 
 
