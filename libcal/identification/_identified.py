@@ -17,11 +17,7 @@ from libcal.identification._initial import initial_scanner_pose, mean_centre_in_
 from libcal.identification._outliers import PoseOutlier, outlier_flags, reject_outliers, thresholds_note
 from libcal.identification._result import CalibrationResult, assemble_result
 from libcal.identification._solver import NormalEquations, Solution, levenberg_marquardt
-from libcal.identification._sphere_centre import (
-    centre_joint_jacobian,
-    centre_residuals,
-    whitened_centre_residuals,
-)
+from libcal.identification._sphere_centre import Evaluations, joint_columns
 from libcal.identification._weighting import (
     CentreNoise,
     centre_covariance,
@@ -35,8 +31,6 @@ Weighting = Literal["estimate", "none"]
 
 #: Re-weighting rounds of the Huber loss (each a full Levenberg–Marquardt solve).
 IRLS_ROUNDS = 5
-#: Stopping tolerance of the intermediate solves (robust rounds, variance components).
-ROUGH_TOLERANCE = 1e-5
 
 
 def _huber_weights(rw: FloatArray, threshold: float) -> FloatArray:
@@ -178,7 +172,8 @@ def calibrate_identified(
     chol_inv = None
     if obs.centre_cov is not None:
         chol_inv = np.linalg.inv(np.linalg.cholesky(obs.centre_cov))
-    _, _, J = whitened_centre_residuals(model, obs, chol_inv)
+    evaluations = Evaluations(obs)
+    _, _, J = evaluations.whitened(model, chol_inv)
     choice = choose_parameters(J, prior, fix=fix, estimate=estimate, rank_tol=rank_tol)
     cols = choice.cols
     # Ten spare equations at least: fewer leave no residual to judge the fit or its σ by.
@@ -192,18 +187,14 @@ def calibrate_identified(
 
     def solve(start: CellModel, weights: FloatArray, tol: float = tolerance) -> Solution:
         def system(m: CellModel) -> NormalEquations:
-            _, rw, Jw = whitened_centre_residuals(m, obs, chol_inv)
+            _, rw, Jw = evaluations.whitened(m, chol_inv)
             A = Jw[:, cols] * weights[:, None]
             return NormalEquations(float(rw @ (weights * rw)), A.T @ Jw[:, cols], A.T @ rw)
 
         return levenberg_marquardt(start, system, cols, max_iterations=max_iterations, tolerance=tol)
 
-    def rough(start: CellModel, weights: FloatArray) -> Solution:
-        """An intermediate solve (robust rounds, weight estimation): its model only feeds the next."""
-        return solve(start, weights, ROUGH_TOLERANCE)
-
     def whitened(m: CellModel) -> tuple[FloatArray, FloatArray]:
-        _, rw, Jw = whitened_centre_residuals(m, obs, chol_inv)
+        _, rw, Jw = evaluations.whitened(m, chol_inv)
         return rw, Jw
 
     weights: FloatArray = np.ones(3 * obs.n)
@@ -216,7 +207,7 @@ def calibrate_identified(
     inliers = np.ones(obs.n, dtype=bool)
     outliers: tuple[PoseOutlier, ...] = ()
     if outlier_rejection:
-        rejection = reject_outliers(sol, solve, whitened, cols, rough)
+        rejection = reject_outliers(sol, solve, whitened, cols)
         sol, inliers, iterations = rejection.solution, rejection.inliers, iterations + rejection.iterations
         residual_lengths = np.linalg.norm(obs.centres_S - sol.model.predict_centres(obs.q), axis=1)
         outliers = outlier_flags(rejection.statistics, residual_lengths, inliers)
@@ -242,8 +233,8 @@ def calibrate_identified(
         given = noise or CentreNoise()
         s2_s = s2_start / 2 if given.scanner_sigma is None else given.scanner_sigma**2
         s2_q = None if given.joint_sigma is None else given.joint_sigma**2
-        r_all, J_all = centre_residuals(sol.model, obs)
-        G = joint_gram(centre_joint_jacobian(sol.model, obs.q))
+        r_all, J_all = evaluations.raw(sol.model)
+        G = joint_gram(joint_columns(sol.model, J_all))
         if s2_q is None:
             s2_q = s2_start / 2 / float(np.mean(np.trace(G, axis1=1, axis2=2)) / 3)
         s2_s, s2_q, _ = estimate_components(
@@ -258,7 +249,7 @@ def calibrate_identified(
         noise_used = CentreNoise(float(np.sqrt(s2_s)), float(np.sqrt(s2_q or 0.0)))
     if noise_used is not None:
         sigma_s, sigma_q = float(noise_used.scanner_sigma or 0.0), float(noise_used.joint_sigma or 0.0)
-        G = joint_gram(centre_joint_jacobian(sol.model, obs.q))
+        G = joint_gram(joint_columns(sol.model, evaluations.raw(sol.model)[1]))
         cov = centre_covariance(G, sigma_s**2, sigma_q**2)
         chol_inv = np.linalg.inv(np.linalg.cholesky(cov))
         sol = solve(sol.model, np.repeat(inliers, 3).astype(float))
@@ -270,7 +261,7 @@ def calibrate_identified(
         )
     whitened_fit = sigma_known or noise_used is not None
     s2 = 1.0 if whitened_fit else sol.equations.cost / dof
-    residuals, J_mm = centre_residuals(sol.model, obs)
+    residuals, J_mm = evaluations.raw(sol.model)
     result = assemble_result(
         "identified",
         prior,

@@ -6,7 +6,10 @@ The three stages (thresholds below, stated in every result's message):
    (whitened, so in units of σ): first Huber (convex, so the start does not matter), then
    Tukey's biweight (redescending: a gross error ends with weight 0, where Huber keeps a bounded
    but non-zero pull), each round with the robust scale ``σ̂ = 1.4826·MAD`` of the residual
-   components.
+   components. The rounds run on the Gauss–Newton model at the least-squares solution,
+   ``r(δ) = r − J δ`` (the kinematics are evaluated once, not once a round: over the parameter
+   changes an outlier causes the model is linear to far below σ), and the robust set is then
+   read off the residuals of the kinematics at the robust solution.
 2. **Studentised test.** With the inliers of the robust fit refitted by plain least squares,
    each pose's residual is tested against its own covariance: ``σ̂²(I − H_kk)`` for a pose in the
    fit, ``σ̂²(I + H_kk)`` for one outside it (a prediction), ``H_kk = J_k (JᵀJ)⁻¹ J_kᵀ`` its 3×3
@@ -143,32 +146,51 @@ class Rejection:
     iterations: int
 
 
+def linear_robust_fit(rw: FloatArray, A: FloatArray) -> FloatArray:
+    """Stage 1 on the linear model ``r(δ) = rw − A δ``: Huber, then Tukey rounds; returns ``δ``.
+
+    ``rw`` (3N,) are the whitened residuals and ``A`` (3N, p) the whitened Jacobian's free columns
+    at the least-squares solution; each round solves the weighted normal equations in columns
+    scaled to unit norm (mm and rad alike).
+    """
+    scale = np.sqrt(np.einsum("ij,ij->j", A, A)) + 1e-300
+    As = A / scale
+    delta = np.zeros(A.shape[1])
+    for loss, rounds in (("huber", HUBER_ROUNDS), ("tukey", TUKEY_ROUNDS)):
+        for _ in range(rounds):
+            w = robust_weights(rw - As @ delta, loss)
+            Aw = As * w[:, None]
+            try:
+                delta = np.linalg.solve(Aw.T @ As, Aw.T @ rw)
+            except np.linalg.LinAlgError:
+                root = np.sqrt(w)
+                delta = np.linalg.lstsq(As * root[:, None], rw * root, rcond=None)[0]
+    return np.asarray(delta / scale)
+
+
 def reject_outliers(
     start: Solution,
     solve: Callable[[CellModel, FloatArray], Solution],
     whitened: Callable[[CellModel], tuple[FloatArray, FloatArray]],
     cols: np.ndarray,
-    rough: Callable[[CellModel, FloatArray], Solution] | None = None,
 ) -> Rejection:
     """Stages 1–3 of the module from the plain least-squares solution ``start``.
 
-    ``solve(model, row_weights (3N,))`` runs the weighted least-squares solve from ``model``
-    (``rough``, if given, a cheaper one with a looser tolerance for the robust rounds, whose
-    solutions only serve to find the outliers);
+    ``solve(model, row_weights (3N,))`` runs the weighted least-squares solve from ``model``;
     ``whitened(model)`` gives the whitened residuals ``(3N,)`` and Jacobian ``(3N, P)`` (all P
     parameter columns; ``cols`` are the free ones). The robust stage always runs (the plain fit
     cannot be trusted to show its outliers: least squares spreads them over the inliers); when it
     ends with every pose an inlier, ``start`` is returned untouched, so clean data give the plain
-    least-squares result.
+    least-squares result (and a test round with every pose in is ``start`` itself, not solved
+    again).
     """
-    model, iterations = start.model, 0
-    for loss, rounds in (("huber", HUBER_ROUNDS), ("tukey", TUKEY_ROUNDS)):
-        for _ in range(rounds):
-            sol = (rough or solve)(model, robust_weights(whitened(model)[0], loss))
-            model, iterations = sol.model, iterations + sol.iterations
+    rw, Jw = whitened(start.model)
+    step = np.zeros(Jw.shape[1])
+    step[cols] = linear_robust_fit(rw, Jw[:, cols])
+    model, iterations = start.model.updated(step), 0
     inliers = robust_weights(whitened(model)[0], "tukey")[::3] > 0
     for _ in range(TEST_ROUNDS):
-        sol = solve(model, np.repeat(inliers, 3).astype(float))
+        sol = start if inliers.all() else solve(model, np.repeat(inliers, 3).astype(float))
         model, iterations = sol.model, iterations + sol.iterations
         rw, Jw = whitened(model)
         t = studentised_statistics(rw, Jw[:, cols], inliers)

@@ -28,6 +28,11 @@ System = Callable[[CellModel], NormalEquations]
 
 #: A cost decrease this small (relative) is rounding; with a step below STALL_STEP it is the end.
 ROUND_OFF, STALL_STEP = 1e-13, 1e-7
+#: Near the optimum the cost no longer resolves steps (its rounding floor), the gradient still
+#: does: at the end, Gauss–Newton steps are taken without the cost test while the predicted
+#: scaled step exceeds POLISH_STEP (at most POLISH_STEPS), so that where the iteration stops does
+#: not depend on which trial steps rounding let through.
+POLISH_STEP, POLISH_STEPS = 1e-9, 3
 
 
 @dataclass(frozen=True)
@@ -55,7 +60,7 @@ def levenberg_marquardt(
     alike) with Marquardt's diagonal damping; a step that raises the cost is retried with 10×
     the damping. Stops when the scaled step is below ``tolerance`` relative to the scaled
     parameters moved so far, or below :data:`STALL_STEP` while the cost falls by no more than
-    rounding (:data:`ROUND_OFF`).
+    rounding (:data:`ROUND_OFF`); then polishes (:data:`POLISH_STEP`).
     """
     n_par = len(model.parameter_names())
     eq = system(model)
@@ -88,6 +93,19 @@ def levenberg_marquardt(
         if size < tolerance or (stalled and size < STALL_STEP):
             converged = True
             break
+    for _ in range(POLISH_STEPS if converged else 0):
+        try:
+            step_scaled = np.linalg.solve(eq.H / np.outer(scale, scale), eq.g / scale)
+        except np.linalg.LinAlgError:
+            break
+        if np.linalg.norm(step_scaled) / (1 + np.linalg.norm(moved)) < POLISH_STEP:
+            break
+        step = np.zeros(n_par)
+        step[cols] = step_scaled / scale
+        model = model.updated(step)
+        eq = system(model)
+        moved += step_scaled
+        iterations += 1
     return Solution(model, eq, iterations, converged)
 
 

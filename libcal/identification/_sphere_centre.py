@@ -32,7 +32,13 @@ def whitened_centre_residuals(
     ``chol_inv`` (N, 3, 3) are the inverse Cholesky factors of the centres' covariances (None:
     unweighted, the residuals as they are).
     """
-    r, J = centre_residuals(model, obs)
+    return whiten(*centre_residuals(model, obs), chol_inv)
+
+
+def whiten(
+    r: FloatArray, J: FloatArray, chol_inv: FloatArray | None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`whitened_centre_residuals` of residuals ``r`` (N, 3) and Jacobian ``J`` (N, 3, P)."""
     if chol_inv is not None:
         return (
             r,
@@ -44,6 +50,44 @@ def whitened_centre_residuals(
 
 def centre_joint_jacobian(model: CellModel, q: FloatArray) -> FloatArray:
     """``∂c_S/∂q`` ``(N, 3, n)`` mm/rad: the θ columns of the centre Jacobian (θ_i = ±q_i + offset)."""
-    J = sphere_centre_jacobian(model.robot, q, model.T_S_B, model.c_E)[1]
+    return joint_columns(model, sphere_centre_jacobian(model.robot, q, model.T_S_B, model.c_E)[1])
+
+
+def joint_columns(model: CellModel, J: FloatArray) -> FloatArray:
+    """:func:`centre_joint_jacobian` from the centre Jacobian ``J`` (N, 3, P) at ``model``."""
     thetas = model.parameters.indices([f"theta{i + 1}" for i in range(model.robot.n_joints)])
     return np.asarray(J[:, :, thetas] * model.robot.direction)
+
+
+class Evaluations:
+    """:func:`centre_residuals` of one set of observations, remembered for the last few models.
+
+    A calibration asks for the residuals and Jacobian at the same model several times (the
+    solver's last step, then the outlier test, the weighting, the result); the kinematics are
+    evaluated once per model. Models are matched by identity (they are immutable; every update
+    is a new object), so a hit returns exactly what the evaluation returned.
+    """
+
+    #: Models remembered (the solver's current and trial models, and the caller's).
+    SIZE = 4
+
+    def __init__(self, obs: Observations) -> None:
+        self.obs = obs
+        self._raw: list[tuple[CellModel, FloatArray, FloatArray]] = []
+        self.evaluated = 0
+
+    def raw(self, model: CellModel) -> tuple[FloatArray, FloatArray]:
+        """Residuals (N, 3) mm and Jacobian (N, 3, P) at ``model``."""
+        for m, r, J in self._raw:
+            if m is model:
+                return r, J
+        r, J = centre_residuals(model, self.obs)
+        self.evaluated += 1
+        self._raw = [*self._raw[-(self.SIZE - 1) :], (model, r, J)]
+        return r, J
+
+    def whitened(
+        self, model: CellModel, chol_inv: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:func:`whitened_centre_residuals` at ``model``."""
+        return whiten(*self.raw(model), chol_inv)

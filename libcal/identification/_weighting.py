@@ -65,28 +65,6 @@ def centre_covariance(G: FloatArray, s2_scanner: float, s2_joint: float) -> Floa
     return np.asarray((s2_scanner + floor) * np.eye(3) + s2_joint * G)
 
 
-def component_ratios(
-    r: FloatArray, J: FloatArray, cov: FloatArray, components: tuple[FloatArray, ...]
-) -> FloatArray:
-    """``λ_i`` of each component ``(N, 3, 3)`` for residuals ``(N, 3)`` and Jacobian ``(N, 3, p)``.
-
-    ``cov`` is the current total ``Σ`` (N, 3, 3), the sum of the ``components``.
-    """
-    W = np.linalg.inv(cov)
-    Wr = np.einsum("nij,nj->ni", W, r)
-    WJ = np.einsum("nij,njp->nip", W, J)
-    p = J.shape[2]
-    C = np.linalg.inv(J.reshape(-1, p).T @ WJ.reshape(-1, p))
-    out = []
-    for S in components:
-        num = float(np.einsum("ni,nij,nj->", Wr, S, Wr))
-        # tr(W S W Q_r) = Σ_k tr(S_k W_k) − tr(C · Jᵀ W S W J)
-        tr_sw = float(np.einsum("nij,nji->", S, W))
-        M = WJ.reshape(-1, p).T @ np.einsum("nij,njq->niq", S, WJ).reshape(-1, p)
-        out.append(num / max(tr_sw - float(np.sum(C * M)), 1e-300))
-    return np.asarray(out)
-
-
 def estimate_components(
     r0: FloatArray,
     J: FloatArray,
@@ -106,22 +84,32 @@ def estimate_components(
     every ``λ`` is within :data:`VCE_TOLERANCE` of 1, or one component has shrunk below
     :data:`NEGLIGIBLE` of the total (its multiplicative update only creeps towards 0), or after
     :data:`VCE_ROUNDS`.
+
+    Every ``Σ_k = σ_s² I + σ_q² G_k`` is diagonal in the eigenbasis ``V_k`` of ``G_k``, so the
+    rounds run there (``J̃_k = V_kᵀ J_k``, ``r̃_k = V_kᵀ r_k``): ``W`` is a weight per row,
+    ``λ_i = Σ ω² s_i r̃² / Σ s_i (ω − ω² h)`` with ``s_i`` the component's diagonal (``σ_s²`` or
+    ``σ_q² γ``; its scale cancels) and ``h`` the rows' ``J̃ C J̃ᵀ``, ``C = (J̃ᵀ ω J̃)⁻¹`` — the same
+    algebra as ``rᵀWΣ_iWr / tr(WΣ_iW Q_r)`` with no 3 × 3 inverses and one weighted Gram a round.
     """
-    eye = np.broadcast_to(np.eye(3), G.shape)
+    p = J.shape[2]
+    gamma, V = np.linalg.eigh(G)
+    Jt = np.einsum("nji,njp->nip", V, J).reshape(-1, p)
+    rt0 = np.einsum("nji,nj->ni", V, r0).reshape(-1)
+    gamma = gamma.reshape(-1)
+    mean_trace = float(np.mean(np.trace(G, axis1=1, axis2=2)))
     rounds = 0
     for rounds in range(1, VCE_ROUNDS + 1):  # noqa: B007 — the count is returned
-        cov = centre_covariance(G, s2_scanner, s2_joint)
-        W = np.linalg.inv(cov)
-        WJ = np.einsum("nij,njp->nip", W, J)
-        p = J.shape[2]
-        Jf, WJf = J.reshape(-1, p), WJ.reshape(-1, p)
-        delta = np.linalg.solve(Jf.T @ WJf, WJf.T @ r0.reshape(-1))
-        r = r0 - (Jf @ delta).reshape(r0.shape)
-        lam = component_ratios(r, J, cov, (s2_scanner * eye, s2_joint * G))
-        lam_s = float(lam[0]) if scanner_free else 1.0
-        lam_q = float(lam[1]) if joint_free else 1.0
+        floor = 1e-12 * max(s2_scanner + s2_joint * mean_trace, 1e-300)
+        omega = 1.0 / (s2_scanner + floor + s2_joint * gamma)
+        C = np.linalg.inv(Jt.T @ (Jt * omega[:, None]))
+        rt = rt0 - Jt @ (C @ (Jt.T @ (omega * rt0)))
+        w2r2 = (omega * rt) ** 2
+        # ω − ω²h per row: the diagonal of W Q_r W in the eigenbasis.
+        wq = omega - omega * omega * np.einsum("ip,ip->i", Jt @ C, Jt)
+        lam_s = float(w2r2.sum()) / max(float(wq.sum()), 1e-300) if scanner_free else 1.0
+        lam_q = float(gamma @ w2r2) / max(float(gamma @ wq), 1e-300) if joint_free else 1.0
         s2_scanner, s2_joint = s2_scanner * lam_s, s2_joint * lam_q
-        share_q = s2_joint * float(np.mean(np.trace(G, axis1=1, axis2=2))) / 3
+        share_q = s2_joint * mean_trace / 3
         negligible = min(share_q, s2_scanner) < NEGLIGIBLE * (share_q + s2_scanner)
         if max(abs(lam_s - 1.0), abs(lam_q - 1.0)) < VCE_TOLERANCE or negligible:
             break
