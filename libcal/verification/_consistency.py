@@ -14,6 +14,7 @@ import numpy as np
 
 from libcal._validation import FloatArray, as_array
 from libcal.identification import CalibrationResult
+from libcal.identification._chi2 import chi2_cdf_sf
 
 #: Default two-sided significance of :func:`chi2_consistency`: a consistent fit is called
 #: inconsistent once in a thousand runs.
@@ -98,9 +99,7 @@ def chi2_consistency(
         )
     cov = _covariances(noise, n)
     chi2 = float(np.einsum("ni,ni->", r, np.linalg.solve(cov, r[:, :, None])[:, :, 0]))
-    from scipy import stats  # here, not at import: scipy.stats is a second of every command's start
-
-    lower, upper = float(stats.chi2.cdf(chi2, dof)), float(stats.chi2.sf(chi2, dof))
+    lower, upper = chi2_cdf_sf(chi2, dof)  # not scipy.stats: a second of every command's start
     p = min(1.0, 2.0 * min(lower, upper))
     consistent = p >= alpha
     reduced = chi2 / dof
