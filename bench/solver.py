@@ -402,7 +402,48 @@ def timing_spread(repeats: int = 20) -> None:
             f"  {'':5s}        BLAS on {default_threads} threads: median {med_t:7.2f} ms, "
             f"min {min(threaded):7.2f}, max {max(threaded):7.2f}"
         )
+        print(f"  {'':5s}        where the time goes: {_breakdown(obs, nominal)}")
     print()
+
+
+def _breakdown(obs: Observations, nominal: CellModel) -> str:
+    """Kinematic evaluations of one solve (count × median cost) and the variance-component
+    estimation's share, measured by wrapping the two functions for one run."""
+    import statistics
+
+    import libcal.identification._identified as identified
+    import libcal.identification._sphere_centre as centre
+
+    counted: list[float] = []
+    vce: list[float] = []
+    evaluate, estimate = centre.centre_residuals, identified.estimate_components
+
+    def timed_evaluate(*a: object) -> object:
+        t0 = time.perf_counter()
+        out = evaluate(*a)  # type: ignore[arg-type]
+        counted.append(time.perf_counter() - t0)
+        return out
+
+    def timed_estimate(*a: object, **k: object) -> object:
+        t0 = time.perf_counter()
+        out = estimate(*a, **k)  # type: ignore[arg-type]
+        vce.append(time.perf_counter() - t0)
+        return out
+
+    centre.centre_residuals = timed_evaluate  # type: ignore[assignment]
+    identified.estimate_components = timed_estimate  # type: ignore[assignment]
+    try:
+        t0 = time.perf_counter()
+        calibrate_identified(obs, nominal)
+        total = time.perf_counter() - t0
+    finally:
+        centre.centre_residuals, identified.estimate_components = evaluate, estimate
+    per = statistics.median(counted)
+    return (
+        f"{len(counted)} kinematic evaluations × {1e3 * per:.2f} ms = {1e3 * len(counted) * per:.1f} ms, "
+        f"VCE {1e3 * sum(vce):.1f} ms, the rest {1e3 * (total - sum(counted) - sum(vce)):.1f} ms "
+        f"(of {1e3 * total:.1f} ms in this run)"
+    )
 
 
 def main() -> None:

@@ -11,6 +11,10 @@ floor measured in the same run — ``python -c "import numpy"`` — and as a rat
 - ``--demo``: ``grindcell cell-demo`` end to end, ``--hogs N`` CPU-bound processes beside it the
   whole time (the machine loaded as when the demo used to fail); prints its start-up time.
 
+``--imports`` adds where ``grindcell calibrate``'s start-up goes: ``python -X importtime`` of one
+run, the modules with the most cumulative import time, and whether scipy.stats (a second) is
+among them.
+
 ``--tree DIR`` runs the same commands from another source tree (e.g. a ``git archive`` of the
 commit before), printed beside this one, so before and after are measured in one run.
 
@@ -197,6 +201,7 @@ def main() -> None:
     parser.add_argument("--demo", action="store_true", help="Also run cell-demo beside CPU hogs.")
     parser.add_argument("--hogs", type=int, default=2, help="CPU hogs beside the demo.")
     parser.add_argument("--no-services", action="store_true", help="Skip the bus and gateway rows.")
+    parser.add_argument("--imports", action="store_true", help="Also break calibrate's imports down.")
     args = parser.parse_args()
     trees = [ROOT] + ([args.tree.resolve()] if args.tree else [])
 
@@ -235,8 +240,50 @@ def main() -> None:
     print(head)
     for name, per_tree in times.items():
         print(_row(name, per_tree[0], floor, per_tree[1] if args.tree else None))
+    if args.imports:
+        _imports()
     if args.demo:
         _demo(args.hogs)
+
+
+def _imports(top: int = 12) -> None:
+    """``python -X importtime`` of one ``calibrate`` of 80 poses: the biggest cumulative imports."""
+    with tempfile.TemporaryDirectory() as d:
+        dataset = Path(d) / "run.json"
+        _timed(
+            [sys.executable, "-c", _entry_code(), "simulate", "-o", str(dataset), "--poses", "80"], _env(ROOT)
+        )
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-X",
+                "importtime",
+                "-c",
+                _entry_code(),
+                "calibrate",
+                str(dataset),
+                "-o",
+                str(Path(d) / "r.json"),
+            ],
+            env=_env(ROOT),
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+    rows = []
+    for line in proc.stderr.splitlines():
+        if line.startswith("import time:") and "|" in line and not line.rstrip().endswith("package"):
+            _, cumulative, name = line.split("|")
+            depth = (len(name) - len(name.lstrip())) // 2
+            rows.append((int(cumulative), depth, name.strip()))
+    total = sum(c for c, depth, _ in rows if depth == 0)
+    print(
+        f"\ncalibrate 80 poses: {total / 1e6:.2f} s of imports (python -X importtime, one run); the biggest:"
+    )
+    for cumulative, depth, name in sorted((r for r in rows if r[1] <= 1), reverse=True)[:top]:
+        print(f"  {cumulative / 1e3:8.1f} ms  {'  ' * depth}{name}")
+    scipy = sorted({name for _, _, name in rows if name.startswith("scipy.") and name.count(".") == 1})
+    print(f"  scipy packages imported: {', '.join(scipy) or 'none'}")
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ from typing import Annotated, Any
 
 import typer
 
+from libcal.fitting import ScannerNoise
 from libcal.identification import CalibrationResult
 from schemas.calibration import (
     CalibrationDataset,
@@ -107,6 +108,47 @@ def references_clouds(dataset: Path) -> bool:
         return has_clouds(doc)
 
 
+#: ``--scanner-noise``: the scanner's noise model for the sphere fits of raw scans.
+ScannerNoiseOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--scanner-noise",
+        help="Raw scans: weight each sphere fit by the scanner's noise model, "
+        "'RAY_NEAR,RAY_FAR,LATERAL_NEAR,LATERAL_FAR[,DEPTH_NEAR,DEPTH_FAR]' in mm (σ along the view "
+        "ray and across it at the near and far depth, linear in between; depths default 150,350). "
+        "Without it the fits are unweighted.",
+    ),
+]
+
+
+def parse_scanner_noise(text: str | None) -> ScannerNoise | None:
+    """The noise model of ``--scanner-noise`` (None when not given).
+
+    Raises
+    ------
+    ValueError
+        Naming the option: not 4 or 6 comma-separated numbers, or values the model refuses.
+    """
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (4, 6):
+        raise ValueError(
+            f"--scanner-noise: expected 4 or 6 comma-separated numbers in mm "
+            f"(ray near, ray far, lateral near, lateral far[, depth near, depth far]), got {text!r}"
+        )
+    depth = (values[4], values[5]) if len(values) == 6 else (150.0, 350.0)
+    try:
+        return ScannerNoise(
+            sigma_ray=(values[0], values[1]), sigma_lateral=(values[2], values[3]), depth=depth
+        )
+    except ValueError as exc:
+        raise ValueError(f"--scanner-noise: {exc}") from exc
+
+
 @dataclass(frozen=True, eq=False)
 class ScanFileRun:
     """A raw-scan calibration written: the run and its fit check."""
@@ -128,6 +170,7 @@ def calibrate_scan_file(
     fix: list[str],
     gate: GateOptions,
     outlier_rejection: bool = True,
+    noise: ScannerNoise | None = None,
 ) -> ScanFileRun:
     """Load a dataset of raw scans, calibrate from them (whole scans that are gross errors left
     out unless ``outlier_rejection`` is off), judge the fit against the fitted centres' covariance
@@ -135,7 +178,12 @@ def calibrate_scan_file(
     data, digest = load_scan_dataset(dataset)
     with about_file(dataset):
         run = calibrate_scans(
-            data, approach, repeatability=repeatability, fix=fix, outlier_rejection=outlier_rejection
+            data,
+            approach,
+            repeatability=repeatability,
+            fix=fix,
+            outlier_rejection=outlier_rejection,
+            noise=noise,
         )
     check = gate_or_exit(run.result, run.fitted.centre_cov, gate)
     doc = result_to_document(run.result, run.ids, digest, fit_check=check)

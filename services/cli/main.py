@@ -64,10 +64,12 @@ from services.cli._scans import (
     CloudFormatOpt,
     CloudsOpt,
     PitchScaleOpt,
+    ScannerNoiseOpt,
     calibrate_scan_file,
     load_measured,
     paper_json,
     paper_table,
+    parse_scanner_noise,
     references_clouds,
     save_scan_run,
     scan_repeatability,
@@ -281,6 +283,7 @@ def calibrate_command(
             help="Leave out poses (whole scans) whose centre is a gross error (identified; on by default).",
         ),
     ] = True,
+    scanner_noise: ScannerNoiseOpt = None,
 ) -> None:
     """Calibrate a dataset and write the result file.
 
@@ -296,20 +299,25 @@ def calibrate_command(
     Poses whose centre is a gross error are found by a robust fit and a studentised test
     (χ²₃ > 21.11, α = 1e-4 per pose), listed, recorded in the result and left out of the fit
     (--no-outlier-rejection: kept, and then the χ² test above is what catches them).
+    --scanner-noise declares the scanner's noise model (σ along the view ray and across it):
+    each raw scan's sphere fit is then weighted by it (without it: unweighted).
     """
     limits = SigmaLimits(max_length_sigma, max_angle_sigma)
     gate = GateOptions(centre_sigma, repeatability, accept_warnings, limits)
     with exit_on_bad_input():
         steps = Steps(1)
+        noise = parse_scanner_noise(scanner_noise)
         if references_clouds(dataset):
             if method != "identified" or robust != "none":
                 raise ValueError("method: raw scans are calibrated with identified only, without --robust")
             steps(f"fitting every scan of {dataset}, calibrating ({approach})")
             run = calibrate_scan_file(
-                dataset, output, approach, repeatability, fix or [], gate, outlier_rejection
+                dataset, output, approach, repeatability, fix or [], gate, outlier_rejection, noise
             )
             result, check, scans = run.result, run.check, scans_summary(run.run)
         else:
+            if noise is not None:
+                raise ValueError("--scanner-noise: weights sphere fits, so it applies to raw scans only")
             steps(f"calibrating {dataset} with {method}")
             done = _calibrate_file(
                 dataset, output, method, robust, fix or [], gate, outlier_rejection, max_iterations

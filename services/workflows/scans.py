@@ -15,6 +15,7 @@ import numpy as np
 
 from libcal import CellModel
 from libcal._validation import FloatArray
+from libcal.fitting import ScannerNoise
 from libcal.identification import (
     MIN_ACCEPTED_SCANS,
     CalibrationResult,
@@ -83,12 +84,17 @@ def _judged(data: ScanData, scans: ScanFits, repeatability: float) -> FittedScan
     )
 
 
-def fit_dataset_scans(data: ScanData, repeatability: float = 0.11) -> FittedScans:
+def fit_dataset_scans(
+    data: ScanData, repeatability: float = 0.11, noise: ScannerNoise | None = None
+) -> FittedScans:
     """Fit the criterion sphere (the dataset's diameter) to every scan of ``data`` and judge it.
 
-    ``repeatability`` (ISO 9283 RP, mm) is the robot's scatter added to each centre's covariance.
+    ``repeatability`` (ISO 9283 RP, mm) is the robot's scatter added to each centre's covariance;
+    ``noise``, the scanner's declared noise model, weights each fit by it (None: equal weights).
     """
-    fits = fit_scans(data.clouds, np.random.default_rng(FIT_SEED), radius=data.sphere_diameter / 2)
+    fits = fit_scans(
+        data.clouds, np.random.default_rng(FIT_SEED), radius=data.sphere_diameter / 2, noise=noise
+    )
     return _judged(data, fits, repeatability)
 
 
@@ -142,8 +148,11 @@ def calibrate_scans(
     repeatability: float = 0.11,
     fix: Sequence[str] = (),
     outlier_rejection: bool = True,
+    noise: ScannerNoise | None = None,
 ) -> ScanCalibrationRun:
     """Fit every scan, then calibrate from the accepted ones (libcal's ``calibrate_from_scans``).
+
+    ``noise`` (the scanner's declared noise model) weights the sphere fits; None fits unweighted.
 
     ``outlier_rejection`` (default on) leaves whole scans whose centre is a gross error out of
     the fit; they stay in ``ids`` and ``result.residuals`` and are listed in ``result.outliers``.
@@ -157,7 +166,7 @@ def calibrate_scans(
         Fewer than :data:`MIN_ACCEPTED_SCANS` scans accepted (the message names the first rejected ones
         and why), or what the solver refuses.
     """
-    fitted = fit_dataset_scans(data, repeatability)
+    fitted = fit_dataset_scans(data, repeatability, noise)
     _require_enough(fitted, len(data.q))
     prior = data.prior or linear_initial_model(
         CellModel(data.robot, np.eye(4), np.zeros(3)),

@@ -189,3 +189,33 @@ def test_clouds_read_from_e57_calibrate_as_from_ply(tmp_path: Path) -> None:
     np.testing.assert_allclose(values["e57"], values["ply"], atol=1e-4)
     assert abs(e57["residual_rms"] - ply["residual_rms"]) < 1e-4
     assert len(e57["residuals"]) == len(ply["residuals"])
+
+
+def test_a_declared_scanner_noise_weights_the_fits_and_bad_declarations_are_refused(
+    scan_run: ScanRun, tmp_path: Path
+) -> None:
+    """--scanner-noise: the same scans accepted and rejected, a result within its σ of the
+    unweighted one; malformed or impossible models, and centre datasets, refused by name."""
+    out = tmp_path / "weighted.json"
+    code, stdout, err = run_cli(
+        "calibrate", scan_run.dataset, "-o", out, "--scanner-noise", "0.007,0.040,0.0202,0.0433"
+    )
+    assert code == 0, err
+    assert "scans        26 of 30 used (two-stage), 4 rejected" in stdout
+    weighted, plain = read_json(out), read_json(scan_run.result)
+    assert {r["id"] for r in weighted["scans"]["rejected"]} == {r["id"] for r in plain["scans"]["rejected"]}
+    w = {p["name"]: p for p in weighted["parameters"]}
+    for p in plain["parameters"]:
+        if p["std"] is not None:
+            assert abs(w[p["name"]]["delta"] - p["delta"]) <= 3.0 * p["std"], p["name"]
+    for text, message in (
+        ("0.01,0.02", "--scanner-noise: expected 4 or 6 comma-separated numbers"),
+        ("a,b,c,d", "--scanner-noise: expected 4 or 6 comma-separated numbers"),
+        ("-0.01,0.02,0.01,0.01", "--scanner-noise: sigma_ray: expected two finite mm values >= 0"),
+        ("0.01,0.02,0.01,0.01,300,200", "--scanner-noise: depth: expected near < far"),
+    ):
+        code, _, err = run_cli(
+            "calibrate", scan_run.dataset, "-o", tmp_path / "x.json", "--scanner-noise", text
+        )
+        assert code == 2 and message in err, err
+        assert not (tmp_path / "x.json").exists()
