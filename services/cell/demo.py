@@ -14,7 +14,7 @@ from schemas.topics import SERVICES
 from services.cell.launcher import Launcher, endpoints
 from services.cell.ports import free_base_port
 from services.cell.readiness import Child, startup_budget_s, wait_ready
-from services.gateway.client import MesClient
+from services.cell.mes_client import MesClient
 from services.gateway.process import GatewayProcess
 
 CELL = "demo"

@@ -17,8 +17,8 @@ from schemas.calibration import CalibrationDataset
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
 from services.cli._options import ResultArg
 from services.cli._report import note
-from services.gateway.report import MeasuredPoses, print_pdf, render_report
-from services.gateway.verification import ArchivedScans, load_scans, repeatability_of
+from services.report import MeasuredPoses, print_pdf, render_report
+from services.workflows.archived import ArchivedScans, load_scans, repeatability_of
 from services.io import about_file, load_dataset, load_document, load_result, write_text
 
 
@@ -119,7 +119,7 @@ def cell_demo_command(
     """The whole simulated cell as an MES drives it: start every process and the gateway, run a
     calibration job and a blade registration through REST, print the figures, stop everything."""
     from services.cell.readiness import StartupError
-    from services.gateway.demo import run_demo
+    from services.cell.demo import run_demo
 
     try:
         run_demo(output, typer.echo, poses)

@@ -1,7 +1,7 @@
 """The calibration report: one self-contained HTML page (inline SVG plots) per calibration, printable
 on A4 and printed to PDF by headless Chromium."""
 
-from services.gateway.report._pdf import find_chromium, print_pdf
-from services.gateway.report._render import SECTIONS, MeasuredPoses, render_report
+from services.report._pdf import find_chromium, print_pdf
+from services.report._render import SECTIONS, MeasuredPoses, render_report
 
 __all__ = ["SECTIONS", "MeasuredPoses", "find_chromium", "print_pdf", "render_report"]

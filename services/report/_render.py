@@ -17,8 +17,8 @@ from libcal._validation import FloatArray
 from libcal.frames import transform_points
 from libcal.identification import Observations, calibrate_identified
 from schemas.calibration import CalibrationResultDocument
-from services.gateway.report import _content, _plots
-from services.gateway.verification import ArchivedScans
+from services.report import _content, _plots
+from services.workflows.archived import ArchivedScans
 from services.io import cell_from_spec, result_from_document
 from services.workflows import paper_rows
 

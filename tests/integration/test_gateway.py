@@ -15,7 +15,7 @@ from tests_integration_support import free_base_port
 from libcal import MeasurementVolume
 from libcal.simulation import paper_cell, physical_poses
 from services.cell.readiness import startup_budget_s
-from services.gateway.client import MesClient
+from services.cell.mes_client import MesClient
 from services.gateway.process import GatewayProcess
 
 ADMIN = "gck_integration-admin-0123456789"

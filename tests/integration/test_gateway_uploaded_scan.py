@@ -9,7 +9,7 @@ from typing import Any
 
 from test_gateway import _poses, _ready, gateway  # noqa: F401  (the gateway fixture)
 
-from services.gateway.client import MesClient
+from services.cell.mes_client import MesClient
 from services.gateway.process import GatewayProcess
 from services.io.blade_files import read_blade_scan
 

@@ -13,7 +13,7 @@ from cli_helpers import run_cli
 
 from services.cell import readiness
 from services.cell.readiness import Child, StartupError, startup_budget_s, wait_ready
-from services.gateway import demo
+from services.cell import demo
 
 
 def _child(tmp_path: Path, name: str, code: str) -> Child:

@@ -18,7 +18,7 @@ from services.gateway.db import CalibrationJob
 from services.gateway.deps import API, calibration_id, parse_calibration_id, settings_of
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
-from services.gateway.verification import load_scans, repeatability_of
+from services.workflows.archived import load_scans, repeatability_of
 from services.io import DocumentError, result_from_document
 from services.store import CalibrationStore, StoredCalibration
 from services.workflows import EXPORT_FORMATS, ExportFormat, compare_results, export_text
@@ -313,7 +313,7 @@ def report(
     title = f"Calibration {calibration_id}"
 
     def page() -> str:
-        from services.gateway.report import render_report  # matplotlib and Jinja: on the first report
+        from services.report import render_report  # matplotlib and Jinja: on the first report
 
         scans = None if dataset is None else load_scans(dataset, repeatability_of(stored.document))
         return render_report(stored.document, scans, title=title)
