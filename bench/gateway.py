@@ -41,8 +41,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 
+from services.cell.gateway_process import GatewayProcess
 from services.cell.ports import free_port
-from services.gateway.process import GatewayProcess
 
 KEY = "gck_bench-admin-key-0123456789abcdef"
 JOB = {"job_order": "WO-B", "equipment": "BENCH", "plan": 20}

@@ -41,9 +41,9 @@ import zenoh
 
 from schemas.topics import SERVICES, Topics
 from services.bus import BusSettings, bus_session
+from services.cell.gateway_process import GatewayProcess
 from services.cell.launcher import service_env
 from services.cell.ports import free_base_port
-from services.gateway.process import GatewayProcess
 
 ROOT = Path(__file__).resolve().parents[1]
 FLOOR = "python -c 'import numpy' (floor)"

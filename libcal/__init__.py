@@ -5,6 +5,7 @@ libcal does no I/O (beyond reading its own packaged robot files), no logging set
 nothing from the bus, web or schema layers.
 """
 
+from libcal._types import FloatArray, Joints, Points3, SE3Batch
 from libcal.cell import CellModel, prediction_errors
 from libcal.kinematics import RobotModel, forward_kinematics
 from libcal.parameters import ParameterSet
@@ -15,9 +16,13 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CellModel",
+    "FloatArray",
+    "Joints",
     "MeasurementVolume",
     "ParameterSet",
+    "Points3",
     "RobotModel",
+    "SE3Batch",
     "__version__",
     "available_robots",
     "forward_kinematics",

@@ -5,9 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-FloatArray = NDArray[np.floating[Any]]
+from libcal._types import FloatArray
 
 
 def as_array(value: Any, shape: tuple[int | None, ...], name: str) -> FloatArray:

@@ -17,8 +17,7 @@ from typing import Protocol
 
 import numpy as np
 
-from libcal import CellModel, MeasurementVolume
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, MeasurementVolume
 from libcal.fitting import fit_sphere
 from libcal.identification import calibrate_from_scans
 from libcal.planning import CellSetup, plan_poses

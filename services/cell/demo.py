@@ -11,11 +11,11 @@ from pathlib import Path
 from typing import Any
 
 from schemas.topics import SERVICES
+from services.cell.gateway_process import GatewayProcess
 from services.cell.launcher import Launcher, endpoints
+from services.cell.mes_client import MesClient
 from services.cell.ports import free_base_port
 from services.cell.readiness import Child, startup_budget_s, wait_ready
-from services.cell.mes_client import MesClient
-from services.gateway.process import GatewayProcess
 
 CELL = "demo"
 #: A fast simulated cell: robot moves 20× faster than real, coarser scans, a small blade mesh.

@@ -15,7 +15,10 @@ from services.cell.readiness import Child, startup_budget_s, wait_ready
 
 
 class GatewayProcess:
-    """``python -m services.gateway`` joined to a cell's peers at ``connect``, on ``port``."""
+    """``python -m services.gateway`` joined to a cell's peers at ``connect``, on ``port``.
+
+    ``command``: the interpreter's arguments that start it (default ``-m services.gateway``;
+    ``-m services.cli gateway`` is the same server through the ``grindcell`` command)."""
 
     def __init__(
         self,
@@ -26,7 +29,9 @@ class GatewayProcess:
         admin_key: str,
         extra_env: Mapping[str, str] | None = None,
         log: Path | None = None,
+        command: Sequence[str] = ("-m", "services.gateway"),
     ) -> None:
+        self.command = [sys.executable, *command]
         self.url = f"http://127.0.0.1:{port}"
         #: The file the gateway's stdout and stderr are appended to (None: this process's own).
         self.log = log
@@ -46,7 +51,7 @@ class GatewayProcess:
 
     def launch(self) -> Child:
         """Start the process (without waiting for it)."""
-        command = [sys.executable, "-m", "services.gateway"]
+        command = self.command
         if self.log is None:
             self.process = subprocess.Popen(command, env=self.env)
         else:

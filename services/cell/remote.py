@@ -11,7 +11,7 @@ from itertools import count
 import numpy as np
 import zenoh
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
 from schemas.scan import ScanReply, ScanRequest, ScanTarget
 from schemas.topics import Topics

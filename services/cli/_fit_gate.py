@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from libcal.identification import CalibrationResult
 from schemas.calibration import FitCheck
 from services.cli._failures import EXIT_NO_GO

@@ -6,36 +6,32 @@ under ``<output>/logs/``) or a job stops making progress; never a traceback.
 
 from __future__ import annotations
 
+import os
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from schemas.calibration import CalibrationDataset
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
 from services.cli._options import ResultArg
 from services.cli._report import note
-from services.report import MeasuredPoses, print_pdf, render_report
-from services.workflows.archived import ArchivedScans, load_scans, repeatability_of
-from services.io import about_file, load_dataset, load_document, load_result, write_text
+from services.cli._scans import load_measured
+from services.io import load_result, write_text
+from services.report import print_pdf, render_report
+from services.workflows.archived import ArchivedScans, repeatability_of
+from services.workflows.report_figures import MeasuredPoses, report_figures
 
 
-def _measured(path: Path, repeatability: float) -> tuple[MeasuredPoses, ArchivedScans | None]:
-    """The measured centres of a dataset: fitted from its scans (and the scans), or as given."""
-    doc = load_document(path, CalibrationDataset)
-    with about_file(path):
-        if any(o.cloud is not None for o in doc.observations):
-            scans = load_scans(path, repeatability)
-            used = scans.fitted.used
-            poses = MeasuredPoses(
-                scans.scans.q[used], scans.fitted.centres_S, scans.scans.metadata, scans.scans.sphere_diameter
-            )
-            return poses, scans
-        data, _ = load_dataset(path)
-        obs = data.observations
-        return MeasuredPoses(obs.q, obs.centres_S, data.metadata, data.sphere_diameter), None
+def _measured(path: Path, repeatability: float) -> MeasuredPoses | ArchivedScans:
+    """A dataset file as its raw scans, fitted and judged, or as the centres it gives."""
+    measured = load_measured(path, repeatability)
+    if measured.scans is not None and measured.fitted is not None:
+        return ArchivedScans(measured.scans, measured.fitted)
+    data, obs = measured.data, measured.data.observations
+    return MeasuredPoses(obs.q, obs.centres_S, data.metadata, data.sphere_diameter)
 
 
 def report_command(
@@ -74,11 +70,14 @@ def report_command(
     sphere_certified_diameter_mm, temperature_c). Exit code 2: a bad file, or no Chromium for --pdf."""
     with exit_on_bad_input():
         _, doc = load_result(result)
-        fit = held = scans = None
-        if dataset is not None:
-            fit, scans = _measured(dataset, repeatability_of(doc))
-        if holdout is not None:
-            held, _ = _measured(holdout, repeatability_of(doc))
+        fitting = None if dataset is None else _measured(dataset, repeatability_of(doc))
+        held = None if holdout is None else _measured(holdout, repeatability_of(doc))
+        figures = report_figures(
+            doc,
+            fitting if isinstance(fitting, ArchivedScans) else None,
+            fitting if isinstance(fitting, MeasuredPoses) else None,
+            MeasuredPoses.of_scans(held) if isinstance(held, ArchivedScans) else held,
+        )
         info = {
             "operator": operator,
             "scanner": scanner,
@@ -87,7 +86,7 @@ def report_command(
             "temperature_c": temperature,
         }
         page = render_report(
-            doc, scans, title=f"Calibration report: {result.name}", fit=fit, held=held,
+            doc, figures, title=f"Calibration report: {result.name}",
             info={k: v for k, v in info.items() if v is not None},
         )  # fmt: skip
         if pdf is not None:
@@ -102,12 +101,20 @@ def report_command(
     note(f"wrote {output}" + ("" if pdf is None else f", {pdf}"))
 
 
-def gateway_command() -> None:
+def gateway_command(
+    check_config: Annotated[
+        bool, typer.Option("--check-config", help="Print the effective settings (no secrets) and exit.")
+    ] = False,
+) -> None:
     """Serve the MES gateway (settings from GRINDCELL_* environment variables, e.g.
-    GRINDCELL_GATEWAY_PORT, GRINDCELL_GATEWAY_DATA_DIR, GRINDCELL_GATEWAY_DATABASE_URL)."""
-    from services.gateway.main import main as serve_gateway  # FastAPI, SQLAlchemy: this command only
+    GRINDCELL_GATEWAY_PORT, GRINDCELL_GATEWAY_DATA_DIR, GRINDCELL_GATEWAY_DATABASE_URL).
 
-    serve_gateway()
+    This process becomes ``python -m services.gateway`` (SIGTERM stops the server); with
+    --check-config it exits 0, or 2 naming each bad variable."""
+    argv = [sys.executable, "-m", "services.gateway", *(["--check-config"] if check_config else [])]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(sys.executable, argv)
 
 
 def cell_demo_command(
@@ -118,8 +125,8 @@ def cell_demo_command(
 ) -> None:
     """The whole simulated cell as an MES drives it: start every process and the gateway, run a
     calibration job and a blade registration through REST, print the figures, stop everything."""
-    from services.cell.readiness import StartupError
     from services.cell.demo import run_demo
+    from services.cell.readiness import StartupError
 
     try:
         run_demo(output, typer.echo, poses)

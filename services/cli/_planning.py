@@ -9,8 +9,7 @@ from typing import Annotated
 
 import typer
 
-from libcal import CellModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray
 from schemas.calibration import CalibrationDataset
 from schemas.planning import Criterion
 from schemas.planning import PosePlan as PlanDocument

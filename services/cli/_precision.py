@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from libcal.identification import SigmaWarning, is_angle
 from services.cli._report import format_table, mm
 from services.workflows import SigmaLimits

@@ -12,7 +12,6 @@ import typer
 from libcal.identification import CalibrationResult
 from schemas.calibration import (
     CalibrationDataset,
-    CalibrationResultDocument,
     FitCheck,
     RejectedScan,
     ScanApproach,
@@ -37,6 +36,7 @@ from services.io import (
     scans_from_dataset,
 )
 from services.workflows import (
+    DEFAULT_REPEATABILITY,
     FittedScans,
     PaperRow,
     ScanCalibrationRun,
@@ -48,9 +48,6 @@ from services.workflows import (
     rejection_lines,
     simulate_scans,
 )
-
-#: Robot repeatability (mm) assumed for a result that does not record one.
-DEFAULT_REPEATABILITY = 0.11
 
 CloudsOpt = Annotated[
     bool,
@@ -149,11 +146,6 @@ def scans_summary(run: ScanCalibrationRun) -> str:
     lines = [f"scans        {len(run.ids)} of {r.scans} used ({r.approach}), {len(r.rejected)} rejected"]
     lines += [f"rejected     {line}" for line in rejection_lines(r.rejected)]
     return "\n".join(lines)
-
-
-def scan_repeatability(doc: CalibrationResultDocument) -> float:
-    """The repeatability (mm) a result's raw-scan calibration assumed, or the default."""
-    return DEFAULT_REPEATABILITY if doc.scans is None else doc.scans.repeatability
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,8 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from libcal import MeasurementVolume
-from libcal._validation import FloatArray
+from libcal import FloatArray, MeasurementVolume
 from libcal.frames import invert, make_transform
 from libcal.planning import Box, CellSetup
 from services.cli._failures import exit_on_bad_input

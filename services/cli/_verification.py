@@ -18,7 +18,7 @@ from schemas.verification import CalibrationRef
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
 from services.cli._options import JsonOpt, ResultArg
 from services.cli._report import FIGURE_HEADERS, Steps, figure_cells, format_table, mm, note
-from services.cli._scans import load_measured, scan_repeatability
+from services.cli._scans import load_measured
 from services.io import (
     about_file,
     acceptance_record,
@@ -33,6 +33,7 @@ from services.io import (
     save_document,
 )
 from services.workflows import Verification, recheck_data, rejection_lines, scan_metrics, verify
+from services.workflows.archived import repeatability_of
 
 DatasetArg = Annotated[Path, typer.Argument(help="Dataset file.")]
 
@@ -124,7 +125,7 @@ def verify_command(
         )
         steps = Steps(2)
         lib, doc = load_result(result)
-        measured = load_measured(dataset, scan_repeatability(doc))
+        measured = load_measured(dataset, repeatability_of(doc))
         data, digest = measured.data, measured.digest
         for line in rejection_lines(measured.rejected):
             note(f"rejected scan {line}")
@@ -135,7 +136,7 @@ def verify_command(
             )
         held, held_sha = None, None
         if holdout is not None:
-            held_set = load_measured(holdout, scan_repeatability(doc))
+            held_set = load_measured(holdout, repeatability_of(doc))
             held, held_sha = held_set.data, held_set.digest
         steps(f"{k}-fold cross-validation of {doc.method} on {dataset}")
         with about_file(dataset):

@@ -70,7 +70,6 @@ from services.cli._scans import (
     paper_table,
     references_clouds,
     save_scan_run,
-    scan_repeatability,
     scans_summary,
 )
 from services.cli.entry import app, main  # the root: every other command is imported lazily there
@@ -99,11 +98,13 @@ from services.workflows import (
     compare_methods,
     controller_mismatch,
     evaluate,
+    hand_eye_only,
     paper_rows,
     rejection_lines,
     result_warnings,
     simulate,
 )
+from services.workflows.archived import repeatability_of
 from services.workflows.calibrate import CONTROLLER_MISMATCH_MM, Robust
 
 __all__ = ["app", "main"]
@@ -330,7 +331,7 @@ def _evaluate_files(
     """Figures of the result at the dataset's poses, against measured (or true) centres; and, if
     the dataset has clouds (its centres then fitted), the paper's Section IV-A figures."""
     result, doc = load_result(result_path)
-    measured = load_measured(dataset, scan_repeatability(doc))
+    measured = load_measured(dataset, repeatability_of(doc))
     data, digest = measured.data, measured.digest
     if digest == doc.dataset_sha256:
         note(
@@ -341,8 +342,10 @@ def _evaluate_files(
     with about_file(dataset):
         paper: tuple[PaperRow, ...] = ()
         if measured.scans is not None and measured.fitted is not None:
-            paper = paper_rows(result, measured.scans, measured.fitted)
-            if all(r.label != HAND_EYE_ONLY for r in paper):
+            scans, fitted = measured.scans, measured.fitted
+            hand_eye = hand_eye_only(result.prior, scans.q[fitted.used], fitted.centres_S)
+            paper = paper_rows(result, scans, fitted, hand_eye)
+            if hand_eye is None:
                 note(f"note: {dataset}: too few scans to fit T_S_B and c_E alone; no '{HAND_EYE_ONLY}' row")
             for line in rejection_lines(measured.rejected):
                 note(f"rejected scan {line}")

@@ -31,9 +31,9 @@ from services.gateway.cellbus import BusEvent, CellBus, Presence
 from services.gateway.db import CalibrationJob, Database, Observation
 from services.gateway.db.models import ACTIVE_STATUSES, FINAL_STATUSES, utcnow
 from services.gateway.problems import problem
-from services.workflows.archived import verify_and_store
 from services.logs import log_context
 from services.store import CalibrationStore
+from services.workflows.archived import verify_and_store
 
 log = logging.getLogger(__name__)
 

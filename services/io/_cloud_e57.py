@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from services.io._errors import DocumentError
 
 #: The first bytes of every E57 file (its signature, ASTM E2807 §8).

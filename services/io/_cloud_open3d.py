@@ -15,7 +15,7 @@ from typing import Literal
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from services.io._cloud_text import parse_rows
 from services.io._errors import DocumentError
 

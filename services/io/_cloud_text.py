@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from services.io._errors import DocumentError
 
 

@@ -10,8 +10,7 @@ from typing import Any
 import numpy as np
 from pydantic import JsonValue
 
-from libcal import CellModel, RobotModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, RobotModel
 from libcal.identification import Observations, plausibility_findings
 from schemas.calibration import CalibrationDataset
 from services.io._cell import cell_from_pose, pose_fields, robot_from_spec

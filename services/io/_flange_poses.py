@@ -17,7 +17,8 @@ from typing import Literal
 
 import numpy as np
 
-from libcal._validation import FloatArray, as_batch
+from libcal import FloatArray
+from libcal._validation import as_batch
 from libcal.orientations import (
     abb_quaternion_to_matrix,
     fanuc_wpr_to_matrix,

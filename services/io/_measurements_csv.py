@@ -35,8 +35,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from libcal import RobotModel
-from libcal._validation import FloatArray
+from libcal import FloatArray, RobotModel
 from libcal.identification import Observations
 from services.io._dataset import CalibrationData, check_plausible, default_ids
 from services.io._errors import DocumentError

@@ -10,8 +10,7 @@ from pathlib import Path
 import numpy as np
 
 import libcal
-from libcal import CellModel, MeasurementVolume
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, MeasurementVolume
 from libcal.planning import Box, CellSetup
 from libcal.planning import PosePlan as LibPlan
 from schemas.planning import PosePlan

@@ -16,7 +16,7 @@ from typing import Literal
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from services.io._errors import DocumentError
 from services.io._files import read_user_text
 

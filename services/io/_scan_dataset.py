@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 from pydantic import JsonValue
 
-from libcal import CellModel, RobotModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, RobotModel
 from schemas.calibration import CalibrationDataset
 from services.io._cell import cell_from_pose, robot_from_spec
 from services.io._dataset import check_plausible, dataset_document

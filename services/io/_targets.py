@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from libcal.export import CorrectedTargets
 from services.io._errors import DocumentError
 from services.io._files import read_user_text, write_text

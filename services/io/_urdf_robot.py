@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from libcal import RobotModel
-from libcal._validation import FloatArray
+from libcal import FloatArray, RobotModel
 from libcal.export import UrdfJoint
 from libcal.frames import make_transform, rot_x, rot_y, rot_z
 from libcal.kinematics import modified_dh_from_axes

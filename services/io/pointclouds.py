@@ -19,7 +19,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from services.io._cloud_e57 import read_e57, write_e57
 from services.io._cloud_open3d import read_open3d, write_open3d
 from services.io._cloud_text import read_text_cloud, text_cloud

@@ -24,8 +24,7 @@ from typing import Protocol
 import numpy as np
 import xxhash
 
-from libcal import CellModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray
 from libcal.blade import Blade, GrindingPath, Mesh, raster_path
 from libcal.path import krl_program, path_to_csv, path_to_dict, rapid_program
 from libcal.registration import (

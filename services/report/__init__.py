@@ -2,6 +2,6 @@
 on A4 and printed to PDF by headless Chromium."""
 
 from services.report._pdf import find_chromium, print_pdf
-from services.report._render import SECTIONS, MeasuredPoses, render_report
+from services.report._render import SECTIONS, render_report
 
-__all__ = ["SECTIONS", "MeasuredPoses", "find_chromium", "print_pdf", "render_report"]
+__all__ = ["SECTIONS", "find_chromium", "print_pdf", "render_report"]

@@ -12,8 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from libcal import CellModel
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from libcal.frames import matrix_to_rotvec
 from schemas.calibration import CalibrationResultDocument
 from services.io import cell_from_spec, result_content_sha256
@@ -122,28 +121,6 @@ def frame_table(doc: CalibrationResultDocument) -> list[FrameRow]:
         for k, axis in enumerate("xyz")
     ]
     return rows
-
-
-@dataclass(frozen=True)
-class ErrorRow:
-    """Distances between measured and predicted centres on one set of poses, for one model, mm."""
-
-    poses: str
-    model: str
-    n: int
-    mean: float
-    rms: float
-    max: float
-
-
-def error_row(
-    poses: str, model_label: str, model: CellModel, q: FloatArray, centres_S: FloatArray
-) -> ErrorRow:
-    """The distances of ``model``'s predicted centres from the measured ``centres_S`` ``(K, 3)`` mm."""
-    d = np.linalg.norm(model.predict_centres(q) - centres_S, axis=1)
-    return ErrorRow(
-        poses, model_label, len(d), float(d.mean()), float(np.sqrt((d**2).mean())), float(d.max())
-    )
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 
 
 def _svg(fig: Figure) -> str:

@@ -13,8 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
-from libcal import CellModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray
 from libcal.frames import make_transform
 from libcal.kinematics import forward_kinematics
 from libcal.noise import repeatability_sigma

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from schemas.motion import MoveReply, MoveRequest, RobotState
 from services.robot_adapter.driver import Reading, RobotDriver
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from libcal.identification import CalibrationResult
 
 

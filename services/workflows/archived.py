@@ -16,11 +16,9 @@ from services.io import (
     scans_from_dataset,
 )
 from services.store import CalibrationStore, StoredCalibration
-from services.workflows import FittedScans, centre_data, fit_dataset_scans, scan_metrics, verify
-from services.workflows.scans import ScanData
-
-#: Robot repeatability (ISO 9283 RP, mm) assumed when a result does not record one.
-DEFAULT_REPEATABILITY = 0.11
+from services.workflows.fit_check import DEFAULT_REPEATABILITY
+from services.workflows.scans import FittedScans, ScanData, centre_data, fit_dataset_scans, scan_metrics
+from services.workflows.verify import verify
 
 
 @dataclass(frozen=True, eq=False)

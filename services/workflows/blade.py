@@ -11,8 +11,7 @@ from typing import Final, Literal
 
 import numpy as np
 
-from libcal import CellModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray
 from libcal.blade import AVIATION_SPEC, NUCLEAR_SPEC, Blade, BladeSpec, GrindingPath, Mesh, make_blade
 from libcal.path import (
     CheckViews,

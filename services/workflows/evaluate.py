@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from libcal.identification import CalibrationResult
 from libcal.verification import PredictionFigures, prediction_figures
 from services.workflows._checks import require_same_robot

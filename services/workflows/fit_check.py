@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal import FloatArray
 from libcal.identification import CalibrationResult, ScanFits
 from libcal.noise import repeatability_sigma
 from libcal.verification import CHI2_ALPHA, Consistency, GateReason, chi2_consistency, fit_gate

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from libcal import CellModel, MeasurementVolume
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, MeasurementVolume
 from libcal.identification import CalibrationResult
 from libcal.simulation import physical_poses
 from libcal.verification import CalibrationComparison, Recheck, compare_calibrations, noise_sigma, recheck

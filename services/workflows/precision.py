@@ -5,8 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from libcal import CellModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray
 from libcal.identification import (
     CalibrationResult,
     ParameterPrecision,

@@ -8,8 +8,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from libcal import CellModel, RobotModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, RobotModel
 from libcal.frames import euler_xyz_deg_to_matrix, make_transform
 from libcal.identification import choose_parameters
 from libcal.kinematics import (

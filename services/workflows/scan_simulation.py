@@ -13,8 +13,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from libcal import CellModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray
 from libcal.simulation import measure_centres, scan_area
 from services.io import CalibrationData, CloudFormat, ScanData
 from services.workflows.simulate import SimulatedRun

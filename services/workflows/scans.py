@@ -6,15 +6,13 @@ always gives the same fits, verdicts and result.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from libcal import CellModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray
 from libcal.identification import (
     MIN_ACCEPTED_SCANS,
     CalibrationResult,
@@ -202,18 +200,32 @@ class PaperRow:
     paper_std: float | None
 
 
-def paper_rows(result: CalibrationResult, data: ScanData, fitted: FittedScans) -> tuple[PaperRow, ...]:
+def hand_eye_only(prior: CellModel, q: FloatArray, centres_S: FloatArray) -> CellModel | None:
+    """``prior``'s robot with only ``T_S_B`` and ``c_E`` fitted to the centres ``centres_S`` ``(K, 3)``
+    (mm, in {S}) at joint readings ``q`` ``(K, n)`` (rad): the fair uncalibrated-robot baseline.
+    None when the poses are too few to fit those 9 parameters."""
+    try:
+        return calibrate_identified(Observations(q, centres_S), prior, estimate=[]).model
+    except ValueError:
+        return None
+
+
+def paper_rows(
+    result: CalibrationResult,
+    data: ScanData,
+    fitted: FittedScans,
+    hand_eye: CellModel | None,
+) -> tuple[PaperRow, ...]:
     """The paper's metrics on the accepted scans before and after calibration.
 
     Rows: the result's prior; :data:`HAND_EYE_ONLY` (nominal DH, ``T_S_B`` and ``c_E`` fitted to
     the fitted centres: the fair uncalibrated-robot baseline), left out when the scans are too
-    few to fit those 9 parameters; the calibrated model.
+    few to fit those 9 parameters; the calibrated model. ``hand_eye``: that baseline as
+    :func:`hand_eye_only` fitted it (None: too few scans, no row).
     """
     before, after = PAPER_IV_A["before"], PAPER_IV_A["after"]
     models = [("before: the result's prior", result.prior, before)]
-    with contextlib.suppress(ValueError):  # too few scans for the 9 hand-eye parameters: no row
-        obs = Observations(data.q[fitted.used], fitted.centres_S)
-        hand_eye = calibrate_identified(obs, result.prior, estimate=[])
-        models.append((HAND_EYE_ONLY, hand_eye.model, before))
+    if hand_eye is not None:
+        models.append((HAND_EYE_ONLY, hand_eye, before))
     models.append(("after: calibrated", result.model, after))
     return tuple(PaperRow(label, scan_metrics(m, data, fitted), *paper) for label, m, paper in models)

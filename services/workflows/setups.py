@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from libcal import CellModel, MeasurementVolume, RobotModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, MeasurementVolume, RobotModel
 from libcal.frames import invert, transform_points
 from libcal.planning import (
     BUILTIN_SETUPS,

@@ -8,8 +8,7 @@ from typing import get_args
 
 import numpy as np
 
-from libcal import CellModel, MeasurementVolume
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, MeasurementVolume
 from libcal.identification import Observations
 from libcal.kinematics import forward_kinematics
 from libcal.simulation import (

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +15,8 @@ from typing import Any
 
 import pytest
 
+from services.cell.gateway_process import GatewayProcess
+from services.cell.ports import free_port
 from services.config import EXIT_CONFIG
 from services.gateway import main as gateway_main
 from services.logs import JsonFormatter
@@ -69,11 +72,16 @@ def test_main_serves_the_app_with_uvicorns_loggers_on_the_json_handler(
     assert served["app"].state.settings.gateway_data_dir == tmp_path
 
 
-def test_python_m_services_gateway_takes_the_flag(tmp_path: Path) -> None:
+#: The gateway's two command lines: the module, and ``grindcell gateway`` (which becomes it).
+COMMANDS = (("-m", "services.gateway"), ("-m", "services.cli", "gateway"))
+
+
+@pytest.mark.parametrize("command", COMMANDS, ids=["module", "grindcell"])
+def test_python_m_services_gateway_takes_the_flag(tmp_path: Path, command: tuple[str, ...]) -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("GRINDCELL_")}
     env |= {"GRINDCELL_SECRETS_DIR": str(tmp_path), "GRINDCELL_GATEWAY_DATA_DIR": str(tmp_path)}
     ok = subprocess.run(
-        [sys.executable, "-m", "services.gateway", "--check-config"],
+        [sys.executable, *command, "--check-config"],
         cwd=ROOT,
         env=env,
         capture_output=True,
@@ -83,7 +91,7 @@ def test_python_m_services_gateway_takes_the_flag(tmp_path: Path) -> None:
     assert ok.returncode == 0, ok.stderr
     assert json.loads(ok.stdout)["service"] == "gateway"
     bad = subprocess.run(
-        [sys.executable, "-m", "services.gateway", "--check-config"],
+        [sys.executable, *command, "--check-config"],
         cwd=ROOT,
         env=env | {"GRINDCELL_GATEWAY_KFOLD": "many"},
         capture_output=True,
@@ -92,3 +100,16 @@ def test_python_m_services_gateway_takes_the_flag(tmp_path: Path) -> None:
     )
     assert bad.returncode == EXIT_CONFIG
     assert "GRINDCELL_GATEWAY_KFOLD" in bad.stderr
+
+
+def test_grindcell_gateway_serves_until_sigterm(tmp_path: Path) -> None:
+    """``grindcell gateway`` (no flag) serves: it once exited 2, argparse reading the CLI's argv."""
+    env = {"GRINDCELL_SECRETS_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    gateway = GatewayProcess("cli", free_port(), tmp_path / "data", [], "k" * 32, env, command=COMMANDS[1])
+    try:
+        gateway.start()
+        assert gateway.answers()
+    finally:
+        code = gateway.stop()
+    # A graceful stop; uvicorn re-raises the SIGTERM after its shutdown (newer releases), so -15.
+    assert code in (0, -signal.SIGTERM)

@@ -14,9 +14,9 @@ from tests_integration_support import free_base_port
 
 from libcal import MeasurementVolume
 from libcal.simulation import paper_cell, physical_poses
-from services.cell.readiness import startup_budget_s
+from services.cell.gateway_process import GatewayProcess
 from services.cell.mes_client import MesClient
-from services.gateway.process import GatewayProcess
+from services.cell.readiness import startup_budget_s
 
 ADMIN = "gck_integration-admin-0123456789"
 

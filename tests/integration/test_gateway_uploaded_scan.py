@@ -9,8 +9,8 @@ from typing import Any
 
 from test_gateway import _poses, _ready, gateway  # noqa: F401  (the gateway fixture)
 
+from services.cell.gateway_process import GatewayProcess
 from services.cell.mes_client import MesClient
-from services.gateway.process import GatewayProcess
 from services.io.blade_files import read_blade_scan
 
 REG = {"job_order": "WO-U", "equipment": "CELL-IT", "blade_serial": "BS-U", "blade": "nuclear-900"}

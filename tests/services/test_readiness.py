@@ -11,9 +11,8 @@ from pathlib import Path
 import pytest
 from cli_helpers import run_cli
 
-from services.cell import readiness
+from services.cell import demo, readiness
 from services.cell.readiness import Child, StartupError, startup_budget_s, wait_ready
-from services.cell import demo
 
 
 def _child(tmp_path: Path, name: str, code: str) -> Child:

@@ -18,10 +18,11 @@ from services.gateway.db import CalibrationJob
 from services.gateway.deps import API, calibration_id, parse_calibration_id, settings_of
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
-from services.workflows.archived import load_scans, repeatability_of
 from services.io import DocumentError, result_from_document
 from services.store import CalibrationStore, StoredCalibration
 from services.workflows import EXPORT_FORMATS, ExportFormat, compare_results, export_text
+from services.workflows.archived import load_scans, repeatability_of
+from services.workflows.report_figures import report_figures
 
 router = APIRouter(prefix=API, tags=["calibrations"])
 
@@ -316,7 +317,8 @@ def report(
         from services.report import render_report  # matplotlib and Jinja: on the first report
 
         scans = None if dataset is None else load_scans(dataset, repeatability_of(stored.document))
-        return render_report(stored.document, scans, title=title)
+        figures = report_figures(stored.document, scans)  # the estimates: once, in this cache
+        return render_report(stored.document, figures, title=title)
 
     computed: ComputedOnce = request.app.state.computed
     scans_digest = "no-scans" if dataset is None else file_sha256(dataset)
