@@ -8,6 +8,7 @@ from libcal.identification._identifiability import (
     analyse_identifiability,
 )
 from libcal.identification._identified import (
+    RobustLoss,
     calibrate_identified,
     halves_pairs,
     linear_initial_model,
@@ -59,6 +60,7 @@ __all__ = [
     "Observations",
     "ParameterPrecision",
     "PoseOutlier",
+    "RobustLoss",
     "ScanCalibration",
     "ScanFits",
     "ScanRejection",

@@ -10,9 +10,12 @@ from __future__ import annotations
 import json
 from functools import cache
 from importlib import resources
-from typing import Any
+from typing import Any, Final
 
 from libcal.kinematics import RobotModel
+
+#: The seed paper's robot (``irb6650s.json``): the default robot of every command and service.
+SEED_ROBOT: Final = "abb-irb6650s"
 
 
 @cache

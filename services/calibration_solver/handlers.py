@@ -13,7 +13,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
@@ -26,6 +25,7 @@ from schemas.calibration import CalibrationDataset
 from schemas.jobs import JobState, ProgressEvent, ResultEvent, StartCalibration
 from schemas.motion import RobotState
 from services.bus import BusError
+from services.cell.port import CellPort
 from services.io import (
     check_plausible,
     default_ids,
@@ -36,22 +36,6 @@ from services.io import (
 )
 from services.io._cell import pose_to_spec
 from services.workflows import DEFAULT_REPEATABILITY, judge_fit, scan_centre_cov
-
-
-class CellPort(Protocol):
-    """What a job needs of the cell."""
-
-    def move(self, q: FloatArray) -> RobotState:
-        """Move to joint targets ``q`` (n,) rad; the state once settled."""
-        ...
-
-    def state(self) -> RobotState:
-        """The robot's readings now."""
-        ...
-
-    def scan(self, pitch_scale: float | None) -> np.ndarray:
-        """One scan ``(M, 3)`` float32 mm in {S}."""
-        ...
 
 
 class JobStopped(Exception):  # noqa: N818

@@ -16,7 +16,7 @@ from pydantic import Field, model_validator
 
 from libcal import CellModel, RobotModel
 from libcal.planning import CellSetup, default_setup
-from libcal.robots import available_robots, load_robot
+from libcal.robots import SEED_ROBOT, available_robots, load_robot
 from libcal.simulation import true_robot
 from services.bus import BusSettings
 
@@ -44,7 +44,7 @@ class SimulatedCellSettings(BusSettings):
     """The bus, and which robot in which set-up the simulated cell has."""
 
     robot_model: str = Field(
-        default="abb-irb6650s",
+        default=SEED_ROBOT,
         description=f"Built-in robot ({', '.join(available_robots())}) or a robot file (JSON).",
     )
     robot_setup: Path | None = Field(

@@ -39,6 +39,7 @@ from services.workflows import (
     default_setup,
     plan_cell,
 )
+from services.workflows.registry import DEFAULT_ROBOT
 
 SigmaOpt = Annotated[
     float,
@@ -67,7 +68,7 @@ def plan_summary(planned: PlannedCell, limits: SigmaLimits) -> str:
 
 def plan_command(
     output: Annotated[Path, typer.Option("-o", "--output", help="Pose-plan file to write.")],
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=1, help="Poses to plan.")] = 40,
     criterion: Annotated[

@@ -16,6 +16,7 @@ from services.cli._options import RobotOpt
 from services.cli._report import Steps
 from services.io import save_document, setup_to_document
 from services.workflows import RobotCell, SetupChanges, check_setup, make_setup, resolve_cell
+from services.workflows.registry import DEFAULT_ROBOT
 
 setup_app = typer.Typer(
     help="Cell set-ups: where the scanner and the sphere are, what the scanner sees, what is in the way.",
@@ -88,7 +89,7 @@ def setup_lines(cell: RobotCell) -> list[str]:
 
 def setup_new_command(
     output: Annotated[Path, typer.Option("-o", "--output", help="Cell-set-up file to write.")],
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     scanner_at: Annotated[
         str | None,
         typer.Option(

@@ -106,6 +106,7 @@ from services.workflows import (
 )
 from services.workflows.archived import repeatability_of
 from services.workflows.calibrate import CONTROLLER_MISMATCH_MM, Robust
+from services.workflows.registry import DEFAULT_METHOD, DEFAULT_ROBOT, methods_help
 
 __all__ = ["app", "main"]
 
@@ -160,7 +161,7 @@ def simulate_command(
         Path | None,
         typer.Option("--truth", help="Ground-truth file [default: <output>.truth.json]."),
     ] = None,
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
     pose_set: Annotated[PoseSet, typer.Option("--pose-set", help="How poses are drawn.")] = ("physical"),
@@ -260,7 +261,7 @@ def _calibrate_file(
 def calibrate_command(
     dataset: Annotated[Path, typer.Argument(help="Calibration dataset file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Result file to write.")],
-    method: Annotated[CalibrationMethod, typer.Option("--method")] = "identified",
+    method: Annotated[CalibrationMethod, typer.Option("--method", help=methods_help())] = DEFAULT_METHOD,
     robust: Annotated[Robust, typer.Option("--robust", help="Robust loss (identified only).")] = "none",
     fix: Annotated[
         list[str] | None,
@@ -401,7 +402,7 @@ def evaluate_command(
 
 def compare_command(
     seed: SeedOpt = 0,
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=4, help="Training poses (equal-posture pairs).")] = 100,
     holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 50,
@@ -452,7 +453,7 @@ def demo_command(
     output_dir: Annotated[Path, typer.Option("--output-dir", help="Where the files are written.")] = Path(
         "out/demo"
     ),
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
     holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 40,

@@ -6,7 +6,7 @@ unless it refuses, ``libcal.path.plan_joint_path`` turns the path into joint tar
 calibrated robot (seed eq. 1). With check views asked for (``ScanNow.check_views_per_strip``),
 the blade is scanned again next to the path once the merged scan is registered, each view refines
 the clamping (``libcal.registration.register_locally``) and every waypoint is planned on the
-clamping interpolated between the views of its strip. Scanning goes through a :class:`BladeCell`
+clamping interpolated between the views of its strip. Scanning goes through a :class:`CellPort`
 (the bus in the service, a fake in tests). Bad input raises :class:`~services.bus.Refused` with
 the reason.
 """
@@ -19,7 +19,6 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 import xxhash
@@ -39,7 +38,6 @@ from libcal.registration import (
 )
 from libcal.simulation import blade_scan_poses, nominal_blade_clamping
 from schemas.calibration import CalibrationResultDocument
-from schemas.motion import RobotState
 from schemas.path_transform import (
     ActiveCalibration,
     CarriedScan,
@@ -52,9 +50,9 @@ from schemas.path_transform import (
     ScanNow,
     ScanSummary,
 )
-from schemas.scan import ScanTarget
 from services.bus import Refused
 from services.cell.blades import named_blade
+from services.cell.port import CellPort
 from services.io import DocumentError, cell_from_spec, result_content_sha256
 from services.io.blade_files import read_mesh, write_blade_scan
 from services.path_transformer.settings import PathTransformerSettings
@@ -71,22 +69,6 @@ log = logging.getLogger(__name__)
 
 #: A reply and its frame arrays.
 TransformReply = tuple[PathTransformReply, dict[str, np.ndarray]]
-
-
-class BladeCell(Protocol):
-    """What a scan needs of the cell (:class:`services.cell.remote.BusCell` on the bus)."""
-
-    def move(self, q: FloatArray) -> RobotState:
-        """Move to joint targets ``q`` (n,) rad; the readings once settled."""
-        ...
-
-    def state(self) -> RobotState:
-        """The robot's readings now."""
-        ...
-
-    def scan(self, pitch_scale: float | None, target: ScanTarget = "sphere") -> np.ndarray:
-        """One scan ``(M, 3)`` float32 mm in {S}."""
-        ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -209,7 +191,7 @@ def scan_poses(
         raise Refused(f"scan: {exc}") from None
 
 
-def acquire(cell: BladeCell, poses: FloatArray, settle_s: float) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+def acquire(cell: CellPort, poses: FloatArray, settle_s: float) -> tuple[np.ndarray, np.ndarray, FloatArray]:
     """Move to each pose, settle, read the robot and scan the blade.
 
     Returns the clouds concatenated ``(M, 3)`` float32 in {S}, the pose of each point ``(M,)`` and
@@ -478,7 +460,7 @@ class PathTransformer:
     settings: PathTransformerSettings
     store: CalibrationStore
     models: ModelCache
-    cell: BladeCell | None = None
+    cell: CellPort | None = None
 
     def handle(self, request: PathTransformRequest, arrays: Mapping[str, np.ndarray]) -> TransformReply:
         """The reply to ``request`` with its frame ``arrays``; :class:`Refused` for unusable input."""

@@ -2,33 +2,21 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Literal, get_args
+from collections.abc import Sequence
 
 import numpy as np
 
 from libcal import CellModel
-from libcal.identification import (
-    CalibrationResult,
-    Observations,
-    calibrate_identified,
-    calibrate_paper,
-    calibrate_reference6,
-    linear_initial_model,
-)
+from libcal.identification import CalibrationResult, RobustLoss, calibrate_identified, linear_initial_model
 from libcal.kinematics import forward_kinematics
 from schemas.calibration import CalibrationMethod
 from services.io import CalibrationData
+from services.workflows.registry import DEFAULT_METHOD, METHODS, method_info
 
-Robust = Literal["none", "huber"]
+#: The robust losses of ``identified`` (libcal's own names).
+Robust = RobustLoss
 #: Controller flange positions further than this (mm) from the dataset's robot model are reported.
 CONTROLLER_MISMATCH_MM = 0.05
-METHODS: tuple[CalibrationMethod, ...] = get_args(CalibrationMethod)
-
-_ONE_STEP: dict[str, Callable[[Observations, CellModel], CalibrationResult]] = {
-    "paper": calibrate_paper,
-    "reference-6": calibrate_reference6,
-}
 
 
 def prior_model(data: CalibrationData) -> CellModel:
@@ -44,7 +32,7 @@ def prior_model(data: CalibrationData) -> CellModel:
 
 def calibrate(
     data: CalibrationData,
-    method: CalibrationMethod = "identified",
+    method: CalibrationMethod = DEFAULT_METHOD,
     *,
     robust: Robust = "none",
     fix: Sequence[str] = (),
@@ -68,7 +56,8 @@ def calibrate(
     if method not in METHODS:
         raise ValueError(f"method: unknown {method!r}; choose one of {list(METHODS)}")
     prior = prior_model(data)
-    if method == "identified":
+    one_step = method_info(method).one_step
+    if one_step is None:
         return calibrate_identified(
             data.observations,
             prior,
@@ -82,7 +71,7 @@ def calibrate(
         raise ValueError(
             f"method: --robust, --fix and --no-outlier-rejection apply to 'identified' only, not {method!r}"
         )
-    return _ONE_STEP[method](data.observations, prior)
+    return one_step(data.observations, prior)
 
 
 def controller_mismatch(data: CalibrationData) -> float | None:

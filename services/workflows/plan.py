@@ -11,6 +11,7 @@ from libcal import CellModel, MeasurementVolume
 from libcal.planning import Box, PosePlan, plan_poses
 from libcal.simulation import repeatability_sigma
 from schemas.planning import Criterion
+from services.workflows.registry import DEFAULT_ROBOT
 from services.workflows.setups import RobotCell, check_setup, resolve_cell
 
 #: Per-axis centre noise (mm) the prediction assumes by default: the simulation's defaults,
@@ -35,7 +36,7 @@ class PlanSettings:
     sigma : per-axis centre noise for the predicted accuracy, mm.
     """
 
-    robot: str = "abb-irb6650s"
+    robot: str = DEFAULT_ROBOT
     poses: int = 40
     criterion: Criterion = "i"
     seed: int = 0

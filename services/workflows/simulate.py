@@ -19,6 +19,7 @@ from libcal.simulation import (
 )
 from schemas.truth import GroundTruth, PoseSet
 from services.io import CalibrationData, default_ids, truth_to_document
+from services.workflows.registry import DEFAULT_ROBOT
 from services.workflows.setups import RobotCell, check_setup, resolve_cell, true_robot
 
 POSE_SETS: tuple[PoseSet, ...] = get_args(PoseSet)
@@ -48,7 +49,7 @@ class SimulationSettings:
     planned : (N, n) joint targets, rad, for ``pose_set="planned"`` (then ``poses`` = N).
     """
 
-    robot: str = "abb-irb6650s"
+    robot: str = DEFAULT_ROBOT
     poses: int = 80
     pose_set: PoseSet = "physical"
     centre_sigma: float = 0.015

@@ -21,6 +21,7 @@ from schemas.path_transform import (
     RegistrationFigures,
     ScanSummary,
 )
+from schemas.scan import ScanTarget
 from services.bus import RemoteError, ServiceUnavailable
 from services.calibration_solver.handlers import JobControl, run_job
 from services.gateway.cellbus import BusEvent, Presence
@@ -47,7 +48,9 @@ class LocalCell:
     def state(self) -> RobotState:
         return robot_state(self.robot.read())
 
-    def scan(self, pitch_scale: float | None) -> np.ndarray:
+    def scan(self, pitch_scale: float | None, target: ScanTarget = "sphere") -> np.ndarray:
+        if target != "sphere":
+            raise ValueError(f"target: this cell scans the sphere only, not {target!r}")
         return sphere_scan(self.state(), self.true, self.rng, pitch_scale or 4.0)
 
 
