@@ -1,7 +1,7 @@
 PYTHON ?= python3
 STAMP := .make/installed
 
-.PHONY: setup demo test bench lint
+.PHONY: setup demo test test-fast bench lint
 
 $(STAMP): pyproject.toml
 	bash scripts/setup.sh
@@ -15,9 +15,16 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PYTHON) -m pytest
 
+# Everything but the tests marked slow (pyproject.toml's markers): the edit-test loop.
+test-fast: $(STAMP)
+	$(PYTHON) -m pytest -m "not slow"
+
 bench: $(STAMP)
 	$(PYTHON) bench/solver.py
 
+# What .ci/run checks before the tests: ruff's rules and formatting, mypy (strict on libcal).
 lint: $(STAMP)
 	$(PYTHON) -m ruff check libcal schemas services tests bench
-	$(PYTHON) -m mypy libcal schemas services
+	$(PYTHON) -m ruff format --check libcal schemas services tests bench
+	$(PYTHON) -m mypy --strict libcal
+	$(PYTHON) -m mypy schemas services

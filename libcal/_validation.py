@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from libcal._types import FloatArray
+from libcal._types import FloatArray as FloatArray  # re-exported: libcal's modules import it from here
 
 
 def as_array(value: Any, shape: tuple[int | None, ...], name: str) -> FloatArray:

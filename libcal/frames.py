@@ -29,7 +29,7 @@ def rotvec_to_matrix(rotvec: FloatArray) -> FloatArray:
     safe = np.where(small, 1.0, theta)
     a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
     b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    return np.eye(3) + a * K + b * (K @ K)
+    return np.asarray(np.eye(3) + a * K + b * (K @ K), dtype=np.float64)
 
 
 def matrix_to_rotvec(R: FloatArray) -> FloatArray:
@@ -64,7 +64,7 @@ def matrix_to_rotvec(R: FloatArray) -> FloatArray:
     angle = 2.0 * np.arctan2(n, q[:, 3])
     # angle / n → 2 / w as n → 0 (w → 1): no division by a vanishing sine.
     scale = np.where(n > 1e-12, angle / np.where(n > 1e-12, n, 1.0), 2.0 / q[:, 3])
-    return (q[:, :3] * scale[:, None]).reshape((*R.shape[:-2], 3))
+    return np.asarray(q[:, :3] * scale[:, None], dtype=np.float64).reshape((*R.shape[:-2], 3))
 
 
 def make_transform(R: FloatArray, t: FloatArray) -> FloatArray:
@@ -115,7 +115,7 @@ def nearest_rotation(M: FloatArray) -> FloatArray:
     U, _, Vt = np.linalg.svd(M)
     D = np.ones(M.shape[:-1])
     D[..., -1] = np.sign(np.linalg.det(U @ Vt))
-    return (U * D[..., None, :]) @ Vt
+    return np.asarray((U * D[..., None, :]) @ Vt, dtype=np.float64)
 
 
 def rot_x(angle: FloatArray) -> FloatArray:

@@ -103,7 +103,7 @@ def matrix_to_kuka_abc(R: FloatArray) -> FloatArray:
     locked = np.hypot(Rb[:, 0, 0], Rb[:, 1, 0]) < 1e-12
     A = np.where(locked, np.arctan2(-Rb[:, 0, 1], Rb[:, 1, 1]), np.arctan2(Rb[:, 1, 0], Rb[:, 0, 0]))
     C = np.where(locked, 0.0, np.arctan2(Rb[:, 2, 1], Rb[:, 2, 2]))
-    return np.degrees(np.stack([A, B, C], axis=1))
+    return np.asarray(np.degrees(np.stack([A, B, C], axis=1)), dtype=np.float64)
 
 
 def fanuc_wpr_to_matrix(wpr_deg: FloatArray) -> FloatArray:

@@ -18,7 +18,8 @@ _SPREAD_SAMPLE = 10_000
 def _spread(p: FloatArray) -> FloatArray:
     """Singular values (3,), descending, of the centred cloud ``p`` ``(N, 3)``."""
     q = p - p.mean(axis=0)
-    return np.sqrt(np.clip(np.linalg.eigvalsh(np.einsum("ij,ik->jk", q, q)), 0.0, None))[::-1]
+    eig: FloatArray = np.linalg.eigvalsh(np.einsum("ij,ik->jk", q, q))
+    return np.sqrt(np.clip(eig, 0.0, None))[::-1]
 
 
 def check_cloud(points: Any, name: str = "points") -> FloatArray:

@@ -39,7 +39,7 @@ def scanner_twist_jacobian(frames: FloatArray, T_S_B: FloatArray) -> FloatArray:
     to_S[:3, :3] = R
     to_S[:3, 3:] = skew(t) @ R
     to_S[3:, 3:] = R
-    return np.einsum("ij,njk->nik", to_S, G_B)
+    return np.asarray(np.einsum("ij,njk->nik", to_S, G_B), dtype=np.float64)
 
 
 @one_blas_thread

@@ -201,7 +201,7 @@ class RobotModel:
     def within_limits(self, q: FloatArray) -> np.ndarray:
         """Boolean ``(N,)``: which joint readings ``q`` ``(N, n)`` rad lie inside the joint limits."""
         q = np.asarray(q, dtype=np.float64)
-        return np.all((q >= self.joint_limits[:, 0]) & (q <= self.joint_limits[:, 1]), axis=-1)
+        return np.asarray(np.all((q >= self.joint_limits[:, 0]) & (q <= self.joint_limits[:, 1]), axis=-1))
 
     def to_dict(self) -> dict[str, Any]:
         """The model as a plain mapping in the robot-file layout (see ``libcal/robots/*.json``)."""

@@ -31,7 +31,7 @@ class Box:
     def contains(self, p_B: FloatArray, margin: float = 0.0) -> np.ndarray:
         """Boolean ``(...)``: points ``(..., 3)`` mm in {B} inside the box grown by ``margin`` mm."""
         local = transform_points(invert(self.T_B_box), p_B)
-        return np.all(np.abs(local) <= self.half_extents + margin, axis=-1)
+        return np.asarray(np.all(np.abs(local) <= self.half_extents + margin, axis=-1))
 
 
 def skeleton_points(cell: CellModel, q: FloatArray, samples_per_segment: int = 12) -> FloatArray:

@@ -135,11 +135,11 @@ class ScanCloud:
 
     def of(self, label: ScanLabel) -> FloatArray:
         """The points ``(K, 3)`` mm carrying ``label``."""
-        return self.points[self.labels == label]
+        return np.asarray(self.points[self.labels == label], dtype=np.float64)
 
 
 def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
-    return np.einsum("ij,ij->i", a, b)
+    return np.asarray(np.einsum("ij,ij->i", a, b), dtype=np.float64)
 
 
 def _hit_sphere(o: FloatArray, d: FloatArray, c: FloatArray, R: float) -> tuple[FloatArray, ...]:
