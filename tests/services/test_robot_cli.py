@@ -160,8 +160,9 @@ def test_validate_reports_geometry_and_the_identifiable_set() -> None:
     fixed = {f["name"]: f["reason"] for f in report["fixed"]}
     assert "parallel" in fixed["d3"] and "T_S_B" in fixed["d1"] and "c_E" in fixed["d6"]
     assert len(report["identified"]) == report["rank"] == 27  # modified DH and the tilt β2
-    code, text, _ = run_cli("robot", "validate", "ur10e")
-    assert code == 0 and "spherical wrist   no" in text and "parallel axes     2-3, 3-4" in text
+    code, text, _ = run_cli("robot", "validate", "ur10e", "--json")
+    ur = json.loads(text)
+    assert code == 0 and not ur["spherical_wrist"] and ur["parallel_axes"] == [[2, 3], [3, 4]]
 
 
 def test_validate_flags_a_robot_in_metres_declared_as_mm(tmp_path: Path) -> None:
@@ -172,9 +173,10 @@ def test_validate_flags_a_robot_in_metres_declared_as_mm(tmp_path: Path) -> None
     data["metadata"] = {"source": "typed in metres by mistake"}
     path = tmp_path / "tiny.json"
     path.write_text(json.dumps(data))
-    code, stdout, _ = run_cli("robot", "validate", path)
-    assert code == 1
-    assert "WARNING: reach 2.69" in stdout and "lengths in metres declared as mm?" in stdout
+    code, stdout, _ = run_cli("robot", "validate", path, "--json")
+    check = json.loads(stdout)
+    assert code == 1 and not check["plausible"] and check["reach_mm"] < 3.0
+    assert any("lengths in metres declared as mm?" in w for w in check["warnings"])
 
 
 def test_show_prints_the_table_and_the_zero_flange_in_the_users_units() -> None:

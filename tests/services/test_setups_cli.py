@@ -135,8 +135,10 @@ def test_check_poses_warns_of_a5_when_joint_6_barely_turns(tmp_path: Path) -> No
     assert code == 1
     assert "a5" in json.loads(stdout)["over"]
     assert "warning: a5: σ " in stderr and "is above 1.0000 mm" in stderr
-    code, stdout, _ = run_cli("check-poses", poor, "--max-length-sigma", 100, "--max-angle-sigma", 1)
-    assert code == 0 and "ok: every σ within the limits" in stdout
+    code, stdout, _ = run_cli(
+        "check-poses", poor, "--max-length-sigma", 100, "--max-angle-sigma", 1, "--json"
+    )
+    assert code == 0 and json.loads(stdout)["ok"] and json.loads(stdout)["over"] == []
 
 
 def test_calibrate_warns_from_the_fitted_sigma(tmp_path: Path) -> None:

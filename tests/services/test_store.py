@@ -41,12 +41,11 @@ def test_add_list_activate_active_in_order(run_files: RunFiles, store: Path) -> 
     assert code == 0 and "active       cell cell-7 version 2 (previously none)" in stdout
     code, stdout, _ = run_cli("store", "active", "--store", store, "--path")
     assert code == 0 and stdout.strip() == str(files[1])
-    code, stdout, _ = run_cli("store", "list", "--store", store)
-    lines = stdout.splitlines()
-    assert lines[0] == "cell cell-7"
-    assert lines[3].startswith("1 ") and " - " in lines[3]
-    assert lines[4].startswith("2*") and " go " in lines[4]
-    assert "activated    version 2 at" in stdout
+    code, stdout, _ = run_cli("store", "list", "--store", store, "--json")
+    listed = json.loads(stdout)
+    assert code == 0 and (listed["cell_id"], listed["active"]) == ("cell-7", 2)
+    assert [(c["version"], c["accepted"]) for c in listed["calibrations"]] == [(1, None), (2, True)]
+    assert [(a["sequence"], a["version"]) for a in listed["activations"]] == [(1, 2)]
 
 
 def test_adding_the_same_file_twice_keeps_one_version(run_files: RunFiles, store: Path) -> None:
@@ -151,8 +150,9 @@ def test_a_stored_file_changed_afterwards_is_detected(run_files: RunFiles, store
     path = next((store / "cells/default/calibrations").iterdir())
     text = path.read_text(encoding="utf-8")
     path.write_text(text.replace('"residual_rms": 0.', '"residual_rms": 1.', 1), encoding="utf-8")
-    code, stdout, stderr = run_cli("store", "list", "--store", store)
-    assert code == 0 and "DAMAGED" in stdout and "changed after it was added" in stderr
+    code, stdout, stderr = run_cli("store", "list", "--store", store, "--json")
+    (entry,) = json.loads(stdout)["calibrations"]
+    assert code == 0 and entry["sha256"] is None and "changed after it was added" in entry["problem"]
     code, _, stderr = run_cli("store", "activate", 1, "--store", store)
     assert code == 2 and "changed after it was added" in stderr
     assert not (store / "cells/default/active.json").exists()
