@@ -64,10 +64,9 @@ def test_calibrate_then_evaluate(simulated: Path, tmp_path: Path) -> None:
     assert figures["reference"] == "true" and figures["calibrated"]["n"] == 8
     assert figures["calibrated"]["rms"] < 0.1 < figures["prior"]["rms"]
 
-    code, stdout, stderr = _run("evaluate", result_path, simulated)
-    assert code == 0
+    code, stdout, stderr = _run("evaluate", result_path, simulated, "--json")
+    assert code == 0 and json.loads(stdout)["reference"] == "measured"
     assert "fit residuals, not held-out figures" in stderr
-    assert stdout.splitlines()[0].startswith("vs measured centres")
 
 
 def test_calibrate_with_options(simulated: Path, tmp_path: Path) -> None:
