@@ -22,9 +22,11 @@ test-fast: $(STAMP)
 bench: $(STAMP)
 	$(PYTHON) bench/solver.py
 
-# What .ci/run checks before the tests: ruff's rules and formatting, mypy (strict on libcal).
+# What .ci/run checks before the tests: ruff's rules and formatting, mypy (strict on libcal), the
+# package layers (python -m services.tools.layers exits 1 on a forbidden import).
 lint: $(STAMP)
 	$(PYTHON) -m ruff check libcal schemas services tests bench
 	$(PYTHON) -m ruff format --check libcal schemas services tests bench
 	$(PYTHON) -m mypy --strict libcal
 	$(PYTHON) -m mypy schemas services
+	$(PYTHON) -m services.tools.layers
