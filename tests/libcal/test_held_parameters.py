@@ -47,6 +47,7 @@ def test_held_groups_free_the_parameters_they_duplicated(
     assert prediction_figures(res.model, held, true.predict_centres(held)).max < 1e-8
 
 
+@pytest.mark.slow
 def test_t_s_b_held_reaches_its_own_bound(paper, volume) -> None:
     true, nominal = paper
     prior = known(true, nominal, base=True, sphere=False)

@@ -85,6 +85,7 @@ def test_identified_on_a_second_robot(ur10, volume) -> None:
     assert prediction_figures(res.model, q[80:], true.predict_centres(q[80:])).max < 1e-5
 
 
+@pytest.mark.slow
 def test_identified_with_noise_sits_near_the_cramer_rao_bound(paper, volume) -> None:
     from libcal.simulation import physical_poses
 
@@ -104,6 +105,7 @@ def test_identified_with_noise_sits_near_the_cramer_rao_bound(paper, volume) -> 
     assert 0.8 < ratio < 1.2
 
 
+@pytest.mark.slow
 def test_reported_uncertainty_matches_monte_carlo(paper, paper_poses) -> None:
     true, nominal = paper
     q = paper_poses[:80]

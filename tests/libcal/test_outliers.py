@@ -11,6 +11,7 @@ from libcal.verification import prediction_figures
 SIGMA_C, RP = 0.015, 0.11
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fraction", [0.03, 0.10])
 def test_gross_outliers_are_found_and_the_fit_matches_the_inlier_refit(paper, paper_poses, fraction) -> None:
     true, nominal = paper
@@ -55,6 +56,7 @@ def test_each_outlier_is_reported_with_its_residual_and_reason(paper, paper_pose
     assert res.rms < 0.1 < float(np.linalg.norm(res.residuals[5]))
 
 
+@pytest.mark.slow
 def test_clean_data_rejects_nothing_and_changes_nothing(paper, paper_poses, ur10, volume) -> None:
     rejected = total = 0
     q_ur10 = physical_poses(ur10[1], volume, 80, np.random.default_rng(77))

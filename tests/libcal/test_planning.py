@@ -38,6 +38,7 @@ def test_plan_is_reachable_visible_and_collision_free(paper, volume, plan) -> No
     assert len(plan.identified) == 27  # modified DH and the tilt β2
 
 
+@pytest.mark.slow
 def test_planned_poses_beat_random_ones_and_the_prediction_holds(paper, volume, plan) -> None:
     true, nominal = paper
     sigma = float(np.hypot(0.015, repeatability_sigma(0.11)))
@@ -102,6 +103,7 @@ def test_predicted_rms_matches_the_bound_formula(paper, volume, plan) -> None:
     assert a == pytest.approx(b, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_planning_for_a_workspace_informs_it_better(paper, volume) -> None:
     _, nominal = paper
     # A workspace away from the scanner: the seed's poses with the forearm swung 0.4 rad out.
@@ -114,6 +116,7 @@ def test_planning_for_a_workspace_informs_it_better(paper, volume) -> None:
     assert focused.predicted_rms < at_far
 
 
+@pytest.mark.slow
 def test_planning_for_points_far_out_on_the_flange_informs_them_better(paper, volume) -> None:
     _, nominal = paper
     # A tool point 900 mm out along z_E weighs the flange's orientation far more than the sphere.

@@ -110,6 +110,7 @@ def test_scanner_looking_at_puts_the_target_on_the_viewing_axis() -> None:
         scanner_looking_at(s, s + 0.1)
 
 
+@pytest.mark.slow
 def test_predicted_sigma_matches_the_spread_of_calibrations(kr: RobotModel, kr_cell) -> None:
     # Thirty calibrations of the same poses, each with its own noise, against a true cell with
     # random DH errors: the spread of each estimate is what the Fisher information predicts.

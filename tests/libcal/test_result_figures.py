@@ -42,6 +42,7 @@ def test_one_orientation_is_refused_for_what_it_is(paper) -> None:
         calibrate_paper(paired, nominal)
 
 
+@pytest.mark.slow
 def test_the_result_reports_the_bound_for_its_poses(paper, volume) -> None:
     from libcal.simulation import physical_poses
 

@@ -188,6 +188,7 @@ def test_ideal_data_recover_the_tilt_exactly_and_mdh_alone_cannot(cells, name: s
     assert not any(nm.startswith("beta") for nm in reasons)
 
 
+@pytest.mark.slow
 def test_noisy_data_with_tilt_reach_the_bound(cells) -> None:
     volume = MeasurementVolume()
     sigma_c, rp = 0.015, 0.11

@@ -18,6 +18,7 @@ def true_covariance(true, q: np.ndarray) -> np.ndarray:
     return SCANNER**2 * np.eye(3) + JOINT**2 * np.einsum("nij,nkj->nik", J_q, J_q)
 
 
+@pytest.mark.slow
 def test_repeatability_dominated_noise_weighted_reaches_the_bound(ur10, volume) -> None:
     true, nominal = ur10
     pool = physical_poses(nominal, volume, 500, np.random.default_rng(1))

@@ -92,6 +92,7 @@ def _rms(e: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum(e**2, axis=1))))
 
 
+@pytest.mark.slow
 def test_check_views_cancel_the_calibration_error_at_the_path(
     paper: tuple[CellModel, CellModel],
     noisy_model: CellModel,

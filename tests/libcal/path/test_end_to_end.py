@@ -58,6 +58,7 @@ def observations(paper: tuple[CellModel, CellModel]) -> Observations:
     return Observations(q, measure_centres(true, q, rng, centre_sigma=0.0, repeatability=0.0))
 
 
+@pytest.mark.slow
 def test_identified_calibration_puts_the_path_on_the_belt(
     paper: tuple[CellModel, CellModel], observations: Observations
 ) -> None:
@@ -69,6 +70,7 @@ def test_identified_calibration_puts_the_path_on_the_belt(
     assert np.sqrt(np.mean(np.sum(e**2, axis=1))) < 0.01
 
 
+@pytest.mark.slow
 def test_the_hand_eye_only_model_misses_the_belt_by_millimetres(
     paper: tuple[CellModel, CellModel], observations: Observations
 ) -> None:

@@ -160,6 +160,7 @@ def test_settings_and_inputs_are_checked(blade_model: RegistrationModel) -> None
         register_points(blade_model, np.zeros((200, 3)), T_E_W_prior=2 * np.eye(4))
 
 
+@pytest.mark.slow
 def test_pitched_views_pin_the_span_against_calibration_error(
     paper: tuple[CellModel, CellModel],
     blade: Blade,
@@ -191,6 +192,7 @@ def test_pitched_views_pin_the_span_against_calibration_error(
     assert pitched < 0.25 * square
 
 
+@pytest.mark.slow
 def test_a_view_off_the_others_shows_in_the_view_offsets(
     paper: tuple[CellModel, CellModel],
     blade: Blade,
