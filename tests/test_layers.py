@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from services.tools.layers import ROOT, import_graph, violations
+from services.tools.layers import ROOT, import_graph, module_imports, violations
 
 
 def test_the_repository_keeps_its_layers() -> None:
@@ -19,6 +19,19 @@ def test_the_repository_keeps_its_layers() -> None:
     # The gateway is above the workflows and the report, never the other way round.
     assert "services.gateway" not in edges["services.workflows"] | edges["services.report"]
     assert violations(edges) == []
+
+
+def test_the_report_renders_and_estimates_nothing() -> None:
+    """services/report draws what services.workflows.report_figures computed: no estimator in it."""
+    imported = {m for p in (ROOT / "services" / "report").rglob("*.py") for m in module_imports(p)}
+    estimators = (
+        "libcal.identification",
+        "libcal.fitting",
+        "services.workflows.scans",
+        "services.workflows.archived",
+    )
+    assert "services.workflows.report_figures" in imported
+    assert sorted(m for m in imported if m.startswith(estimators)) == []
 
 
 def _tree(root: Path, files: dict[str, str]) -> Path:

@@ -67,7 +67,7 @@ def _module_name(path: Path, root: Path) -> str:
     return ".".join(parts)
 
 
-def _imports(path: Path, root: Path) -> Iterator[str]:
+def module_imports(path: Path, root: Path = ROOT) -> Iterator[str]:
     """Every module ``path`` imports (relative imports resolved)."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     package = _module_name(path, root).split(".")
@@ -92,7 +92,7 @@ def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
             if source is None:
                 continue
             targets = edges.setdefault(source, set())
-            for module in _imports(path, root):
+            for module in module_imports(path, root):
                 target = node_of(module)
                 if target is not None and target != source:
                     targets.add(target)
