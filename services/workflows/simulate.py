@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import get_args
+from typing import assert_never, get_args
 
 import numpy as np
 
@@ -106,13 +106,18 @@ class SimulatedRun:
 def _poses(
     nominal: CellModel, volume: MeasurementVolume, pose_set: PoseSet, n: int, rng: np.random.Generator
 ) -> FloatArray:
-    """``n`` joint readings ``(n, 6)`` rad of ``pose_set``; pairs are consecutive rows."""
-    if pose_set in ("physical", "planned"):
-        return physical_poses(nominal, volume, n, rng)
-    if pose_set == "uniform":
-        return uniform_joint_poses(nominal.robot, n, rng)
-    pairs = equal_posture_pairs(nominal.robot, (n + 1) // 2, rng)
-    return np.asarray(pairs.reshape(-1, nominal.robot.n_joints)[:n])
+    """``n`` joint readings ``(n, 6)`` rad of ``pose_set``; pairs are consecutive rows. Every
+    :data:`~schemas.truth.PoseSet` has its case (mypy checks it: ``assert_never``)."""
+    match pose_set:
+        case "physical" | "planned":
+            return physical_poses(nominal, volume, n, rng)
+        case "uniform":
+            return uniform_joint_poses(nominal.robot, n, rng)
+        case "paper-pairs":
+            pairs = equal_posture_pairs(nominal.robot, (n + 1) // 2, rng)
+            return np.asarray(pairs.reshape(-1, nominal.robot.n_joints)[:n])
+        case _:
+            assert_never(pose_set)
 
 
 def _planned(nominal: CellModel, planned: tuple[tuple[float, ...], ...]) -> FloatArray:
