@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from libcal import CellModel, FloatArray
+from libcal import CellModel, Joints, Points3
 from libcal.frames import transform_points
 from schemas.calibration import CalibrationResultDocument, RejectedScan
 from services.io import cell_from_spec, result_from_document
@@ -31,8 +31,8 @@ class MeasuredPoses:
     sphere_diameter : the dataset's nominal sphere diameter, mm.
     """
 
-    q: FloatArray
-    centres_S: FloatArray
+    q: Joints
+    centres_S: Points3
     metadata: Mapping[str, Any] = field(default_factory=dict)
     sphere_diameter: float | None = None
 
@@ -56,9 +56,7 @@ class ErrorRow:
     max: float
 
 
-def error_row(
-    poses: str, model_label: str, model: CellModel, q: FloatArray, centres_S: FloatArray
-) -> ErrorRow:
+def error_row(poses: str, model_label: str, model: CellModel, q: Joints, centres_S: Points3) -> ErrorRow:
     """The distances of ``model``'s predicted centres from the measured ``centres_S`` ``(K, 3)`` mm."""
     d = np.linalg.norm(model.predict_centres(q) - centres_S, axis=1)
     return ErrorRow(
@@ -66,7 +64,7 @@ def error_row(
     )
 
 
-def centres_in_E(model: CellModel, q: FloatArray, centres_S: FloatArray) -> FloatArray:
+def centres_in_E(model: CellModel, q: Joints, centres_S: Points3) -> Points3:
     """Centres in {S} ``(K, 3)`` mapped into {E} with ``model`` at joint readings ``q`` ``(K, n)``."""
     T_E_S = np.linalg.inv(model.T_S_E(q))
     return transform_points(T_E_S, centres_S)
@@ -91,7 +89,7 @@ class ReportFigures:
     before_after: tuple[ErrorRow, ...] = ()
     paper: tuple[PaperRow, ...] | None = None
     rejected: tuple[RejectedScan, ...] = ()
-    centres_E: tuple[FloatArray, FloatArray] | None = None
+    centres_E: tuple[Points3, Points3] | None = None
     metadata: Mapping[str, Any] = field(default_factory=dict)
     sphere_diameter: float | None = None
 

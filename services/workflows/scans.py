@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from libcal import CellModel, FloatArray
+from libcal import CellModel, FloatArray, Joints, Points3
 from libcal.identification import (
     MIN_ACCEPTED_SCANS,
     CalibrationResult,
@@ -200,7 +200,7 @@ class PaperRow:
     paper_std: float | None
 
 
-def hand_eye_only(prior: CellModel, q: FloatArray, centres_S: FloatArray) -> CellModel | None:
+def hand_eye_only(prior: CellModel, q: Joints, centres_S: Points3) -> CellModel | None:
     """``prior``'s robot with only ``T_S_B`` and ``c_E`` fitted to the centres ``centres_S`` ``(K, 3)``
     (mm, in {S}) at joint readings ``q`` ``(K, n)`` (rad): the fair uncalibrated-robot baseline.
     None when the poses are too few to fit those 9 parameters."""
