@@ -13,7 +13,6 @@ from libcal.fitting import ScannerNoise
 from libcal.identification import CalibrationResult
 from schemas.calibration import (
     CalibrationDataset,
-    CalibrationResultDocument,
     FitCheck,
     RejectedScan,
     ScanApproach,
@@ -38,6 +37,7 @@ from services.io import (
     scans_from_dataset,
 )
 from services.workflows import (
+    DEFAULT_REPEATABILITY,
     FittedScans,
     PaperRow,
     ScanCalibrationRun,
@@ -49,9 +49,6 @@ from services.workflows import (
     rejection_lines,
     simulate_scans,
 )
-
-#: Robot repeatability (mm) assumed for a result that does not record one.
-DEFAULT_REPEATABILITY = 0.11
 
 CloudsOpt = Annotated[
     bool,
@@ -197,11 +194,6 @@ def scans_summary(run: ScanCalibrationRun) -> str:
     lines = [f"scans        {len(run.ids)} of {r.scans} used ({r.approach}), {len(r.rejected)} rejected"]
     lines += [f"rejected     {line}" for line in rejection_lines(r.rejected)]
     return "\n".join(lines)
-
-
-def scan_repeatability(doc: CalibrationResultDocument) -> float:
-    """The repeatability (mm) a result's raw-scan calibration assumed, or the default."""
-    return DEFAULT_REPEATABILITY if doc.scans is None else doc.scans.repeatability
 
 
 @dataclass(frozen=True, eq=False)

@@ -73,7 +73,6 @@ from services.cli._scans import (
     parse_scanner_noise,
     references_clouds,
     save_scan_run,
-    scan_repeatability,
     scans_summary,
 )
 from services.cli.entry import app, main  # the root: every other command is imported lazily there
@@ -102,12 +101,15 @@ from services.workflows import (
     compare_methods,
     controller_mismatch,
     evaluate,
+    hand_eye_only,
     paper_rows,
     rejection_lines,
     result_warnings,
     simulate,
 )
+from services.workflows.archived import repeatability_of
 from services.workflows.calibrate import CONTROLLER_MISMATCH_MM, Robust
+from services.workflows.registry import DEFAULT_METHOD, DEFAULT_ROBOT, methods_help
 
 __all__ = ["app", "main"]
 
@@ -162,7 +164,7 @@ def simulate_command(
         Path | None,
         typer.Option("--truth", help="Ground-truth file [default: <output>.truth.json]."),
     ] = None,
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
     pose_set: Annotated[PoseSet, typer.Option("--pose-set", help="How poses are drawn.")] = ("physical"),
@@ -262,7 +264,7 @@ def _calibrate_file(
 def calibrate_command(
     dataset: Annotated[Path, typer.Argument(help="Calibration dataset file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Result file to write.")],
-    method: Annotated[CalibrationMethod, typer.Option("--method")] = "identified",
+    method: Annotated[CalibrationMethod, typer.Option("--method", help=methods_help())] = DEFAULT_METHOD,
     robust: Annotated[Robust, typer.Option("--robust", help="Robust loss (identified only).")] = "none",
     fix: Annotated[
         list[str] | None,
@@ -339,7 +341,7 @@ def _evaluate_files(
     """Figures of the result at the dataset's poses, against measured (or true) centres; and, if
     the dataset has clouds (its centres then fitted), the paper's Section IV-A figures."""
     result, doc = load_result(result_path)
-    measured = load_measured(dataset, scan_repeatability(doc))
+    measured = load_measured(dataset, repeatability_of(doc))
     data, digest = measured.data, measured.digest
     if digest == doc.dataset_sha256:
         note(
@@ -350,8 +352,10 @@ def _evaluate_files(
     with about_file(dataset):
         paper: tuple[PaperRow, ...] = ()
         if measured.scans is not None and measured.fitted is not None:
-            paper = paper_rows(result, measured.scans, measured.fitted)
-            if all(r.label != HAND_EYE_ONLY for r in paper):
+            scans, fitted = measured.scans, measured.fitted
+            hand_eye = hand_eye_only(result.prior, scans.q[fitted.used], fitted.centres_S)
+            paper = paper_rows(result, scans, fitted, hand_eye)
+            if hand_eye is None:
                 note(f"note: {dataset}: too few scans to fit T_S_B and c_E alone; no '{HAND_EYE_ONLY}' row")
             for line in rejection_lines(measured.rejected):
                 note(f"rejected scan {line}")
@@ -407,7 +411,7 @@ def evaluate_command(
 
 def compare_command(
     seed: SeedOpt = 0,
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=4, help="Training poses (equal-posture pairs).")] = 100,
     holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 50,
@@ -458,7 +462,7 @@ def demo_command(
     output_dir: Annotated[Path, typer.Option("--output-dir", help="Where the files are written.")] = Path(
         "out/demo"
     ),
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
     holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 40,

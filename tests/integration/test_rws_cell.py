@@ -18,11 +18,11 @@ from tests_integration_support import BLADE_MESH, CELL, MODEL_SPACING, free_base
 
 from schemas.topics import Topics
 from services.bus import BusSettings, bus_session, live_services
+from services.cell.gateway_process import GatewayProcess
 from services.cell.launcher import DEFAULT_SERVICES, Launcher, endpoints
+from services.cell.mes_client import MesClient
 from services.cell.readiness import startup_budget_s, wait_ready
 from services.cell.rws_emulator import RwsEmulator
-from services.gateway.client import MesClient
-from services.gateway.process import GatewayProcess
 
 ROBOT = {"GRINDCELL_ROBOT_TIME_SCALE": "0.05", "GRINDCELL_ROBOT_SEED": "3"}
 
