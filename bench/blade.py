@@ -35,13 +35,15 @@ from libcal.kinematics import forward_kinematics
 from libcal.noise import repeatability_sigma
 from libcal.path import (
     T_T_P_CONTACT,
+    blade_scan_poses,
     default_belt_frame,
+    nominal_blade_clamping,
     plan_check_views,
     plan_joint_path,
     tool_in_base,
     waypoint_clampings,
 )
-from libcal.planning import plan_poses
+from libcal.planning import physical_poses, plan_poses
 from libcal.registration import (
     RegistrationModel,
     local_prior_sigma,
@@ -54,12 +56,9 @@ from libcal.simulation import (
     BladeScan,
     BladeScanner,
     belt_occluder,
-    blade_scan_poses,
     clamp_fixture,
     measure_centres,
-    nominal_blade_clamping,
     paper_cell,
-    physical_poses,
     random_clamping,
     scan_blade,
 )

@@ -20,14 +20,8 @@ from libcal import CellModel, MeasurementVolume, forward_kinematics
 from libcal.export import cell_urdf, correct_targets
 from libcal.frames import make_transform
 from libcal.identification import Observations, calibrate_identified
-from libcal.planning import plan_poses, seed_cell_obstacles
-from libcal.simulation import (
-    measure_centres,
-    paper_cell,
-    physical_poses,
-    repeatability_sigma,
-    uniform_joint_poses,
-)
+from libcal.planning import physical_poses, plan_poses, seed_cell_obstacles, uniform_joint_poses
+from libcal.simulation import measure_centres, paper_cell, repeatability_sigma
 from libcal.verification import prediction_figures, recheck
 
 CENTRE_SIGMA, REPEATABILITY = 0.015, 0.11

@@ -22,7 +22,8 @@ from libcal.identification import (
     linear_initial_model,
 )
 from libcal.noise import repeatability_sigma
-from libcal.simulation import paper_cell, physical_poses, scan_area
+from libcal.planning import physical_poses
+from libcal.simulation import paper_cell, scan_area
 from libcal.verification import PaperMetrics, paper_metrics, prediction_figures
 
 REPEATABILITY = 0.11

@@ -27,15 +27,14 @@ from libcal.identification import (
     linear_initial_model,
 )
 from libcal.kinematics import sphere_centre_jacobian
+from libcal.planning import physical_poses, uniform_joint_poses
 from libcal.simulation import (
     add_gross_errors,
     equal_posture_pairs,
     measure_centres,
     paper_cell,
     physical_equal_posture_pairs,
-    physical_poses,
     repeatability_sigma,
-    uniform_joint_poses,
     ur10_cell,
 )
 from libcal.verification import prediction_crb_rms, prediction_figures

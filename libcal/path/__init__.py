@@ -16,12 +16,14 @@ from libcal.path._kuka import kuka_abc_to_matrix, matrix_to_kuka_abc
 from libcal.path._program import MOVE_KINDS, RobotProgram, grinding_program
 from libcal.path._program_csv import PROGRAM_CSV_COLUMNS, program_csv
 from libcal.path._rapid import RAPID_MODES, rapid_program
+from libcal.path._scan_poses import NOMINAL_STANDOFF, blade_scan_poses, nominal_blade_clamping
 from libcal.path._targets import flange_targets
 from libcal.path._tool import T_T_P_CONTACT, default_belt_frame, tool_in_base
 
 __all__ = [
     "IRB6650S_JOINT_SPEEDS",
     "MOVE_KINDS",
+    "NOMINAL_STANDOFF",
     "PROBLEM_KINDS",
     "PROGRAM_CSV_COLUMNS",
     "RAPID_MODES",
@@ -31,6 +33,7 @@ __all__ = [
     "PathProblem",
     "RobotProgram",
     "abb_quaternion_to_matrix",
+    "blade_scan_poses",
     "confdata",
     "default_belt_frame",
     "flange_targets",
@@ -39,6 +42,7 @@ __all__ = [
     "kuka_abc_to_matrix",
     "matrix_to_abb_quaternion",
     "matrix_to_kuka_abc",
+    "nominal_blade_clamping",
     "path_to_csv",
     "path_to_dict",
     "plan_check_views",

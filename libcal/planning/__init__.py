@@ -1,5 +1,6 @@
 """Calibration pose planning: collision model, optimal design, the planner."""
 
+from libcal.planning._candidates import physical_poses, uniform_joint_poses
 from libcal.planning._collision import Box, in_collision, seed_cell_obstacles, skeleton_points
 from libcal.planning._design import Criterion, criterion_value, select_design, travel_order
 from libcal.planning._planner import PosePlan, plan_poses, predicted_holdout_rms
@@ -25,6 +26,7 @@ __all__ = [
     "default_setup",
     "generic_setup",
     "in_collision",
+    "physical_poses",
     "plan_poses",
     "predicted_holdout_rms",
     "scanner_looking_at",
@@ -33,5 +35,6 @@ __all__ = [
     "select_design",
     "skeleton_points",
     "travel_order",
+    "uniform_joint_poses",
     "ur10_setup",
 ]

@@ -16,9 +16,9 @@ from libcal.identification import (
     preference_order,
 )
 from libcal.kinematics import sphere_centre_jacobian
+from libcal.planning._candidates import physical_poses
 from libcal.planning._collision import Box, in_collision
 from libcal.planning._design import Criterion, criterion_value, select_design, travel_order
-from libcal.simulation import physical_poses
 from libcal.volume import MeasurementVolume
 
 

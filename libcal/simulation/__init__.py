@@ -1,4 +1,11 @@
-"""Simulation of a calibration cell: true cells, pose sets, measurements."""
+"""Simulation of a calibration cell: true cells, noise, synthetic sensors and the truth they measure.
+
+Nothing here runs in production: the candidate poses the planner draws are
+:func:`libcal.planning.physical_poses` and :func:`~libcal.planning.uniform_joint_poses`; the blade's
+nominal clamping and scan views are :func:`libcal.path.nominal_blade_clamping` and
+:func:`~libcal.path.blade_scan_poses` (``tests/test_layering.py`` keeps production modules off
+this package).
+"""
 
 from libcal.noise import repeatability_sigma
 from libcal.simulation._blade_scan import (
@@ -6,10 +13,8 @@ from libcal.simulation._blade_scan import (
     BladeScan,
     BladeScanner,
     belt_occluder,
-    blade_scan_poses,
     clamp_fixture,
     clamping_error,
-    nominal_blade_clamping,
     random_clamping,
     scan_blade,
 )
@@ -31,8 +36,6 @@ from libcal.simulation._poses import (
     equal_posture_pairs,
     equal_posture_partners,
     physical_equal_posture_pairs,
-    physical_poses,
-    uniform_joint_poses,
 )
 from libcal.simulation._scanner import (
     LaserScanner,
@@ -59,17 +62,14 @@ __all__ = [
     "SphereTarget",
     "add_gross_errors",
     "belt_occluder",
-    "blade_scan_poses",
     "clamp_fixture",
     "clamping_error",
     "equal_posture_pairs",
     "equal_posture_partners",
     "measure_centres",
-    "nominal_blade_clamping",
     "paper_cell",
     "paper_dh_errors",
     "physical_equal_posture_pairs",
-    "physical_poses",
     "random_clamping",
     "random_dh_errors",
     "repeatability_sigma",
@@ -77,6 +77,5 @@ __all__ = [
     "scan_blade",
     "scan_sweep",
     "true_robot",
-    "uniform_joint_poses",
     "ur10_cell",
 ]

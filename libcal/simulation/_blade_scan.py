@@ -13,10 +13,10 @@ import numpy as np
 
 from libcal._open3d import add_mesh, raycasting_scene, tensor
 from libcal._validation import FloatArray, as_batch, as_transform
-from libcal.blade import Blade, BladeSpec, Mesh, box_mesh
+from libcal.blade import BladeSpec, Mesh, box_mesh
 from libcal.cell import CellModel
-from libcal.frames import invert, make_transform, matrix_to_rotvec, rot_x, rot_y, rot_z, rotvec_to_matrix
-from libcal.kinematics import forward_kinematics, inverse_kinematics
+from libcal.frames import invert, make_transform, matrix_to_rotvec, rotvec_to_matrix
+from libcal.kinematics import forward_kinematics
 from libcal.noise import repeatability_sigma
 from libcal.volume import MeasurementVolume
 
@@ -82,11 +82,6 @@ class BladeScan:
         return np.asarray(self.points_S[self.pose_index == k])
 
 
-def nominal_blade_clamping(standoff: float = 60.0) -> FloatArray:
-    """Nominal ``T_E_W`` (4, 4): the root block's bottom face ``standoff`` mm out along z_E, axes aligned."""
-    return make_transform(np.eye(3), np.array([0.0, 0.0, standoff]))
-
-
 def random_clamping(
     T_E_W_nominal: FloatArray,
     rng: np.random.Generator,
@@ -138,68 +133,6 @@ def belt_occluder(
     T_S_T = invert(as_transform(T_T_S, "T_T_S"))
     box = box_mesh([-0.5 * width, -reach, -depth], [0.5 * width, reach, 0.0])
     return Mesh(box.vertices @ T_S_T[:3, :3].T + T_S_T[:3, 3], box.faces)
-
-
-def blade_scan_poses(
-    nominal: CellModel,
-    blade: Blade,
-    T_E_W: FloatArray,
-    *,
-    views_per_side: int = 2,
-    depth: float = 850.0,
-    tilt_deg: float = 20.0,
-    pitch_deg: float = 30.0,
-    q_near: FloatArray | None = None,
-) -> FloatArray:
-    """Joint readings ``(K, n)`` rad that show each blade side to the scanner, planned on ``nominal``.
-
-    For each side, ``views_per_side`` views along the span: the span lies across the field of
-    view (along ±x_S), the side's mean normal faces the scanner tilted by ±``tilt_deg`` about the
-    span, and the view's span station sits ``depth`` mm in front of the scanner. Every view is
-    pitched by ``pitch_deg`` about y_S so that the faces normal to the span (the tip cap and the
-    root block's top face, normal +z_W) face the scanner at 90° − ``pitch_deg`` incidence: without
-    them nothing pins the blade along a near-symmetry of a twisted airfoil (a screw along the span),
-    and calibration errors of a tenth of a millimetre between the views slide the registration by
-    millimetres along it. A view is spun 180° about z_S when that reaches and the first spin does
-    not, or, given ``q_near`` ``(n,)`` rad (e.g. the grinding path's joints), the spin whose
-    solution lies nearest it.
-
-    Raises
-    ------
-    ValueError
-        If a view is out of reach of the nominal robot.
-    """
-    T_E_W = as_transform(T_E_W, "T_E_W")
-    spec = blade.spec
-    T_B_S = invert(nominal.T_S_B)
-    poses = []
-    stations = (np.arange(views_per_side) + 0.5) / views_per_side
-    for side in (-1.0, 1.0):
-        for k, s in enumerate(stations):
-            # Side normal of the mid-span section: −y_W (pressure) or +y_W (suction), twisted.
-            n_W = rot_z(spec.twist * s) @ np.array([0.0, side, 0.0])
-            centre_W = np.array([0.0, 0.0, spec.root_height + s * spec.span])
-            z_W = np.array([0.0, 0.0, 1.0])
-            # Rows are x_S, y_S, z_S in {W}: the span along x_S, the side normal towards the scanner.
-            R_view = np.stack([z_W, np.cross(-n_W, z_W), -n_W])
-            tilt = rot_x(np.deg2rad(tilt_deg * (1 if k % 2 == 0 else -1)))
-            pitch = rot_y(np.deg2rad(pitch_deg))
-            reached = []
-            for spin in (0.0, np.pi):
-                R_S_W = rot_z(np.array(spin)) @ pitch @ tilt @ R_view
-                t = np.array([0.0, 0.0, depth]) - R_S_W @ centre_W
-                T_S_E = make_transform(R_S_W, t) @ invert(T_E_W)
-                sol = inverse_kinematics(nominal.robot, T_B_S @ T_S_E, q_near=q_near)
-                if sol.converged[0]:
-                    reached.append(sol.q[0])
-                    if q_near is None:
-                        break
-            if not reached:
-                raise ValueError(f"blade_scan_poses: view side {side:+.0f} station {s:.2f} is out of reach")
-            poses.append(
-                reached[0] if q_near is None else min(reached, key=lambda q: np.abs(q - q_near).max())
-            )
-    return np.asarray(poses)
 
 
 def scan_blade(

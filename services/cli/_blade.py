@@ -32,7 +32,7 @@ from pydantic import (
 
 from libcal.blade import GrindingPath, Mesh, raster_path
 from libcal.frames import matrix_to_rotvec
-from libcal.path import CheckViews, JointPath, default_belt_frame
+from libcal.path import CheckViews, JointPath, default_belt_frame, nominal_blade_clamping
 from libcal.registration import (
     RegistrationModel,
     RegistrationSettings,
@@ -40,7 +40,7 @@ from libcal.registration import (
     prepare_model,
     register_scan,
 )
-from libcal.simulation import clamping_error, nominal_blade_clamping
+from libcal.simulation import clamping_error
 from schemas.geometry import Transform
 from schemas.path_transform import RegistrationFigures
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
@@ -75,7 +75,6 @@ from services.workflows.blade import (
     BLADE_KINDS,
     INLIER_DISTANCE,
     BladeKind,
-    BladeScanSettings,
     CheckedClamping,
     blade_check_views,
     blade_program,
@@ -83,9 +82,8 @@ from services.workflows.blade import (
     kind_blade,
     plan_blade_path,
     registration_figures,
-    simulate_blade_scan,
-    simulate_check_scan,
 )
+from services.workflows.blade_simulation import BladeScanSettings, simulate_blade_scan, simulate_check_scan
 
 MeshFormat = Literal["stl", "ply", "obj"]
 RapidMode = Literal["robtargets", "joints"]

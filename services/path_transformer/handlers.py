@@ -27,7 +27,14 @@ import xxhash
 from libcal import CellModel
 from libcal._validation import FloatArray
 from libcal.blade import Blade, GrindingPath, Mesh, raster_path
-from libcal.path import krl_program, path_to_csv, path_to_dict, rapid_program
+from libcal.path import (
+    blade_scan_poses,
+    krl_program,
+    nominal_blade_clamping,
+    path_to_csv,
+    path_to_dict,
+    rapid_program,
+)
 from libcal.registration import (
     LocalClampings,
     RegistrationModel,
@@ -38,7 +45,6 @@ from libcal.registration import (
     register_locally,
     register_scan,
 )
-from libcal.simulation import blade_scan_poses, nominal_blade_clamping
 from schemas.calibration import CalibrationResultDocument
 from schemas.motion import RobotState
 from schemas.path_transform import (

@@ -11,12 +11,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from libcal.simulation import (
-    BladeScanner,
-    clamp_fixture,
-    nominal_blade_clamping,
-    random_clamping,
-)
+from libcal.simulation import BladeScanner, clamp_fixture, random_clamping
 from schemas.motion import RobotState, StateRequest
 from schemas.scan import ScanRequest
 from schemas.topics import Topics
@@ -31,6 +26,8 @@ from services.scanner_adapter.settings import ScannerAdapterSettings
 
 def _simulated(session: zenoh.Session, topics: Topics, settings: ScannerAdapterSettings) -> Any:
     true, _ = simulated_cell(settings)
+    from libcal.path import nominal_blade_clamping  # libcal.path is heavy: loaded by the service only
+
     rng = np.random.default_rng(settings.scanner_seed)
     blade = named_blade(settings.scanner_blade, settings)
     T_E_W = random_clamping(nominal_blade_clamping(), np.random.default_rng(settings.scanner_clamping_seed))

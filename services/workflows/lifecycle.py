@@ -7,7 +7,7 @@ import numpy as np
 from libcal import CellModel, MeasurementVolume
 from libcal._validation import FloatArray
 from libcal.identification import CalibrationResult
-from libcal.simulation import physical_poses
+from libcal.planning import physical_poses
 from libcal.verification import CalibrationComparison, Recheck, compare_calibrations, noise_sigma, recheck
 from services.io import CalibrationData
 from services.workflows._checks import require_same_robot

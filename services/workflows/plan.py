@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from libcal import CellModel, MeasurementVolume
+from libcal.noise import repeatability_sigma
 from libcal.planning import Box, PosePlan, plan_poses
-from libcal.simulation import repeatability_sigma
 from schemas.planning import Criterion
 from services.workflows.setups import RobotCell, check_setup, resolve_cell
 

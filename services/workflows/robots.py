@@ -18,7 +18,7 @@ from libcal.kinematics import (
     sphere_centre_jacobian,
     standard_to_modified_dh,
 )
-from libcal.simulation import uniform_joint_poses
+from libcal.planning import uniform_joint_poses
 from services.io._robot_table import ANGLE_SCALE, LENGTH_SCALE, AngleUnit, LengthUnit, RobotTable
 
 Convention = Literal["standard", "modified"]

@@ -24,10 +24,11 @@ from libcal.planning import (
     default_setup,
     generic_setup,
     in_collision,
+    physical_poses,
     scanner_looking_at,
 )
 from libcal.robots import available_robots
-from libcal.simulation import TRUE_DH_ERRORS, physical_poses, true_robot
+from libcal.simulation import TRUE_DH_ERRORS, true_robot
 from services.io import load_setup, resolve_robot
 
 __all__ = [

@@ -12,12 +12,8 @@ from libcal import CellModel, MeasurementVolume
 from libcal._validation import FloatArray
 from libcal.identification import Observations
 from libcal.kinematics import forward_kinematics
-from libcal.simulation import (
-    equal_posture_pairs,
-    measure_centres,
-    physical_poses,
-    uniform_joint_poses,
-)
+from libcal.planning import physical_poses, uniform_joint_poses
+from libcal.simulation import equal_posture_pairs, measure_centres
 from schemas.truth import GroundTruth, PoseSet
 from services.io import CalibrationData, default_ids, truth_to_document
 from services.workflows.setups import RobotCell, check_setup, resolve_cell, true_robot

@@ -11,7 +11,8 @@ from fake_bus import FakeBus
 from gateway_helpers import Gateway, open_gateway
 
 from libcal import MeasurementVolume
-from libcal.simulation import paper_cell, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import paper_cell
 
 
 def poses(n: int, seed: int) -> list[list[float]]:

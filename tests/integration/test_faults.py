@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from libcal import MeasurementVolume
-from libcal.simulation import paper_cell, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import paper_cell
 from schemas.jobs import StartCalibration
 from schemas.motion import MoveRequest, RobotState, StateRequest
 from schemas.scan import ScanReply, ScanRequest

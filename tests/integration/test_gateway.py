@@ -13,7 +13,8 @@ import pytest
 from tests_integration_support import free_base_port
 
 from libcal import MeasurementVolume
-from libcal.simulation import paper_cell, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import paper_cell
 from services.cell.readiness import startup_budget_s
 from services.gateway.client import MesClient
 from services.gateway.process import GatewayProcess

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from libcal import MeasurementVolume
-from libcal.simulation import paper_cell, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import paper_cell
 from services.cell.ports import free_base_port
 
 __all__ = ["BLADE_MESH", "CELL", "MODEL_SPACING", "free_base_port", "joint_targets"]

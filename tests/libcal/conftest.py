@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from libcal import CellModel, MeasurementVolume
-from libcal.simulation import paper_cell, physical_poses, ur10_cell
+from libcal.planning import physical_poses
+from libcal.simulation import paper_cell, ur10_cell
 
 
 @pytest.fixture(scope="session")

@@ -4,7 +4,7 @@ import yourdfpy
 
 from libcal import forward_kinematics
 from libcal.export import cell_urdf, correct_targets, dh_delta_max, dh_table_csv
-from libcal.simulation import uniform_joint_poses
+from libcal.planning import uniform_joint_poses
 
 
 def test_urdf_loads_and_matches_the_model_to_1e9(paper, tmp_path) -> None:

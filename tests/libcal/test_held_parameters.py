@@ -6,7 +6,8 @@ import pytest
 from libcal import CellModel
 from libcal.cell import POSE_PARAMETER_NAMES, SPHERE_PARAMETER_NAMES
 from libcal.identification import Observations, calibrate_identified
-from libcal.simulation import measure_centres, physical_poses, repeatability_sigma
+from libcal.planning import physical_poses
+from libcal.simulation import measure_centres, repeatability_sigma
 from libcal.verification import prediction_crb_rms, prediction_figures
 
 BASE = list(POSE_PARAMETER_NAMES)

@@ -14,12 +14,8 @@ from libcal.identification import (
     parameter_groups,
 )
 from libcal.kinematics import sphere_centre_jacobian
-from libcal.simulation import (
-    equal_posture_pairs,
-    measure_centres,
-    repeatability_sigma,
-    uniform_joint_poses,
-)
+from libcal.planning import uniform_joint_poses
+from libcal.simulation import equal_posture_pairs, measure_centres, repeatability_sigma
 from libcal.verification import prediction_crb_rms, prediction_figures
 
 EXPECTED_FIXED_IRB = {"a0", "alpha0", "d1", "theta1", "d3", "d6", "theta6"}
@@ -64,7 +60,7 @@ def test_identified_fixes_the_structural_redundancies_with_reasons(paper, paper_
 
 
 def test_identified_on_a_second_robot(ur10, volume) -> None:
-    from libcal.simulation import physical_poses
+    from libcal.planning import physical_poses
 
     true, nominal = ur10
     q = physical_poses(nominal, volume, 150, np.random.default_rng(9))
@@ -86,7 +82,7 @@ def test_identified_on_a_second_robot(ur10, volume) -> None:
 
 
 def test_identified_with_noise_sits_near_the_cramer_rao_bound(paper, volume) -> None:
-    from libcal.simulation import physical_poses
+    from libcal.planning import physical_poses
 
     true, nominal = paper
     sigma = float(np.hypot(0.015, repeatability_sigma(0.11)))

@@ -13,7 +13,7 @@ from libcal.kinematics import (
     solve_ik,
     sphere_centre_jacobian,
 )
-from libcal.simulation import uniform_joint_poses
+from libcal.planning import uniform_joint_poses
 
 
 def elementary(kind: str, value: float) -> np.ndarray:

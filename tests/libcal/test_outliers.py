@@ -5,7 +5,8 @@ import pytest
 
 from libcal.identification import Observations, calibrate_identified
 from libcal.identification._outliers import OUTLIER_CHI2
-from libcal.simulation import add_gross_errors, measure_centres, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import add_gross_errors, measure_centres
 from libcal.verification import prediction_figures
 
 SIGMA_C, RP = 0.015, 0.11

@@ -9,7 +9,7 @@ import pytest
 from libcal import CellModel, ParameterSet, load_robot
 from libcal.frames import twist_to_transform
 from libcal.kinematics import sphere_centre_jacobian
-from libcal.simulation import uniform_joint_poses
+from libcal.planning import uniform_joint_poses
 
 
 @pytest.fixture(scope="module")

@@ -6,13 +6,14 @@ from libcal.identification import Observations, calibrate_identified
 from libcal.planning import (
     Box,
     in_collision,
+    physical_poses,
     plan_poses,
     predicted_holdout_rms,
     seed_cell_obstacles,
     select_design,
     travel_order,
 )
-from libcal.simulation import measure_centres, physical_poses, repeatability_sigma
+from libcal.simulation import measure_centres, repeatability_sigma
 from libcal.verification import prediction_figures
 
 

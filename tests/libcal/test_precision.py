@@ -8,8 +8,8 @@ import pytest
 
 from libcal import CellModel, RobotModel
 from libcal.identification import Observations, calibrate_identified, predict_precision, sigma_warnings
-from libcal.planning import CellSetup, generic_setup, scanner_looking_at
-from libcal.simulation import physical_poses, random_dh_errors
+from libcal.planning import CellSetup, generic_setup, physical_poses, scanner_looking_at
+from libcal.simulation import random_dh_errors
 
 PI = np.pi
 

@@ -43,7 +43,7 @@ def test_one_orientation_is_refused_for_what_it_is(paper) -> None:
 
 
 def test_the_result_reports_the_bound_for_its_poses(paper, volume) -> None:
-    from libcal.simulation import physical_poses
+    from libcal.planning import physical_poses
 
     true, nominal = paper
     sigma = float(np.hypot(SIGMA_C, repeatability_sigma(RP)))

@@ -18,7 +18,7 @@ from libcal.kinematics import (
     solve_ik,
     standard_to_modified_dh,
 )
-from libcal.simulation import uniform_joint_poses
+from libcal.planning import uniform_joint_poses
 
 DEG = np.pi / 180.0
 

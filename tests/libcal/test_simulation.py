@@ -2,12 +2,12 @@ import numpy as np
 
 from libcal import forward_kinematics
 from libcal.frames import matrix_to_rotvec
+from libcal.planning import physical_poses
 from libcal.simulation import (
     equal_posture_pairs,
     measure_centres,
     paper_dh_errors,
     physical_equal_posture_pairs,
-    physical_poses,
     repeatability_sigma,
 )
 

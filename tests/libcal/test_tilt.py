@@ -20,15 +20,9 @@ from libcal.kinematics import (
     inverse_kinematics_in_branch,
     sphere_centre_jacobian,
 )
+from libcal.planning import physical_poses, uniform_joint_poses
 from libcal.robots import load_robot
-from libcal.simulation import (
-    measure_centres,
-    paper_cell,
-    physical_poses,
-    repeatability_sigma,
-    uniform_joint_poses,
-    ur10_cell,
-)
+from libcal.simulation import measure_centres, paper_cell, repeatability_sigma, ur10_cell
 from libcal.verification import prediction_crb_rms, prediction_figures
 from schemas.robot import RobotSpec
 

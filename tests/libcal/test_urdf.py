@@ -32,8 +32,9 @@ from libcal.export import (
 )
 from libcal.frames import make_transform, rot_x, rot_y, rot_z
 from libcal.kinematics import forward_kinematics
+from libcal.planning import uniform_joint_poses
 from libcal.robots import load_robot
-from libcal.simulation import random_dh_errors, uniform_joint_poses
+from libcal.simulation import random_dh_errors
 
 DEG = np.pi / 180
 

@@ -6,7 +6,8 @@ import pytest
 from libcal import CellModel
 from libcal.frames import make_transform
 from libcal.identification import Observations, calibrate_identified
-from libcal.simulation import measure_centres, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import measure_centres
 from libcal.verification import (
     AcceptanceThresholds,
     compare_calibrations,

@@ -5,7 +5,8 @@ import pytest
 
 from libcal.identification import CentreNoise, Observations, calibrate_identified
 from libcal.kinematics import sphere_centre_jacobian
-from libcal.simulation import measure_centres, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import measure_centres
 from libcal.verification import prediction_crb_rms, prediction_figures
 
 SCANNER, JOINT = 0.01, 4e-5  # mm per axis; rad per joint (UR10-class repeatability ≈ ±0.1 mm)

@@ -9,8 +9,8 @@ import open3d as o3d
 import pytest
 
 from libcal.blade import AVIATION_SPEC, NUCLEAR_SPEC, aviation_blade, raster_path
-from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
-from libcal.simulation import nominal_blade_clamping, paper_cell
+from libcal.path import default_belt_frame, nominal_blade_clamping, plan_joint_path, tool_in_base
+from libcal.simulation import paper_cell
 from services.io._errors import DocumentError
 from services.io.blade_files import read_mesh, read_path, write_joint_path, write_mesh, write_path
 

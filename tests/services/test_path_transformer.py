@@ -12,7 +12,13 @@ from pydantic import ValidationError
 
 from libcal.blade import Blade, raster_path
 from libcal.kinematics import forward_kinematics
-from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
+from libcal.path import (
+    blade_scan_poses,
+    default_belt_frame,
+    nominal_blade_clamping,
+    plan_joint_path,
+    tool_in_base,
+)
 from libcal.registration import (
     RegistrationSettings,
     local_prior_sigma,
@@ -20,15 +26,7 @@ from libcal.registration import (
     register_locally,
     register_scan,
 )
-from libcal.simulation import (
-    BladeScanner,
-    blade_scan_poses,
-    clamp_fixture,
-    clamping_error,
-    nominal_blade_clamping,
-    random_clamping,
-    scan_blade,
-)
+from libcal.simulation import BladeScanner, clamp_fixture, clamping_error, random_clamping, scan_blade
 from schemas.calibration import CalibrationResultDocument
 from schemas.motion import RobotState
 from schemas.path_transform import (

@@ -6,7 +6,8 @@ import numpy as np
 
 from libcal import CellModel
 from libcal.identification import Observations, calibrate_identified
-from libcal.simulation import paper_cell, uniform_joint_poses
+from libcal.planning import uniform_joint_poses
+from libcal.simulation import paper_cell
 from libcal.verification import compare_calibrations
 from schemas import CalibrationResultDocument
 from services.io import result_from_document, result_to_document

@@ -15,7 +15,7 @@ import yourdfpy
 from cli_helpers import run_cli
 
 from libcal import available_robots, forward_kinematics, load_robot
-from libcal.simulation import uniform_joint_poses
+from libcal.planning import uniform_joint_poses
 from services.io import resolve_robot
 
 # The KR 210 R2700 extra as a user types it from a standard-DH sheet: mm, degrees, KUKA's limits,

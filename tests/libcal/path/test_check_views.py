@@ -17,13 +17,16 @@ from libcal.kinematics import forward_kinematics
 from libcal.path import (
     T_T_P_CONTACT,
     CheckViews,
+    blade_scan_poses,
     default_belt_frame,
     flange_targets,
+    nominal_blade_clamping,
     plan_check_views,
     plan_joint_path,
     tool_in_base,
     waypoint_clampings,
 )
+from libcal.planning import physical_poses
 from libcal.registration import (
     RegistrationModel,
     local_prior_sigma,
@@ -35,11 +38,8 @@ from libcal.simulation import (
     BladeScan,
     BladeScanner,
     belt_occluder,
-    blade_scan_poses,
     clamp_fixture,
     measure_centres,
-    nominal_blade_clamping,
-    physical_poses,
     random_clamping,
     scan_blade,
 )

@@ -14,18 +14,17 @@ from libcal import CellModel, MeasurementVolume
 from libcal.blade import nuclear_blade, raster_path
 from libcal.identification import Observations, calibrate_identified, linear_initial_model
 from libcal.kinematics import forward_kinematics
-from libcal.path import T_T_P_CONTACT, default_belt_frame, plan_joint_path, tool_in_base
-from libcal.registration import prepare_model, register_scan
-from libcal.simulation import (
-    BladeScanner,
+from libcal.path import (
+    T_T_P_CONTACT,
     blade_scan_poses,
-    clamp_fixture,
-    measure_centres,
+    default_belt_frame,
     nominal_blade_clamping,
-    physical_poses,
-    random_clamping,
-    scan_blade,
+    plan_joint_path,
+    tool_in_base,
 )
+from libcal.planning import physical_poses
+from libcal.registration import prepare_model, register_scan
+from libcal.simulation import BladeScanner, clamp_fixture, measure_centres, random_clamping, scan_blade
 
 
 def _contact_errors(

@@ -24,12 +24,13 @@ from libcal.path import (
     default_belt_frame,
     flange_targets,
     matrix_to_abb_quaternion,
+    nominal_blade_clamping,
     path_to_csv,
     path_to_dict,
     plan_joint_path,
     tool_in_base,
 )
-from libcal.simulation import nominal_blade_clamping, paper_cell
+from libcal.simulation import paper_cell
 
 
 @pytest.fixture(scope="module")

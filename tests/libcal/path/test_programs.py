@@ -24,13 +24,13 @@ from libcal.path import (
     krl_program,
     kuka_abc_to_matrix,
     matrix_to_kuka_abc,
+    nominal_blade_clamping,
     plan_joint_path,
     program_csv,
     rapid_program,
     tool_in_base,
 )
 from libcal.robots import load_robot
-from libcal.simulation import nominal_blade_clamping
 
 CLEARANCE = 30.0
 

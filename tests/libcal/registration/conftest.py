@@ -7,8 +7,9 @@ import pytest
 
 from libcal import CellModel
 from libcal.blade import Blade, nuclear_blade
+from libcal.path import blade_scan_poses, nominal_blade_clamping
 from libcal.registration import RegistrationModel, prepare_model
-from libcal.simulation import BladeScanner, blade_scan_poses, nominal_blade_clamping
+from libcal.simulation import BladeScanner
 
 
 @pytest.fixture(scope="session")

@@ -8,6 +8,7 @@ import pytest
 from libcal import CellModel
 from libcal.blade import Blade, aviation_blade, box_mesh
 from libcal.frames import invert, make_transform, rotvec_to_matrix, transform_points
+from libcal.path import blade_scan_poses, nominal_blade_clamping
 from libcal.registration import (
     RegistrationModel,
     RegistrationSettings,
@@ -17,14 +18,7 @@ from libcal.registration import (
     register_scan,
     scan_to_flange,
 )
-from libcal.simulation import (
-    BladeScanner,
-    blade_scan_poses,
-    clamp_fixture,
-    nominal_blade_clamping,
-    random_clamping,
-    scan_blade,
-)
+from libcal.simulation import BladeScanner, clamp_fixture, random_clamping, scan_blade
 
 #: Stated tolerance: RMS over the blade's vertices between recovered and true placement, on a coarse
 #: mesh with ~25k points of σ_z = 0.02 mm. The bench's 1M-point figure is far below it.

@@ -9,15 +9,8 @@ import pytest
 from libcal import CellModel
 from libcal.blade import nuclear_blade
 from libcal.frames import invert, transform_points
-from libcal.simulation import (
-    BladeScanner,
-    blade_scan_poses,
-    clamp_fixture,
-    clamping_error,
-    nominal_blade_clamping,
-    random_clamping,
-    scan_blade,
-)
+from libcal.path import blade_scan_poses, nominal_blade_clamping
+from libcal.simulation import BladeScanner, clamp_fixture, clamping_error, random_clamping, scan_blade
 
 
 def test_scan_points_lie_on_the_clamped_blade_with_sigma_z(paper: tuple[CellModel, CellModel]) -> None:
