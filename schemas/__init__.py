@@ -4,6 +4,7 @@ Each top-level document carries a versioned ``schema_id``; their JSON Schemas ar
 ``schemas/jsonschema/`` by ``python -m schemas.export``.
 """
 
+from schemas.blade import BladeRegistrationDocument, CheckViewRow, CheckViewsDocument
 from schemas.calibration import (
     CalibrationDataset,
     CalibrationResultDocument,
@@ -38,6 +39,7 @@ __all__ = [
     "AcceptanceThresholds",
     "AcceptanceThresholdsFile",
     "Activation",
+    "BladeRegistrationDocument",
     "BoxSpec",
     "CalibrationDataset",
     "CalibrationRef",
@@ -45,6 +47,8 @@ __all__ = [
     "CellPose",
     "CellSetupDocument",
     "CellSpec",
+    "CheckViewRow",
+    "CheckViewsDocument",
     "ComparisonReport",
     "DHRow",
     "Figures",

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
+from schemas.blade import BladeRegistrationDocument, CheckViewsDocument
 from schemas.bus import ErrorReply
 from schemas.calibration import CalibrationDataset, CalibrationResultDocument
 from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, ResultEvent, StartCalibration
@@ -28,10 +29,12 @@ from schemas.verification import AcceptanceThresholdsFile, ComparisonReport, Rec
 DOCUMENTS: dict[str, type[BaseModel]] = {
     "acceptance-thresholds": AcceptanceThresholdsFile,
     "activation": Activation,
+    "blade-registration": BladeRegistrationDocument,
     "calibration-comparison": ComparisonReport,
     "calibration-dataset": CalibrationDataset,
     "calibration-result": CalibrationResultDocument,
     "cell-setup": CellSetupDocument,
+    "check-views": CheckViewsDocument,
     "ground-truth": GroundTruth,
     "pose-plan": PosePlan,
     "recheck-report": RecheckReport,

@@ -13,7 +13,8 @@ active one from the lifecycle store, or a result document carried inline). Frame
   ``path_side`` (K,) <i8 — with a :class:`CarriedPath`.
 
 Version 2 replaced version 1 (one scan at one pose, no calibration choice, no outputs), which
-no service ever served.
+no service ever served. Reply version 3: a check view not accepted has a null ``shift`` (version 2
+wrote 0), as ``grindcell path --json`` does; the request stays at version 2.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from schemas.geometry import Transform
 from schemas.store import CELL_ID_PATTERN
 
 PATH_REQUEST_SCHEMA_ID: Final = "grindcell.path-transform-request/2"
-PATH_REPLY_SCHEMA_ID: Final = "grindcell.path-transform-reply/2"
+PATH_REPLY_SCHEMA_ID: Final = "grindcell.path-transform-reply/3"
 
 JointRows = tuple[tuple[FiniteFloat, ...], ...]
 
@@ -237,10 +238,10 @@ class CheckViewFigures(_Part):
     prior_sigma: PositiveFloat = Field(description="The prior's sigma in translation, mm.")
     waypoints: tuple[NonNegativeInt, ...] = Field(description="The waypoint whose posture each view took.")
     accepted: tuple[bool, ...] = Field(description="Per view: its refined clamping is used.")
-    shift: tuple[NonNegativeFloat, ...] = Field(
+    shift: tuple[NonNegativeFloat | None, ...] = Field(
         description=(
             "Per view: RMS distance over the model's surface between its clamping and the merged "
-            "registration's, mm (0 where not accepted)."
+            "registration's, mm; null where not accepted."
         )
     )
     shift_median: NonNegativeFloat | None = Field(
@@ -276,7 +277,7 @@ class PathTransformReply(BusMessage):
     """The registration and, unless it was refused, the joint path; arrays ``q`` (N, n) <f8 rad and
     ``T_B_E`` (N, 4, 4) <f8 mm (the flange targets) travel in the frame."""
 
-    schema_id: Literal["grindcell.path-transform-reply/2"] = PATH_REPLY_SCHEMA_ID
+    schema_id: Literal["grindcell.path-transform-reply/3"] = PATH_REPLY_SCHEMA_ID
     request_id: str
     state: Literal["transformed", "refused"]
     refusal: str | None = Field(

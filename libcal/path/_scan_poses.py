@@ -32,7 +32,7 @@ def nominal_blade_clamping(
     """
     if not np.isfinite(standoff):
         raise ValueError(f"standoff: expected a finite length in mm, got {standoff!r}")
-    R = np.eye(3)
+    R: FloatArray = np.eye(3)
     if rotvec is not None:
         r = np.asarray(rotvec, dtype=np.float64)
         if r.shape != (3,) or not np.isfinite(r).all():

@@ -1,5 +1,5 @@
 """Blade files: CAD meshes (STL, PLY, OBJ via Open3D), grinding paths (CSV, JSON), blade scans
-(NPZ), registrations and transforms (JSON), path outputs.
+(NPZ), registrations and check views (``schemas.blade`` documents), transforms (JSON), path outputs.
 
 Meshes are in mm in the blade's CAD frame {W}; a file in metres (or ×1000 off) is refused with
 that said (:class:`libcal.blade.Mesh` checks). A path file holds, per waypoint, the contact point
@@ -27,6 +27,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from libcal.blade import GrindingPath, Mesh, contact_frames
 from libcal.path import (
+    CheckViews,
     JointPath,
     RobotProgram,
     krl_program,
@@ -35,8 +36,9 @@ from libcal.path import (
     program_csv,
     rapid_program,
 )
+from schemas.blade import BladeRegistrationDocument, CheckViewRow, CheckViewsDocument
 from schemas.geometry import Transform
-from schemas.path_transform import RegistrationFigures
+from services.io._documents import D, document_data
 from services.io._errors import DocumentError, describe_validation_error
 from services.io._files import format_json, read_json, write_text
 
@@ -331,57 +333,84 @@ def read_transform(path: Path, key: str) -> np.ndarray:
         raise DocumentError(path, where + describe_validation_error(exc)) from exc
 
 
-@dataclass(frozen=True, eq=False)
-class RegistrationRecord:
-    """What a blade registration found, and from what: the file ``grindcell register`` writes.
-
-    Attributes
-    ----------
-    figures : ``T_E_W`` (mm, {W} in the calibrated {E}), fitness, inlier RMSE (mm), overlap, the 6×6
-        covariance (mm, rad), condition number, acceptance and its reason, timings (s).
-    scan, model, calibration : the files it came from, as given.
-    calibration_sha256 : content digest of the calibration that mapped the scan into {E}; ``T_E_W``
-        holds on that calibration only.
-    T_E_W_prior : (4, 4) the starting clamping given, or None (searched without one).
-    """
-
-    figures: RegistrationFigures
-    scan: str
-    model: str
-    calibration: str
-    calibration_sha256: str
-    T_E_W_prior: np.ndarray | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        """The JSON object of the file (keys as the attributes, ``registration`` for the figures)."""
-        return {
-            "scan": self.scan,
-            "model": self.model,
-            "calibration": self.calibration,
-            "calibration_sha256": self.calibration_sha256,
-            "T_E_W_prior": None if self.T_E_W_prior is None else self.T_E_W_prior.tolist(),
-            "registration": self.figures.model_dump(mode="json"),
-        }
-
-
-def write_registration(path: Path, record: RegistrationRecord) -> None:
-    """Write ``record`` as JSON, atomically; :func:`read_registration` reads it back."""
-    write_text(path, format_json(record.to_json()) + "\n")
-
-
-def read_registration(path: Path) -> RegistrationRecord:
-    """Load a registration file; the figures are checked as the bus contract checks them."""
-    doc = read_json(path)
-    if not isinstance(doc, dict) or not isinstance(doc.get("registration"), dict):
-        raise DocumentError(path, "registration: missing; not a file written by grindcell register")
+def _blade_document(path: Path, cls: type[D], legacy_key: str) -> D:
+    """Load ``path`` as a ``cls`` document; a file without ``schema_id`` that has ``legacy_key``
+    (written before the schema had an id, with the same fields) is read as the current version."""
+    data = read_json(path)
+    expected = cls.schema_id_value()
+    if not isinstance(data, dict):
+        raise DocumentError(path, f"expected a JSON object (a {expected} document)")
+    if "schema_id" not in data and legacy_key in data:
+        data = {"schema_id": expected, **data}
+    found = data.get("schema_id")
+    if found != expected:
+        what = "missing" if found is None else f"this is a {found!r} document"
+        raise DocumentError(path, f"schema_id: {what}; expected {expected!r}")
     try:
-        figures = RegistrationFigures.model_validate(doc["registration"])
-        prior = doc.get("T_E_W_prior")
-        T_prior = None if prior is None else np.asarray(_TRANSFORM.validate_python(prior), dtype=np.float64)
+        return cls.model_validate(data)
     except ValidationError as exc:
         raise DocumentError(path, describe_validation_error(exc)) from exc
-    texts = {k: doc.get(k) for k in ("scan", "model", "calibration", "calibration_sha256")}
-    for key, value in texts.items():
-        if not isinstance(value, str):
-            raise DocumentError(path, f"{key}: expected a string, got {value!r}")
-    return RegistrationRecord(figures, T_E_W_prior=T_prior, **texts)  # type: ignore[arg-type]
+
+
+def write_registration(path: Path, document: BladeRegistrationDocument) -> None:
+    """Write a registration (:class:`schemas.blade.BladeRegistrationDocument`) as JSON, atomically."""
+    write_text(path, format_json(document_data(document)) + "\n")
+
+
+def read_registration(path: Path) -> BladeRegistrationDocument:
+    """Load a registration file (``grindcell.blade-registration/1``, or the same fields without a
+    ``schema_id`` as ``grindcell register`` wrote them before); :class:`DocumentError` naming the field."""
+    return _blade_document(path, BladeRegistrationDocument, "registration")
+
+
+def write_check_views(path: Path, document: CheckViewsDocument) -> None:
+    """Write a check-views file (:class:`schemas.blade.CheckViewsDocument`) as JSON, atomically."""
+    write_text(path, format_json(document_data(document)) + "\n")
+
+
+def read_check_views(path: Path) -> CheckViewsDocument:
+    """Load a check-views file (``grindcell.check-views/1``, or the same fields without a
+    ``schema_id``); :class:`DocumentError` naming the field. Every view has as many joints as the
+    first, the waypoints are in path order and within the path's ``waypoints``."""
+    return _blade_document(path, CheckViewsDocument, "views")
+
+
+def check_views_document(
+    views: CheckViews,
+    strip: np.ndarray,
+    *,
+    per_strip: int,
+    path: str,
+    waypoints: int,
+    registration: str,
+    calibration: str,
+    calibration_sha256: str,
+    T_E_W: np.ndarray,
+    T_T_S: np.ndarray,
+) -> CheckViewsDocument:
+    """The document of check ``views`` (K views, ``strip`` (K,)) planned for the path, clamping
+    ``T_E_W`` (4, 4) mm, calibration and belt ``T_T_S`` (4, 4) mm named."""
+    return CheckViewsDocument(
+        path=path,
+        waypoints=waypoints,
+        registration=registration,
+        calibration=calibration,
+        calibration_sha256=calibration_sha256,
+        T_E_W=np.asarray(T_E_W).tolist(),
+        T_T_S=np.asarray(T_T_S).tolist(),
+        per_strip=per_strip,
+        retract_mm=views.retract,
+        views=[
+            CheckViewRow(waypoint=int(i), strip=int(s), q_rad=q.tolist())
+            for i, s, q in zip(views.waypoint, strip, views.q, strict=True)
+        ],
+    )
+
+
+def check_views_of(document: CheckViewsDocument) -> CheckViews:
+    """The check views of a check-views document: joint targets (K, n) rad, waypoints, retract mm."""
+    return CheckViews(
+        q=np.array([row.q_rad for row in document.views], dtype=np.float64),
+        waypoint=np.array([row.waypoint for row in document.views], dtype=np.int64),
+        retract=document.retract_mm,
+    )
