@@ -2,69 +2,70 @@
 cell from files.
 
 Generate a blade and its grinding path (CAD frame {W}, mm), simulate a scan of it clamped on the
-flange, register the scan to the CAD model on a calibration (``T_E_W``), and turn the path into
-joint targets on the calibrated robot (seed eq. 1) with JSON, CSV and ABB RAPID outputs. Check
-views (postures of the path backed off the belt) refine the clamping where the path runs: plan
-them, scan the blade there, and plan the path with the clampings seen at them. The path
-transformer on the bus does the same through :mod:`services.workflows.blade`.
+flange, register a scan to the CAD model (``T_E_W``: a ``.npz`` scan, or point-cloud files per
+view with their joint readings in a sidecar, or clouds already in the flange frame, or a part on
+a fixture), and turn the path into joint targets on the calibrated robot (seed eq. 1) with JSON,
+CSV and robot-program outputs. Check views (postures of the path backed off the belt) refine the
+clamping where the path runs: plan them, scan the blade there, and plan the path with the
+clampings seen at them.
+
+Each command is options → the blade workflow (:mod:`services.workflows.blade`, the one the path
+transformer on the bus calls; cross-file checks in :mod:`services.workflows.blade_inputs`) →
+rendering (:mod:`services.cli._blade_render`); files are read and written by
+:mod:`services.io.blade_files`.
 """
 
 from __future__ import annotations
 
-import json
-from collections import Counter
-from dataclasses import dataclass
+import contextlib
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 import typer
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    FiniteFloat,
-    NonNegativeFloat,
-    NonNegativeInt,
-    PositiveInt,
-    ValidationError,
-)
 
-from libcal.blade import GrindingPath, Mesh, raster_path
-from libcal.frames import matrix_to_rotvec
-from libcal.path import CheckViews, JointPath, default_belt_frame, nominal_blade_clamping
-from libcal.registration import (
-    RegistrationModel,
-    RegistrationSettings,
-    local_prior_sigma,
-    prepare_model,
-    register_scan,
-)
+from libcal.blade import Mesh, raster_path
+from libcal.path import NOMINAL_STANDOFF, nominal_blade_clamping
+from libcal.registration import RegistrationModel, prepare_model
 from libcal.simulation import clamping_error
-from schemas.geometry import Transform
-from schemas.path_transform import RegistrationFigures
+from schemas.blade import BladeRegistrationDocument, ScanFrame
+from services.cli._blade_options import (
+    BeltOpt,
+    CalibrationOpt,
+    KindOpt,
+    MeshFormat,
+    ModelSpacingOpt,
+    NChordOpt,
+    NSpanOpt,
+    RapidMode,
+    RegistrationOpt,
+)
+from services.cli._blade_render import (
+    check_lines,
+    emit,
+    path_data,
+    path_lines,
+    problem_lines,
+    registration_lines,
+)
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
 from services.cli._options import JsonOpt
-from services.cli._report import Steps, mm, note
-from services.io import (
-    DocumentError,
-    about_file,
-    describe_validation_error,
-    load_result,
-    read_json,
-    result_content_sha256,
-    write_json,
-)
+from services.cli._report import Steps, note
+from services.io import about_file, document_data, load_result, result_content_sha256, write_json
 from services.io.blade_files import (
     PROGRAM_FORMATS,
-    RegistrationRecord,
+    check_views_document,
+    check_views_of,
     program_files,
+    read_any_blade_scan,
     read_blade_scan,
+    read_check_views,
     read_mesh,
     read_path,
     read_registration,
     read_transform,
     write_blade_scan,
+    write_check_views,
     write_joint_path,
     write_mesh,
     write_path,
@@ -74,47 +75,19 @@ from services.io.blade_files import (
 from services.workflows.blade import (
     BLADE_KINDS,
     INLIER_DISTANCE,
-    BladeKind,
-    CheckedClamping,
+    BladeScanData,
+    CheckRequest,
+    belt_frame,
     blade_check_views,
-    blade_program,
-    check_clampings,
     kind_blade,
-    plan_blade_path,
+    plan_registered_path,
+    register_blade,
     registration_figures,
+    registration_settings,
+    scan_readings,
 )
+from services.workflows.blade_inputs import accepted_registration, scan_at_views, views_for
 from services.workflows.blade_simulation import BladeScanSettings, simulate_blade_scan, simulate_check_scan
-
-MeshFormat = Literal["stl", "ply", "obj"]
-RapidMode = Literal["robtargets", "joints"]
-
-#: Problems listed on stderr before the rest is counted.
-SHOWN_PROBLEMS = 10
-
-KindOpt = Annotated[
-    BladeKind, typer.Option("--kind", help="Built-in blade: nuclear (900 mm) or aviation (320 mm).")
-]
-NSpanOpt = Annotated[int, typer.Option("--n-span", min=2, help="Mesh: airfoil sections along the span.")]
-NChordOpt = Annotated[int, typer.Option("--n-chord", min=3, help="Mesh: points per side of a section.")]
-CalibrationOpt = Annotated[
-    Path, typer.Option("--calibration", help="Calibration result file (grindcell calibrate).")
-]
-RegistrationOpt = Annotated[
-    Path, typer.Option("--registration", help="Registration file (grindcell register).")
-]
-BeltOpt = Annotated[
-    Path | None,
-    typer.Option(
-        "--belt",
-        help="Belt frame T_T_S: a JSON file (4×4 mm, bare or under T_T_S) [default: the simulated cell's].",
-    ),
-]
-ModelSpacingOpt = Annotated[float, typer.Option("--model-spacing", help="CAD surface sampling, mm.")]
-
-
-def _emit(as_json: bool, data: dict[str, Any], lines: list[str]) -> None:
-    """``data`` as JSON, or ``lines`` as text, on stdout."""
-    typer.echo(json.dumps(data, indent=2) if as_json else "\n".join(lines))
 
 
 def blade_command(
@@ -165,7 +138,7 @@ def blade_command(
         f"feed {feed:g} mm/s",
         *(f"wrote {f}" for f in files),
     ]
-    _emit(as_json, data, lines)
+    emit(as_json, data, lines)
 
 
 def _clamping_path(scan: Path) -> Path:
@@ -257,8 +230,9 @@ def scan_blade_command(
             )
             with about_file(at):
                 simulated = simulate_check_scan(
-                    spec, mesh, record.views.q, settings, T_true, T_T_S=record.T_T_S, belt=with_belt
-                )
+                    spec, mesh, check_views_of(record).q, settings, T_true,
+                    T_T_S=np.asarray(record.T_T_S), belt=with_belt,
+                )  # fmt: skip
         scan, truth = simulated.scan, _clamping_path(output)
         steps(f"writing {output}")
         write_blade_scan(output, scan.points_S, scan.pose_index, scan.q)
@@ -296,64 +270,88 @@ def scan_blade_command(
         f"wrote {output}",
         f"wrote {truth}",
     ]
-    _emit(as_json, data, lines)
+    emit(as_json, data, lines)
 
 
-def _prior(prior: str) -> np.ndarray | None:
-    """``--prior``: none, nominal (:func:`nominal_blade_clamping`) or a JSON file with ``T_E_W``."""
+def _prior(prior: str, standoff: float, rotvec_deg: str | None) -> np.ndarray | None:
+    """``--prior``: none, nominal (:func:`libcal.path.nominal_blade_clamping` at ``--prior-standoff`` mm
+    turned by ``--prior-rotvec-deg``), or a JSON file with ``T_E_W``."""
     if prior == "none":
         return None
     if prior == "nominal":
-        return np.asarray(nominal_blade_clamping())
+        rotvec = None
+        if rotvec_deg is not None:
+            try:
+                rotvec = np.deg2rad([float(v) for v in rotvec_deg.split(",")])
+            except ValueError as exc:
+                raise ValueError(
+                    f"--prior-rotvec-deg: expected three numbers rx,ry,rz (degrees), got {rotvec_deg!r}"
+                ) from exc
+            if rotvec.shape != (3,):
+                raise ValueError(f"--prior-rotvec-deg: expected three numbers rx,ry,rz, got {rotvec_deg!r}")
+        return np.asarray(nominal_blade_clamping(standoff, rotvec))
     return read_transform(Path(prior), "T_E_W")
 
 
-def registration_lines(fig: RegistrationFigures) -> list[str]:
-    """What a registration found, for people: the verdict, ``T_E_W``, its σ, points and times."""
-    T = np.asarray(fig.T_E_W)
-    rotvec = matrix_to_rotvec(T[:3, :3])
-    angle = float(np.linalg.norm(rotvec))
-    axis = rotvec / angle if angle > 0 else np.array([0.0, 0.0, 1.0])
-    lines = [
-        f"registration {'accepted' if fig.accepted else 'REFUSED'}: {fig.message}",
-        f"T_E_W        origin ({', '.join(f'{v:.4f}' for v in T[:3, 3])}) mm, rotation "
-        f"{np.rad2deg(angle):.4f}° about ({', '.join(f'{v:.3f}' for v in axis)})",
-    ]
-    if fig.covariance is not None:
-        sd = np.sqrt(np.clip(np.diag(np.asarray(fig.covariance)), 0.0, None))
-        cond = "n/a" if fig.condition_number is None else f"{fig.condition_number:.3g}"
-        lines.append(
-            f"σ            translation ({', '.join(f'{1e3 * v:.2f}' for v in sd[:3])}) µm, rotation "
-            f"({', '.join(f'{1e6 * v:.2f}' for v in sd[3:])}) µrad (condition number {cond})"
-        )
-    if fig.view_offsets:
-        offsets = ", ".join("—" if v is None else f"{1e3 * v:+.1f}" for v in fig.view_offsets)
-        lines.append(f"views        offsets along the normals ({offsets}) µm")
-    stages = ", ".join(f"{k} {v:.2f}" for k, v in fig.timings.items() if k != "total")
-    lines += [
-        f"points       {fig.n_points} in the fine fit, {fig.iterations} iterations",
-        f"time         {fig.timings.get('total', 0.0):.2f} s ({stages})",
-    ]
-    return lines
-
-
 def _registration_model(mesh: Mesh, spacing: float) -> RegistrationModel:
-    """The CAD mesh ({W}, mm) sampled every ``spacing`` mm for registration (seeded: reproducible)."""
+    """The CAD mesh ({W}, mm) sampled every ``spacing`` mm for registration (seeded: reproducible, and
+    the path transformer's :class:`~services.path_transformer.handlers.ModelCache` samples alike)."""
     return prepare_model(mesh, np.random.default_rng(0), spacing=spacing)
 
 
 def register_command(
-    scan: Annotated[Path, typer.Argument(help="Blade scan file (.npz: points_S, pose_index, q).")],
+    scans: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Blade scan: a .npz (points_S, pose_index, q), or one point-cloud file per view "
+            "(PLY, PCD, XYZ/CSV/TXT, E57; mm).",
+        ),
+    ],
     model: Annotated[Path, typer.Option("--model", help="CAD mesh of the blade (STL, PLY, OBJ; mm, {W}).")],
-    calibration: CalibrationOpt,
+    calibration: Annotated[
+        Path | None,
+        typer.Option(
+            "--calibration",
+            help="Calibration result file (grindcell calibrate); needed for a robot-held scan in {S}.",
+        ),
+    ] = None,
+    joints: Annotated[
+        Path | None,
+        typer.Option(
+            "--joints",
+            help="Joint readings per view of the cloud files (CSV: one row per view; JSON: q_rad rows), rad.",
+        ),
+    ] = None,
+    frame: Annotated[
+        ScanFrame,
+        typer.Option(
+            "--frame",
+            help="scanner-robot: clouds in {S} at the robot's readings; flange: clouds already in {E}; "
+            "fixture: a part on a fixture, clouds in {S} (T_E_W is then {W} in {S}).",
+        ),
+    ] = "scanner-robot",
     prior: Annotated[
         str,
         typer.Option(
             "--prior",
-            help="Starting clamping T_E_W: none (searched), nominal, or a JSON file "
-            "(4×4 mm, bare or under T_E_W).",
+            help="Starting clamping T_E_W: none (searched), nominal (--prior-standoff, --prior-rotvec-deg), "
+            "or a JSON file (4×4 mm, bare or under T_E_W).",
         ),
     ] = "none",
+    prior_standoff: Annotated[
+        float,
+        typer.Option(
+            "--prior-standoff", help="--prior nominal: the root's bottom face this far out along z_E, mm."
+        ),
+    ] = NOMINAL_STANDOFF,
+    prior_rotvec_deg: Annotated[
+        str | None,
+        typer.Option(
+            "--prior-rotvec-deg",
+            help="--prior nominal: {W} turned in {E} by this rotation vector rx,ry,rz, degrees "
+            "[default: aligned].",
+        ),
+    ] = None,
     output: Annotated[Path, typer.Option("-o", "--out", help="Registration file to write.")] = Path(
         "registration.json"
     ),
@@ -368,182 +366,61 @@ def register_command(
     """Register a blade scan to its CAD model on a calibration: the clamping T_E_W and how far to trust it.
 
     Each pose's cloud is mapped {S} → {E} with the calibrated cell at its joint readings, the
-    merged scan matched to the CAD model. Writes the registration file (T_E_W, fitness, inlier
-    RMSE, overlap, covariance, verdict, timings) also when refused. Exit code 0: accepted; 1:
-    refused (too little fit or overlap, ambiguous; the reason on stderr); 2: unusable input.
+    merged scan matched to the CAD model (--frame flange: the clouds are in {E} already; fixture:
+    the part is registered in {S}, no robot). Writes the registration file (T_E_W, fitness,
+    inlier RMSE, overlap, covariance, verdict, timings) also when refused. Exit code 0: accepted;
+    1: refused (too little fit or overlap, ambiguous; the reason on stderr); 2: unusable input.
     """
     with exit_on_bad_input():
         steps = Steps(3)
-        lib, doc = load_result(calibration)
-        data = read_blade_scan(scan)
-        n = lib.model.robot.n_joints
-        if data.q.shape[1] != n:
-            raise DocumentError(
-                scan, f"q: {data.q.shape[1]} readings per pose; the robot of {calibration} has {n} joints"
-            )
-        mesh, T_prior = read_mesh(model), _prior(prior)
-        settings = RegistrationSettings(inlier_distance=inlier_distance, num_threads=threads)
+        if frame == "scanner-robot" and calibration is None:
+            raise ValueError("--calibration: a scan in {S} taken by the robot is mapped into {E} with one")
+        if frame != "scanner-robot" and joints is not None:
+            raise ValueError(f"--joints: a {frame} scan needs no joint readings")
+        loaded = None if calibration is None else load_result(calibration)
+        data = read_any_blade_scan(scans, joints)
+        if frame == "scanner-robot" and data.q.shape[1] == 0:
+            raise ValueError("--joints: cloud files in {S} need the joint readings of each view")
+        names = ", ".join(str(s) for s in scans)
+        scan = BladeScanData(data.points_S, data.pose_index, data.q, "file", names, frame)
+        cell = None if loaded is None else loaded[0].model
+        if frame == "scanner-robot":
+            with about_file(joints or scans[0]):
+                scan_readings(scan, cell, f"the robot of {calibration}")
+        mesh, T_prior = read_mesh(model), _prior(prior, prior_standoff, prior_rotvec_deg)
+        settings = registration_settings(inlier_distance, threads)
         steps(f"sampling {model} every {model_spacing:g} mm")
         reg_model = _registration_model(mesh, model_spacing)
-        steps(f"registering {len(data.points_S)} points at {len(data.q)} poses of {scan} on {calibration}")
-        with about_file(scan):
-            res = register_scan(
+        steps(f"registering {len(data.points_S)} points at {len(data.q)} views of {names}")
+        with about_file(joints or scans[0]):
+            res = register_blade(
                 reg_model,
-                lib.model,
-                data.points_S,
-                data.pose_index,
-                data.q,
+                None if loaded is None else loaded[0].model,
+                scan,
                 T_E_W_prior=T_prior,
                 settings=settings,
             )
         figures = registration_figures(res)
         steps(f"writing {output}")
-        record = RegistrationRecord(
-            figures, str(scan), str(model), str(calibration), result_content_sha256(doc), T_prior
+        document = BladeRegistrationDocument(
+            scan=names,
+            model=str(model),
+            scan_frame=frame,
+            calibration=None if calibration is None else str(calibration),
+            calibration_sha256=None if loaded is None else result_content_sha256(loaded[1]),
+            T_E_W_prior=None if T_prior is None else T_prior.tolist(),
+            registration=figures,
         )
-        write_registration(output, record)
-    _emit(as_json, record.to_json(), [*registration_lines(figures), f"wrote {output}"])
+        write_registration(output, document)
+    emit(as_json, document_data(document), [*registration_lines(figures), f"wrote {output}"])
     if not figures.accepted:
         note(f"registration refused: {figures.message}")
         raise typer.Exit(EXIT_NEGATIVE)
 
 
-def _registration(registration: Path, calibration: Path, sha256: str) -> RegistrationFigures:
-    """The figures of an accepted registration made on the calibration with digest ``sha256``."""
-    record = read_registration(registration)
-    fig = record.figures
-    if not fig.accepted:
-        raise DocumentError(
-            registration, f"registration.accepted: false (refused: {fig.message}); no clamping to plan with"
-        )
-    if record.calibration_sha256 != sha256:
-        raise DocumentError(
-            registration,
-            f"calibration_sha256: the scan was mapped with {record.calibration} "
-            f"(sha256:{record.calibration_sha256[:12]}), not {calibration} (sha256:{sha256[:12]}); "
-            "T_E_W holds on that calibration only — register again with this one",
-        )
-    return fig
-
-
-class _CheckViewRow(BaseModel):
-    """One check view in the file: the waypoint whose posture it takes, its strip, its joints (rad)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-
-    waypoint: NonNegativeInt
-    strip: int
-    q_rad: list[FiniteFloat] = Field(min_length=1)
-
-
-class _CheckViewsDocument(BaseModel):
-    """The check-views file ``grindcell check-views`` writes (see :class:`CheckViewsRecord`)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-
-    units: dict[str, str] = Field(default_factory=dict)
-    path: str
-    waypoints: PositiveInt
-    registration: str
-    calibration: str
-    calibration_sha256: str
-    T_E_W: Transform
-    T_T_S: Transform
-    per_strip: PositiveInt
-    retract_mm: NonNegativeFloat
-    views: list[_CheckViewRow] = Field(min_length=1)
-
-
-@dataclass(frozen=True, eq=False)
-class CheckViewsRecord:
-    """Check views of a path and what they were planned for: the file ``grindcell check-views`` writes.
-
-    Attributes
-    ----------
-    views : the K views: joint targets ``q`` (K, n) rad on the calibrated robot, the waypoint
-        (K,) whose posture each takes, the retract (mm off the belt along its normal).
-    strip : (K,) the strip of each view's waypoint.
-    per_strip : views asked for per strip (a strip with few reachable waypoints may have fewer).
-    path, waypoints : the path file, as given, and its number of waypoints.
-    registration, calibration : the files of the clamping and the robot model, as given.
-    calibration_sha256 : content digest of the calibration the targets were solved on.
-    T_E_W : (4, 4) mm, the registered clamping the views were planned for.
-    T_T_S : (4, 4) mm, the belt frame the views are backed off from.
-    """
-
-    views: CheckViews
-    strip: np.ndarray
-    per_strip: int
-    path: str
-    waypoints: int
-    registration: str
-    calibration: str
-    calibration_sha256: str
-    T_E_W: np.ndarray
-    T_T_S: np.ndarray
-
-    def to_json(self) -> dict[str, Any]:
-        """The JSON object of the file (keys as the attributes; ``views`` one object per view)."""
-        return {
-            "units": {"length": "mm", "angle": "rad"},
-            "path": self.path,
-            "waypoints": self.waypoints,
-            "registration": self.registration,
-            "calibration": self.calibration,
-            "calibration_sha256": self.calibration_sha256,
-            "T_E_W": self.T_E_W.tolist(),
-            "T_T_S": self.T_T_S.tolist(),
-            "per_strip": self.per_strip,
-            "retract_mm": self.views.retract,
-            "views": [
-                {"waypoint": int(i), "strip": int(s), "q_rad": q.tolist()}
-                for i, s, q in zip(self.views.waypoint, self.strip, self.views.q, strict=True)
-            ],
-        }
-
-
-def read_check_views(path: Path) -> CheckViewsRecord:
-    """Load a check-views file; raises :class:`DocumentError` naming the file and the field.
-
-    Besides the types: every view has as many joints as the first, and the waypoints are in path
-    order (increasing) and within the path's ``waypoints``.
-    """
-    try:
-        doc = _CheckViewsDocument.model_validate(read_json(path))
-    except ValidationError as exc:
-        raise DocumentError(path, describe_validation_error(exc)) from exc
-    n = len(doc.views[0].q_rad)
-    for k, row in enumerate(doc.views):
-        if len(row.q_rad) != n:
-            raise DocumentError(path, f"views[{k}].q_rad: {len(row.q_rad)} joints, views[0] has {n}")
-        if row.waypoint >= doc.waypoints:
-            raise DocumentError(
-                path, f"views[{k}].waypoint: {row.waypoint}, beyond the path's {doc.waypoints} waypoints"
-            )
-        if k and row.waypoint <= doc.views[k - 1].waypoint:
-            raise DocumentError(path, f"views[{k}].waypoint: {row.waypoint}, not after views[{k - 1}]'s")
-    views = CheckViews(
-        q=np.array([row.q_rad for row in doc.views], dtype=np.float64),
-        waypoint=np.array([row.waypoint for row in doc.views], dtype=np.int64),
-        retract=doc.retract_mm,
-    )
-    return CheckViewsRecord(
-        views,
-        np.array([row.strip for row in doc.views], dtype=np.int64),
-        doc.per_strip,
-        doc.path,
-        doc.waypoints,
-        doc.registration,
-        doc.calibration,
-        doc.calibration_sha256,
-        np.asarray(doc.T_E_W, dtype=np.float64),
-        np.asarray(doc.T_T_S, dtype=np.float64),
-    )
-
-
 def _belt_frame(belt: Path | None) -> np.ndarray:
     """``T_T_S`` (4, 4) mm of ``--belt``, or the simulated cell's."""
-    return default_belt_frame() if belt is None else read_transform(belt, "T_T_S")
+    return belt_frame(None if belt is None else read_transform(belt, "T_T_S"))
 
 
 def check_views_command(
@@ -574,7 +451,7 @@ def check_views_command(
         steps = Steps(2)
         lib, doc = load_result(calibration)
         sha256 = result_content_sha256(doc)
-        merged = _registration(registration, calibration, sha256)
+        merged = accepted_registration(read_registration(registration), registration, calibration, sha256)
         T_E_W = np.asarray(merged.T_E_W, dtype=np.float64)
         grinding = read_path(path_file)
         T_T_S = _belt_frame(belt)
@@ -587,12 +464,13 @@ def check_views_command(
             note(f"check views refused: {' '.join(str(exc).split())}")
             raise typer.Exit(EXIT_NEGATIVE) from exc
         strip = np.asarray(grinding.strip[views.waypoint], dtype=np.int64)
-        record = CheckViewsRecord(
-            views, strip, per_strip, str(path_file), len(grinding), str(registration), str(calibration),
-            sha256, T_E_W, T_T_S,
+        document = check_views_document(
+            views, strip, per_strip=per_strip, path=str(path_file), waypoints=len(grinding),
+            registration=str(registration), calibration=str(calibration), calibration_sha256=sha256,
+            T_E_W=T_E_W, T_T_S=T_T_S,
         )  # fmt: skip
         steps(f"writing {output}")
-        write_json(output, record.to_json())
+        write_check_views(output, document)
     strips = np.unique(strip)
     lines = [
         f"check views  {len(views)} on {len(strips)} strips ({per_strip} per strip asked), "
@@ -603,107 +481,34 @@ def check_views_command(
         ),
         f"wrote {output}",
     ]
-    _emit(as_json, {**record.to_json(), "strips": len(strips), "file": str(output)}, lines)
+    emit(as_json, {**document_data(document), "strips": len(strips), "file": str(output)}, lines)
 
 
-def problem_lines(grinding: GrindingPath, plan: JointPath) -> list[str]:
-    """The first :data:`SHOWN_PROBLEMS` problems of ``plan``, one a line, and how many more."""
-    lines = [
-        f"waypoint {p.index} (strip {int(grinding.strip[p.index])}): {p.kind}: {p.detail}"
-        for p in plan.problems[:SHOWN_PROBLEMS]
-    ]
-    if len(plan.problems) > SHOWN_PROBLEMS:
-        lines.append(f"… and {len(plan.problems) - SHOWN_PROBLEMS} more problems")
-    return lines
-
-
-def _views_for(
-    views_file: Path,
-    *,
-    calibration: Path,
-    sha256: str,
-    n_joints: int,
-    registration: Path,
-    T_E_W: np.ndarray,
-    path_file: Path,
-    grinding: GrindingPath,
-    belt: Path | None,
-    T_T_S: np.ndarray,
-) -> CheckViewsRecord:
-    """The check views of ``views_file`` if they were planned for this path, clamping, calibration and belt.
-
-    ``T_E_W`` (4, 4) mm is the registration's clamping, ``T_T_S`` (4, 4) mm the belt frame in use.
-    Raises :class:`DocumentError` on ``views_file`` naming the field that does not match.
-    """
-    record = read_check_views(views_file)
-    if record.calibration_sha256 != sha256:
-        raise DocumentError(
-            views_file,
-            f"calibration_sha256: the views were solved on {record.calibration} "
-            f"(sha256:{record.calibration_sha256[:12]}), not {calibration} (sha256:{sha256[:12]}); "
-            "plan them again with this one",
-        )
-    if record.views.q.shape[1] != n_joints:
-        raise DocumentError(
-            views_file,
-            f"views[0].q_rad: {record.views.q.shape[1]} joints; the robot of {calibration} has {n_joints}",
-        )
-    if not np.allclose(record.T_E_W, T_E_W, rtol=0.0, atol=1e-9):
-        raise DocumentError(
-            views_file,
-            f"T_E_W: the views were planned for the clamping of {record.registration}, not the one of "
-            f"{registration}; plan them again for this registration",
-        )
-    if record.waypoints != len(grinding):
-        raise DocumentError(
-            views_file,
-            f"waypoints: {record.waypoints} (planned for {record.path}); {path_file} has {len(grinding)}",
-        )
-    strips = grinding.strip[record.views.waypoint]
-    if np.any(strips != record.strip):
-        k = int(np.flatnonzero(strips != record.strip)[0])
-        raise DocumentError(
-            views_file,
-            f"views[{k}].strip: {int(record.strip[k])}, but waypoint {int(record.views.waypoint[k])} of "
-            f"{path_file} is on strip {int(strips[k])}",
-        )
-    if not np.allclose(record.T_T_S, T_T_S, rtol=0.0, atol=1e-9):
-        raise DocumentError(
-            views_file,
-            f"T_T_S: the views were backed off another belt than {belt or 'the simulated cell’s'}",
-        )
-    return record
-
-
-def check_figures(checked: CheckedClamping) -> dict[str, Any]:
-    """What the check views did, for the path's output: views, accepted, shifts (µm), rejections."""
-    local = checked.local
-    accepted = np.asarray(local.accepted, dtype=bool)
-    shift_um = 1e3 * np.asarray(local.shift)
-    return {
-        "views": len(local),
-        "accepted": int(accepted.sum()),
-        "prior_sigma_mm": local.prior_sigma,
-        "waypoints": [int(i) for i in checked.views.waypoint],
-        "shift_um": [float(v) if a else None for v, a in zip(shift_um, accepted, strict=True)],
-        "median_shift_um": float(np.median(shift_um[accepted])) if accepted.any() else None,
-        "max_shift_um": float(shift_um[accepted].max()) if accepted.any() else None,
-        "rejected": [m for m, a in zip(local.messages, accepted, strict=True) if not a],
-    }
-
-
-def check_lines(fig: dict[str, Any]) -> list[str]:
-    """:func:`check_figures` for people: one line, and one per rejected view."""
-    moved = (
-        ""
-        if fig["median_shift_um"] is None
-        else f": clamping moved {fig['median_shift_um']:.1f} µm median, {fig['max_shift_um']:.1f} µm at most"
-    )
-    return [
-        f"check views  {fig['accepted']} of {fig['views']} accepted (prior σ {fig['prior_sigma_mm']:g} mm)"
-        + moved,
-        *(f"rejected     {m}" for m in fig["rejected"]),
-    ]
+def _path_options(
+    check_scan: Path | None,
+    check_views: Path | None,
+    model: Path | None,
+    prior_sigma: float | None,
+    clearance: float,
+    air_speed: float,
+    program: list[str] | None,
+    rapid: bool,
+) -> tuple[bool, list[str]]:
+    """Check ``path``'s options: whether check views are asked for, and the program formats."""
+    given = {"--check-scan": check_scan, "--check-views": check_views, "--model": model}
+    missing = [k for k, v in given.items() if v is None]
+    if 0 < len(missing) < len(given):
+        raise ValueError(f"--check-scan, --check-views and --model go together; missing {', '.join(missing)}")
+    if prior_sigma is not None and not prior_sigma > 0:
+        raise ValueError(f"--prior-sigma: must be positive (mm), got {prior_sigma:g}")
+    for key, value in (("--clearance", clearance), ("--air-speed", air_speed)):
+        if not value > 0:
+            raise ValueError(f"{key}: must be positive, got {value:g}")
+    formats = list(dict.fromkeys([*(program or []), *(["rapid"] if rapid else [])]))
+    unknown = [f for f in formats if f not in PROGRAM_FORMATS]
+    if unknown:
+        raise ValueError(f"--program: unknown format {unknown[0]!r}; use {', '.join(PROGRAM_FORMATS)}")
+    return not missing, formats
 
 
 def path_command(
@@ -781,111 +586,79 @@ def path_command(
     stderr), or no check view was accepted; 2: bad input.
     """
     with exit_on_bad_input():
-        given = {"--check-scan": check_scan, "--check-views": check_views, "--model": model}
-        missing = [k for k, v in given.items() if v is None]
-        if 0 < len(missing) < len(given):
-            raise ValueError(
-                f"--check-scan, --check-views and --model go together; missing {', '.join(missing)}"
-            )
-        if prior_sigma is not None and not prior_sigma > 0:
-            raise ValueError(f"--prior-sigma: must be positive (mm), got {prior_sigma:g}")
-        for key, value in (("--clearance", clearance), ("--air-speed", air_speed)):
-            if not value > 0:
-                raise ValueError(f"{key}: must be positive, got {value:g}")
-        formats = list(dict.fromkeys([*(program or []), *(["rapid"] if rapid else [])]))
-        unknown = [f for f in formats if f not in PROGRAM_FORMATS]
-        if unknown:
-            raise ValueError(f"--program: unknown format {unknown[0]!r}; use {', '.join(PROGRAM_FORMATS)}")
-        steps = Steps(2 if missing else 4)
+        checking, formats = _path_options(
+            check_scan, check_views, model, prior_sigma, clearance, air_speed, program, rapid
+        )
+        steps = Steps(4 if checking else 2)
         lib, doc = load_result(calibration)
         sha256 = result_content_sha256(doc)
-        merged = _registration(registration, calibration, sha256)
+        merged = accepted_registration(read_registration(registration), registration, calibration, sha256)
         T_E_W = np.asarray(merged.T_E_W, dtype=np.float64)
         grinding = read_path(path_file)
         T_T_S = None if belt is None else read_transform(belt, "T_T_S")
-        checked, figures = None, None
+        check, reg_model = None, None
         if check_scan is not None and check_views is not None and model is not None:
-            record = _views_for(
-                check_views, calibration=calibration, sha256=sha256, n_joints=lib.model.robot.n_joints,
-                registration=registration, T_E_W=T_E_W, path_file=path_file, grinding=grinding,
-                belt=belt, T_T_S=_belt_frame(belt),
+            record = views_for(
+                read_check_views(check_views), check_views, calibration=calibration, sha256=sha256,
+                n_joints=lib.model.robot.n_joints, registration=registration, T_E_W=T_E_W,
+                path_file=path_file, grinding=grinding, belt=belt, T_T_S=_belt_frame(belt),
             )  # fmt: skip
             data_scan, mesh = read_blade_scan(check_scan), read_mesh(model)
-            if len(data_scan.q) != len(record.views):
-                raise DocumentError(
-                    check_scan,
-                    f"q: {len(data_scan.q)} poses; {check_views} has {len(record.views)} check views",
-                )
+            scan_at_views(data_scan, check_scan, record, check_views)
             steps(f"sampling {model} every {model_spacing:g} mm")
             reg_model = _registration_model(mesh, model_spacing)
             steps(f"refining the clamping at the {len(record.views)} check views of {check_scan}")
-            with about_file(check_scan):
-                checked = check_clampings(
-                    reg_model, lib.model, record.views, data_scan.points_S, data_scan.pose_index,
-                    data_scan.q, T_E_W,
-                    prior_sigma=local_prior_sigma(merged.view_spread) if prior_sigma is None else prior_sigma,
-                    settings=RegistrationSettings(inlier_distance=INLIER_DISTANCE),
-                )  # fmt: skip
-            figures = check_figures(checked)
-            if not figures["accepted"]:
-                for line in check_lines(figures):
-                    note(line)
-                note("no check view accepted: plan without --check-scan, or scan at the check views again")
-                raise typer.Exit(EXIT_NEGATIVE)
-        steps(f"planning {len(grinding)} waypoints of {path_file} on {calibration}")
-        plan = plan_blade_path(lib.model, lib.prior, grinding, T_E_W, T_T_S, checked)
-        files = [out_dir / "joints.json", out_dir / "joints.csv"]
-        robot_program = None
-        if formats and plan.feasible:
-            stored = doc.cell_id is not None and doc.version is not None
-            header = (
-                ("calibration", f"{doc.cell_id}/v{doc.version}" if stored else str(calibration)),
-                ("calibration sha256", sha256),
-                ("registration", str(registration)),
-                ("path", str(path_file)),
+            taken = BladeScanData(
+                data_scan.points_S, data_scan.pose_index, data_scan.q, "file", str(check_scan)
             )
-            try:
-                robot_program = blade_program(
-                    lib.model, lib.prior, grinding, plan, T_E_W, T_T_S,
-                    clearance=clearance, air_speed=air_speed, header=header,
-                )  # fmt: skip
-            except ValueError as exc:  # the path is feasible: what is left is the clearance's reach
-                note(f"no robot program written: {exc}")
-                raise typer.Exit(EXIT_NEGATIVE) from exc
+            check = CheckRequest(
+                take=lambda _q: taken, views=check_views_of(record), per_strip=record.per_strip,
+                prior_sigma=prior_sigma, required=True,
+            )  # fmt: skip
+        stored = doc.cell_id is not None and doc.version is not None
+        header = (
+            ("calibration", f"{doc.cell_id}/v{doc.version}" if stored else str(calibration)),
+            ("calibration sha256", sha256),
+            ("registration", str(registration)),
+            ("path", str(path_file)),
+        )
+        steps(f"planning {len(grinding)} waypoints of {path_file} on {calibration}")
+        with about_file(check_scan) if check_scan is not None else contextlib.nullcontext():
+            outcome = plan_registered_path(
+                lib.model, lib.prior, reg_model, grinding, T_E_W, view_spread=merged.view_spread,
+                T_T_S=T_T_S, check=check, settings=registration_settings(), program=bool(formats),
+                header=header, clearance=clearance, air_speed=air_speed,
+            )  # fmt: skip
+        if outcome.refusal_kind == "no-check-view-accepted" and outcome.check is not None:
+            for line in check_lines(outcome.check):
+                note(line)
+            note("no check view accepted: plan without --check-scan, or scan at the check views again")
+            raise typer.Exit(EXIT_NEGATIVE)
+        plan = outcome.plan
+        assert plan is not None  # refused only for the check views
+        if outcome.program_error is not None:
+            note(f"no robot program written: {outcome.program_error}")
+            raise typer.Exit(EXIT_NEGATIVE)
+        files = [out_dir / "joints.json", out_dir / "joints.csv"]
         steps(f"writing {out_dir}")
         for file in files:
             write_joint_path(file, grinding, plan)
-        if robot_program is not None:
+        if outcome.program is not None:
             for fmt in formats:
-                files += write_program(out_dir, robot_program, fmt, rapid_mode=rapid_mode)
-    kinds = Counter(p.kind for p in plan.problems)
-    verdict = "feasible" if plan.feasible else ", ".join(f"{n} {k}" for k, n in kinds.items())
-    ok = np.asarray(plan.ok, dtype=bool)
-    residual = float(plan.position_error[ok].max()) if ok.any() else None
-    data: dict[str, Any] = {
-        "waypoints": len(grinding),
-        "strips": len(np.unique(grinding.strip)),
-        "branch": plan.branch,
-        "feasible": plan.feasible,
-        "executable": int(ok.sum()),
-        "max_position_error_mm": residual,
-        "problems": [{"index": p.index, "kind": p.kind, "detail": p.detail} for p in plan.problems],
-        "files": [str(f) for f in files],
-    }
-    if figures is not None:
-        data["check_views"] = {**figures, "file": str(check_views), "scan": str(check_scan)}
-    lines = [
-        f"path         {len(grinding)} waypoints, arm branch {plan.branch}: {verdict}",
-        f"executable   {int(ok.sum())} of {len(grinding)} waypoints"
-        + ("" if residual is None else f", IK residual {mm(residual)} mm at most on the calibrated model"),
-        *([] if figures is None else check_lines(figures)),
-        *(f"wrote {f}" for f in files),
-    ]
-    _emit(as_json, data, lines)
+                files += write_program(out_dir, outcome.program, fmt, rapid_mode=rapid_mode)
+    names = [str(f) for f in files]
+    data: dict[str, Any] = path_data(grinding, plan, names)
+    if outcome.check is not None:
+        data["check_views"] = {
+            **outcome.check.model_dump(mode="json"),
+            "file": str(check_views),
+            "scan": str(check_scan),
+        }
+    emit(as_json, data, path_lines(grinding, plan, outcome.check, names))
     if not plan.feasible:
         for line in problem_lines(grinding, plan):
             note(line)
         if formats:
-            names = ", ".join(str(f) for fmt in formats for f in program_files(out_dir, fmt))
-            note(f"no robot program written ({names}): the path is not feasible")
+            written = ", ".join(str(f) for fmt in formats for f in program_files(out_dir, fmt))
+            note(f"no robot program written ({written}): the path is not feasible")
         raise typer.Exit(EXIT_NEGATIVE)

@@ -41,6 +41,7 @@ from schemas.geometry import Transform
 from services.io._documents import D, document_data
 from services.io._errors import DocumentError, describe_validation_error
 from services.io._files import format_json, read_json, write_text
+from services.io.pointclouds import read_cloud
 
 MESH_SUFFIXES = (".stl", ".ply", ".obj")
 PATH_COLUMNS = ("x", "y", "z", "nx", "ny", "nz", "ax", "ay", "az", "feed", "strip", "side")
@@ -414,3 +415,79 @@ def check_views_of(document: CheckViewsDocument) -> CheckViews:
         waypoint=np.array([row.waypoint for row in document.views], dtype=np.int64),
         retract=document.retract_mm,
     )
+
+
+def read_view_joints(path: Path) -> np.ndarray:
+    """The joint readings per view ``(K, n)`` rad of a sidecar file: JSON (``{"q_rad": [[…], …]}``
+    or a bare list of rows) or CSV (one row per view, an optional header line of names).
+
+    Raises :class:`DocumentError` naming the file, the row and the problem.
+    """
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        doc = read_json(path)
+        rows = doc.get("q_rad") if isinstance(doc, dict) else doc
+        if not isinstance(rows, list):
+            raise DocumentError(path, 'q_rad: expected a list of joint rows (rad), bare or under "q_rad"')
+    elif suffix == ".csv":
+        if not path.is_file():
+            raise DocumentError(path, "no such file")
+        lines = [r for r in csv.reader(io.StringIO(path.read_text(encoding="utf-8"))) if r]
+        if lines and not _numeric(lines[0][0]):
+            lines = lines[1:]  # a header of joint names
+        rows = lines
+    else:
+        raise DocumentError(path, f"unknown joint-readings format {path.suffix!r}; use .csv or .json")
+    if not rows:
+        raise DocumentError(path, "no joint readings (one row per view, rad)")
+    try:
+        q = np.array([[float(v) for v in row] for row in rows], dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise DocumentError(path, f"joint readings: not a table of numbers (rad): {exc}") from exc
+    if q.ndim != 2 or not np.isfinite(q).all():
+        raise DocumentError(path, "joint readings: rows of unequal length, or not all finite")
+    if np.abs(q).max() > 4 * np.pi:
+        raise DocumentError(
+            path, f"joint readings: {np.abs(q).max():.4g} is beyond ±4π; the readings are rad, not degrees"
+        )
+    return q
+
+
+def _numeric(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def read_blade_clouds(clouds: list[Path], joints: Path | None) -> BladeScanFile:
+    """A blade scan from ordinary point-cloud files, one per view (:func:`services.io.read_cloud`:
+    PLY, PCD, XYZ/CSV/TXT, E57; mm), with the joint readings of each view in the sidecar ``joints``
+    (:func:`read_view_joints`, rows in the order of ``clouds``), or none (a flange-frame or fixture
+    scan: ``q`` is then (K, 0)).
+
+    Raises :class:`DocumentError` naming the file and the problem.
+    """
+    points = [read_cloud(path).astype(np.float32) for path in clouds]
+    if joints is None:
+        q = np.zeros((len(points), 0))
+    else:
+        q = read_view_joints(joints)
+        if len(q) != len(points):
+            raise DocumentError(joints, f"joint readings: {len(q)} rows for {len(points)} cloud files")
+    index = np.concatenate([np.full(len(p), k, dtype=np.int64) for k, p in enumerate(points)])
+    return BladeScanFile(np.concatenate(points), index, q)
+
+
+def read_any_blade_scan(scans: list[Path], joints: Path | None) -> BladeScanFile:
+    """A blade scan from a ``.npz`` archive (:func:`read_blade_scan`) or from cloud files
+    (:func:`read_blade_clouds`)."""
+    if len(scans) == 1 and scans[0].suffix.lower() == ".npz":
+        if joints is not None:
+            raise DocumentError(joints, "joint readings: a .npz scan carries its own (q); give none")
+        return read_blade_scan(scans[0])
+    npz = [s for s in scans if s.suffix.lower() == ".npz"]
+    if npz:
+        raise DocumentError(npz[0], "a .npz scan is a whole scan: give it alone, not with other files")
+    return read_blade_clouds(scans, joints)

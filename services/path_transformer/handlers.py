@@ -1,9 +1,10 @@
 """Path-transformer handlers: plain functions from a request (and its frame arrays) to the reply.
 
 A request is resolved into a CAD mesh, a grinding path, a calibration and a scan; then
-``libcal.registration.register_scan`` finds the clamping ``T_E_W`` on the calibrated cell and,
-unless it refuses, ``libcal.path.plan_joint_path`` turns the path into joint targets on the
-calibrated robot (seed eq. 1). With check views asked for (``ScanNow.check_views_per_strip``),
+the blade workflow (:func:`services.workflows.blade.transform_path`, the one ``grindcell register``
+and ``grindcell path`` use) finds the clamping ``T_E_W`` on the calibrated cell and, unless it
+refuses, turns the path into joint targets on the calibrated robot (seed eq. 1). With check
+views asked for (``ScanNow.check_views_per_strip``),
 the blade is scanned again next to the path once the merged scan is registered, each view refines
 the clamping (``libcal.registration.register_locally``) and every waypoint is planned on the
 clamping interpolated between the views of its strip. Scanning goes through a :class:`BladeCell`
@@ -16,7 +17,7 @@ from __future__ import annotations
 import logging
 import re
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -36,21 +37,15 @@ from libcal.path import (
     rapid_program,
 )
 from libcal.registration import (
-    LocalClampings,
     RegistrationModel,
-    RegistrationResult,
     RegistrationSettings,
-    local_prior_sigma,
     prepare_model,
-    register_locally,
-    register_scan,
 )
 from schemas.calibration import CalibrationResultDocument
 from schemas.motion import RobotState
 from schemas.path_transform import (
     ActiveCalibration,
     CarriedScan,
-    CheckViewFigures,
     PathOutputs,
     PathProblemSpec,
     PathTransformReply,
@@ -67,11 +62,11 @@ from services.io.blade_files import read_mesh, write_blade_scan
 from services.path_transformer.settings import PathTransformerSettings
 from services.store import CalibrationStore
 from services.workflows.blade import (
-    CheckedClamping,
-    blade_check_views,
-    blade_program,
-    plan_blade_path,
-    registration_figures,
+    BladeScanData,
+    CheckRequest,
+    CheckScanner,
+    StepError,
+    transform_path,
 )
 
 log = logging.getLogger(__name__)
@@ -94,26 +89,6 @@ class BladeCell(Protocol):
     def scan(self, pitch_scale: float | None, target: ScanTarget = "sphere") -> np.ndarray:
         """One scan ``(M, 3)`` float32 mm in {S}."""
         ...
-
-
-@dataclass(frozen=True, eq=False)
-class BladeScanData:
-    """A multi-pose blade scan.
-
-    Attributes
-    ----------
-    points_S : (M, 3) float32 mm in {S}, the poses' clouds concatenated in pose order.
-    pose_index : (M,) int64, the pose of each point.
-    q : (K, n) joint readings at the poses, rad.
-    source : ``scanner`` (taken for this request) or ``inline`` (carried in it).
-    archive : where a scanner scan was saved, or None.
-    """
-
-    points_S: np.ndarray
-    pose_index: np.ndarray
-    q: FloatArray
-    source: str
-    archive: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -241,114 +216,6 @@ def archive_scan(
     return path
 
 
-#: Takes the check views: joint targets ``(K, n)`` rad in, their scan (readings at the views) out.
-CheckScanner = Callable[[FloatArray], BladeScanData]
-
-
-class UnreachableCheckViewsError(Exception):
-    """The robot cannot take the check views of the path (a strip has no reachable backed-off posture)."""
-
-
-def check_view_figures(spec: ScanNow, checked: CheckedClamping, scan: BladeScanData) -> CheckViewFigures:
-    """The contract form of the check views ``checked`` taken as ``spec`` asked, scanned as ``scan``."""
-    local: LocalClampings = checked.local
-    accepted = np.asarray(local.accepted, dtype=bool)
-    shift = np.where(accepted, np.asarray(local.shift, dtype=np.float64), 0.0)
-    moved = shift[accepted]
-    return CheckViewFigures(
-        n_views=len(local),
-        n_accepted=int(accepted.sum()),
-        per_strip=spec.check_views_per_strip,
-        retract=checked.views.retract,
-        prior_sigma=local.prior_sigma,
-        waypoints=tuple(int(i) for i in checked.views.waypoint),
-        accepted=tuple(bool(a) for a in accepted),
-        shift=tuple(float(x) for x in shift),
-        shift_median=float(np.median(moved)) if len(moved) else None,
-        shift_max=float(moved.max()) if len(moved) else None,
-        n_points=len(scan.points_S),
-        archive=scan.archive,
-        messages=tuple(m for m, ok in zip(local.messages, accepted, strict=True) if not ok),
-    )
-
-
-def check_clamping(
-    spec: ScanNow,
-    model: RegistrationModel,
-    path: GrindingPath,
-    cal: Calibration,
-    merged: RegistrationResult,
-    T_T_S: FloatArray | None,
-    registration: RegistrationSettings,
-    check_scan: CheckScanner,
-) -> tuple[CheckedClamping, CheckViewFigures]:
-    """Plan, take and register the check views of ``path`` for the blade registered as ``merged``.
-
-    ``merged`` is the accepted merged registration on ``cal.calibrated`` (its ``T_E_W`` (4, 4) mm
-    the prior's mean, its view spread the prior's σ unless ``spec.check_prior_sigma`` gives it,
-    :func:`libcal.registration.local_prior_sigma`); ``T_T_S``
-    (4, 4) mm the belt in {S} (None: the simulated cell's). The views are planned on the
-    calibrated cell (``spec.check_views_per_strip`` per strip, ``spec.check_retract`` mm off the
-    belt), scanned by ``check_scan`` and each registered on its own with the merged registration
-    as prior.
-
-    Raises
-    ------
-    UnreachableCheckViewsError
-        A strip has no reachable backed-off posture (the reason names it).
-    Refused
-        The check scan does not fit the views (shapes).
-    """
-    try:
-        views = blade_check_views(
-            cal.calibrated,
-            cal.nominal,
-            path,
-            merged.T_E_W,
-            T_T_S,
-            per_strip=spec.check_views_per_strip,
-            retract=spec.check_retract,
-        )
-    except ValueError as exc:
-        raise UnreachableCheckViewsError(str(exc)) from None
-    log.info(
-        "check views: %d planned (%d per strip, %.0f mm off the belt), scanning",
-        len(views),
-        spec.check_views_per_strip,
-        views.retract,
-    )
-    scan = check_scan(views.q)
-    prior_sigma = (
-        local_prior_sigma(merged.view_spread) if spec.check_prior_sigma is None else spec.check_prior_sigma
-    )
-    log.info("check views: %d points at %d views, registering each", len(scan.points_S), len(scan.q))
-    try:
-        local = register_locally(
-            model,
-            cal.calibrated,
-            scan.points_S,
-            scan.pose_index,
-            scan.q,
-            merged.T_E_W,
-            prior_sigma=prior_sigma,
-            settings=registration,
-        )
-    except ValueError as exc:
-        raise Refused(f"check views: {exc}") from None
-    checked = CheckedClamping(views, local)
-    figures = check_view_figures(spec, checked, scan)
-    log.info(
-        "check views: %d of %d accepted, shift median %s mm, max %s mm",
-        figures.n_accepted,
-        figures.n_views,
-        "-" if figures.shift_median is None else f"{figures.shift_median:.4f}",
-        "-" if figures.shift_max is None else f"{figures.shift_max:.4f}",
-    )
-    for message in figures.messages:
-        log.warning("check views: %s", message)
-    return checked, figures
-
-
 def safe_name(request_id: str) -> str:
     """``request_id`` as a single path component."""
     return re.sub(r"[^A-Za-z0-9._-]", "_", request_id)[:64] or "request"
@@ -386,26 +253,42 @@ def transform(
 ) -> TransformReply:
     """Register ``scan`` on ``cal`` and, if accepted, plan ``path``: the reply and its arrays.
 
-    When the request's scan asks for check views, they are planned for the accepted registration,
-    taken with ``check_scan`` and registered (:func:`check_clamping`), and the path is planned on
-    the clampings they give (on the merged registration where no view was accepted).
+    :func:`services.workflows.blade.transform_path` does the work (as ``grindcell register`` and
+    ``grindcell path`` do); when the request's scan asks for check views, they are planned for the
+    accepted registration, taken with ``check_scan`` and registered, and the path is planned on the
+    clampings they give (on the merged registration where no view was accepted).
 
     A refused registration is a reply with state ``refused`` and the reason, no path; so are check
     views the robot cannot take.
     """
+    spec = request.scan
+    check: CheckRequest | None = None
+    if isinstance(spec, ScanNow) and spec.check_views_per_strip > 0:
+        if check_scan is None:
+            raise Refused("scan: check views need a scanner; this path transformer has none")
+        check = CheckRequest(
+            take=check_scan,
+            per_strip=spec.check_views_per_strip,
+            retract=spec.check_retract,
+            prior_sigma=spec.check_prior_sigma,
+        )
     log.info("registering %d points of %d views", len(scan.points_S), len(scan.q))
     try:
-        res = register_scan(
-            model,
-            cal.calibrated,
-            scan.points_S,
-            scan.pose_index,
-            scan.q,
+        outcome = transform_path(
+            cal.calibrated, cal.nominal, model, path, scan,
             T_E_W_prior=None if request.T_E_W_prior is None else np.asarray(request.T_E_W_prior),
-            settings=registration,
-        )
-    except ValueError as exc:
-        raise Refused(f"scan: {exc}") from None
+            T_T_S=None if request.T_T_S is None else np.asarray(request.T_T_S),
+            settings=registration, check=check,
+            header=(("calibration", cal.label), ("request", request.request_id)),
+        )  # fmt: skip
+    except StepError as exc:
+        raise Refused(f"{exc.step}: {exc}") from None
+    fig = outcome.registration
+    assert fig is not None  # transform_path registers
+    log.info(
+        "registration %s: fitness %.3f, overlap %.3f; %s",
+        "accepted" if fig.accepted else "refused", fig.fitness, fig.overlap, fig.message,
+    )  # fmt: skip
     common = {
         "request_id": request.request_id,
         "calibration": cal.label,
@@ -415,53 +298,37 @@ def transform(
             n_points=len(scan.points_S),
             archive=scan.archive,
         ),
-        "registration": registration_figures(res),
+        "registration": fig,
     }
-    log.info(
-        "registration %s: fitness %.3f, overlap %.3f; %s",
-        "accepted" if res.accepted else "refused",
-        res.fitness,
-        res.overlap,
-        res.message,
-    )
-    if not res.accepted:
-        return PathTransformReply(state="refused", refusal=res.message, **common), {}  # type: ignore[arg-type]
-    T_T_S = None if request.T_T_S is None else np.asarray(request.T_T_S)
-    checked: CheckedClamping | None = None
-    check_figures: CheckViewFigures | None = None
-    spec = request.scan
-    if isinstance(spec, ScanNow) and spec.check_views_per_strip > 0:
-        if check_scan is None:
-            raise Refused("scan: check views need a scanner; this path transformer has none")
-        try:
-            checked, check_figures = check_clamping(
-                spec, model, path, cal, res, T_T_S, registration, check_scan
-            )
-        except UnreachableCheckViewsError as exc:
-            log.warning("check views: %s; refused", exc)
-            refusal = f"check views: {exc} (fewer per strip or another check_retract may do)"
-            return PathTransformReply(state="refused", refusal=refusal, **common), {}  # type: ignore[arg-type]
-        if check_figures.n_accepted == 0:
+    checks = outcome.check
+    if checks is not None:
+        log.info(
+            "check views: %d of %d accepted, shift median %s mm, max %s mm",
+            checks.n_accepted, checks.n_views,
+            "-" if checks.shift_median is None else f"{checks.shift_median:.4f}",
+            "-" if checks.shift_max is None else f"{checks.shift_max:.4f}",
+        )  # fmt: skip
+        for message in checks.messages:
+            log.warning("check views: %s", message)
+        if checks.n_accepted == 0:
             log.warning("check views: none accepted; the path uses the merged registration")
-            checked = None
-    log.info("planning %d waypoints", len(path))
-    plan = plan_blade_path(cal.calibrated, cal.nominal, path, res.T_E_W, T_T_S, checked)
+    if outcome.refusal_kind == "check-views-unreachable":
+        log.warning("check views: %s; refused", outcome.refusal)
+        refusal = f"check views: {outcome.refusal} (fewer per strip or another check_retract may do)"
+        return PathTransformReply(state="refused", refusal=refusal, **common), {}  # type: ignore[arg-type]
+    plan = outcome.plan
+    if plan is None:
+        return PathTransformReply(state="refused", refusal=outcome.refusal, **common), {}  # type: ignore[arg-type]
     log.info(
         "path: branch %s, %s", plan.branch, "feasible" if plan.feasible else f"{len(plan.problems)} problems"
     )
     programs: dict[str, str] = {}
-    if plan.feasible:
-        try:
-            program = blade_program(
-                cal.calibrated, cal.nominal, path, plan, res.T_E_W, T_T_S,
-                header=(("calibration", cal.label), ("request", request.request_id)),
-            )  # fmt: skip
-        except ValueError as exc:  # approach or retract out of reach above the belt
-            log.warning("path: no robot program: %s", exc)
-        else:
-            mode = "joints" if request.rapid_mode == "joints" else "robtargets"
-            programs["rapid"] = rapid_program(program, module_name=request.module_name, mode=mode)
-            programs["krl_src"], programs["krl_dat"] = krl_program(program, name=request.module_name[:24])
+    if outcome.program_error is not None:
+        log.warning("path: no robot program: %s", outcome.program_error)
+    if outcome.program is not None:
+        mode = "joints" if request.rapid_mode == "joints" else "robtargets"
+        programs["rapid"] = rapid_program(outcome.program, module_name=request.module_name, mode=mode)
+        programs["krl_src"], programs["krl_dat"] = krl_program(outcome.program, name=request.module_name[:24])
     outputs = PathOutputs(csv=path_to_csv(path, plan), json_data=path_to_dict(path, plan), **programs)
     reply = PathTransformReply(
         state="transformed",
@@ -470,7 +337,7 @@ def transform(
         feasible=plan.feasible,
         problems=tuple(PathProblemSpec(index=p.index, kind=p.kind, detail=p.detail) for p in plan.problems),
         outputs=outputs,
-        check_views=check_figures,
+        check_views=checks,
         **common,  # type: ignore[arg-type]
     )
     return reply, {"q": plan.q, "T_B_E": plan.T_B_E}

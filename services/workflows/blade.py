@@ -251,6 +251,22 @@ class BladeScanData:
     frame: ScanFrame = "scanner-robot"
 
 
+def scan_readings(
+    scan: BladeScanData, calibrated: CellModel | None, robot: str = "the calibrated robot"
+) -> FloatArray:
+    """The joint readings ``(K, n)`` rad of a robot-held ``scan`` ({S}), checked against the
+    ``calibrated`` cell's robot (named ``robot`` in the message); raises ValueError
+    (``calibration:`` none given, ``q:`` not one reading of each joint per view)."""
+    if calibrated is None:
+        raise ValueError("calibration: a robot-held scan in {S} is mapped into {E} with one; none given")
+    n = calibrated.robot.n_joints
+    q = np.asarray(scan.q, dtype=np.float64)
+    if q.ndim != 2 or q.shape[1] != n:
+        got = q.shape[1] if q.ndim == 2 else q.shape
+        raise ValueError(f"q: {got} readings per pose; {robot} has {n} joints")
+    return q
+
+
 def register_blade(
     model: RegistrationModel,
     calibrated: CellModel | None,
@@ -277,15 +293,8 @@ def register_blade(
         return register_points(
             model, scan.points_S, T_E_W_prior=T_E_W_prior, settings=s, view_index=scan.pose_index
         )
-    if calibrated is None:
-        raise ValueError(
-            "calibration: a scan in {S} taken by the robot is mapped into {E} with one; none given"
-        )
-    n = calibrated.robot.n_joints
-    q = np.asarray(scan.q, dtype=np.float64)
-    if q.ndim != 2 or q.shape[1] != n:
-        got = q.shape[1] if q.ndim == 2 else q.shape
-        raise ValueError(f"q: {got} readings per pose; the calibrated robot has {n} joints")
+    q = scan_readings(scan, calibrated)
+    assert calibrated is not None  # scan_readings refuses a robot-held scan without a cell
     return register_scan(
         model, calibrated, scan.points_S, scan.pose_index, q, T_E_W_prior=T_E_W_prior, settings=s
     )
@@ -415,7 +424,7 @@ class PathOutcome:
 def plan_registered_path(
     calibrated: CellModel,
     nominal: CellModel,
-    model: RegistrationModel,
+    model: RegistrationModel | None,
     path: GrindingPath,
     T_E_W: FloatArray,
     *,
@@ -436,16 +445,21 @@ def plan_registered_path(
     of the merged registration sets the prior's σ); the path then uses the clampings they give
     (:func:`plan_blade_path`), or ``T_E_W`` where none was accepted. With ``program``, a feasible
     plan gets its robot program (:func:`blade_program` with ``header``, ``clearance`` mm,
-    ``air_speed`` mm/s). ``registration`` is carried into the outcome.
+    ``air_speed`` mm/s). ``registration`` is carried into the outcome; ``model`` (the CAD
+    model) is needed with ``check`` only.
 
     Raises
     ------
     StepError
         ``check views``: the check scan does not fit the views.
+    ValueError
+        ``check`` without a ``model``.
     """
     checked: CheckedClamping | None = None
     figures: CheckViewFigures | None = None
     if check is not None:
+        if model is None:
+            raise ValueError("model: check views are registered against the CAD model; none given")
         views = check.views
         if views is None:
             try:

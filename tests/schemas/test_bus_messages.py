@@ -121,11 +121,12 @@ def test_a_reply_carries_the_check_view_figures_when_taken() -> None:
     assert _reply().check_views is None
     checked = CheckViewFigures(
         n_views=2, n_accepted=1, per_strip=1, retract=50.0, prior_sigma=0.1, waypoints=(3, 9),
-        accepted=(True, False), shift=(0.02, 0.0), shift_median=0.02, shift_max=0.02, n_points=5000,
+        accepted=(True, False), shift=(0.02, None), shift_median=0.02, shift_max=0.02, n_points=5000,
         messages=("view 1: fitness 0.1 of 40 points near the model; global clamping kept",),
     )  # fmt: skip
     reply = _reply(check_views=checked)
     again = PathTransformReply.model_validate_json(reply.model_dump_json())
     assert again == reply and again.check_views is not None and again.check_views.archive is None
+    assert again.check_views.shift == (0.02, None)  # a view not accepted has no shift (mm)
     with pytest.raises(ValidationError, match="shift"):
-        CheckViewFigures.model_validate({**checked.model_dump(), "shift": (-0.1, 0.0)})
+        CheckViewFigures.model_validate({**checked.model_dump(), "shift": (-0.1, None)})

@@ -100,9 +100,9 @@ def test_scan_register_path_round_trip(files: BladeFiles, small_run: SimulatedRu
     truth = json.loads(files.scan.with_name("scan.clamping.json").read_text(encoding="utf-8"))
     T_true = np.array(truth["T_E_W_true"])
     record = read_registration(files.registration)
-    assert record.figures.accepted and record.figures.covariance is not None
+    assert record.registration.accepted and record.registration.covariance is not None
     assert record.scan == str(files.scan) and record.T_E_W_prior is None
-    dt, dr = clamping_error(np.array(record.figures.T_E_W), T_true)
+    dt, dr = clamping_error(np.array(record.registration.T_E_W), T_true)
     assert dt < 0.05 and dr < 1e-4
 
     code, stdout, stderr = run_cli(
@@ -249,7 +249,7 @@ def test_a_scan_of_the_wrong_blade_is_refused(files: BladeFiles, tmp_path: Path)
     )  # fmt: skip
     assert code == 1 and stdout.startswith("registration REFUSED")
     assert "registration refused: fitness" in stderr
-    assert not read_registration(out).figures.accepted  # the refusal is on record
+    assert not read_registration(out).registration.accepted  # the refusal is on record
     code, _, stderr = run_cli(
         "path", tmp_path / "aviation" / "path.json", "--registration", out, "--calibration", files.calibration
     )
@@ -419,14 +419,15 @@ def test_check_views_make_the_path_follow_the_calibration_error(
     code, stdout, stderr = run_cli(*_path_args(files, check, checked), *_check_args(files, check), "--json")
     assert code == 0, stderr
     figures = json.loads(stdout)["check_views"]
-    assert figures["views"] == 8 and figures["accepted"] == 8 and figures["rejected"] == []
+    assert figures["n_views"] == 8 and figures["n_accepted"] == 8 and figures["messages"] == []
+    assert figures["accepted"] == [True] * 8 and None not in figures["shift"]
     # The calibration's error at the views (0.1–0.2 mrad on 1 m) moves the clamping by tens of µm.
-    assert 10.0 < figures["median_shift_um"] <= figures["max_shift_um"] < 500.0
+    assert 0.01 < figures["shift_median"] <= figures["shift_max"] < 0.5  # mm, as on the bus
     assert figures["file"] == str(check.views) and figures["scan"] == str(check.scan)
     code, stdout, stderr = run_cli(*_path_args(files, check, tmp_path / "text"), *_check_args(files, check))
     # The prior's σ from the registration's view spread (no --prior-sigma), within its bounds.
-    assert 0.005 <= figures["prior_sigma_mm"] <= 0.3
-    sigma = f"{figures['prior_sigma_mm']:g}"
+    assert 0.005 <= figures["prior_sigma"] <= 0.3
+    sigma = f"{figures['prior_sigma']:g}"
     assert code == 0 and f"check views  8 of 8 accepted (prior σ {sigma} mm): clamping moved" in stdout
 
     q_plain = np.array([w["q_rad"] for w in json.loads((plain / "joints.json").read_text())["waypoints"]])
