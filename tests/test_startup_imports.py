@@ -18,6 +18,8 @@ PLOTS_3D = ("open3d", "small_gicp", "matplotlib", "plotly", "dash")
 #: The blade and registration code (services.cli._blade was 1.4 s of `grindcell --version`).
 BLADE = (
     "services.cli._blade",
+    "services.cli._blade_register",
+    "services.cli._blade_path",
     "services.workflows.blade",
     "services.io.blade_files",
     "libcal.registration",

@@ -93,17 +93,17 @@ COMMANDS: dict[str, Lazy] = {
         "Simulate a scan of the blade clamped on the flange with a random error, at views of both sides.",
     ),
     "register": Lazy(
-        "services.cli._blade:register_command",
+        "services.cli._blade_register:register_command",
         "Register a blade scan to its CAD model on a calibration: the clamping T_E_W and how far to "
         "trust it.",
     ),
     "check-views": Lazy(
-        "services.cli._blade:check_views_command",
+        "services.cli._blade_path:check_views_command",
         "Check views of a grinding path: postures of its waypoints, backed off the belt, to scan the "
         "blade at.",
     ),
     "path": Lazy(
-        "services.cli._blade:path_command",
+        "services.cli._blade_path:path_command",
         "Joint targets of a grinding path on the calibrated robot (seed eq. 1: T_T_W = T_T_B · T_B_E "
         "· T_E_W).",
     ),

@@ -39,7 +39,6 @@ from libcal.path import (
 from libcal.registration import (
     RegistrationModel,
     RegistrationSettings,
-    prepare_model,
 )
 from schemas.calibration import CalibrationResultDocument
 from schemas.motion import RobotState
@@ -66,6 +65,7 @@ from services.workflows.blade import (
     CheckRequest,
     CheckScanner,
     StepError,
+    registration_model,
     transform_path,
 )
 
@@ -235,7 +235,7 @@ class ModelCache:
         key = xxhash.xxh3_128_hexdigest(mesh.vertices.tobytes() + mesh.faces.tobytes())
         model = self._models.get(key)
         if model is None:
-            model = prepare_model(mesh, np.random.default_rng(self._seed), spacing=self._spacing)
+            model = registration_model(mesh, self._spacing, self._seed)
             if len(self._models) >= self._capacity:
                 self._models.pop(next(iter(self._models)))
             self._models[key] = model

@@ -19,7 +19,7 @@ import numpy as np
 
 from libcal import CellModel
 from libcal._validation import FloatArray
-from libcal.blade import AVIATION_SPEC, NUCLEAR_SPEC, Blade, BladeSpec, GrindingPath, make_blade
+from libcal.blade import AVIATION_SPEC, NUCLEAR_SPEC, Blade, BladeSpec, GrindingPath, Mesh, make_blade
 from libcal.path import (
     CheckViews,
     JointPath,
@@ -37,6 +37,7 @@ from libcal.registration import (
     RegistrationResult,
     RegistrationSettings,
     local_prior_sigma,
+    prepare_model,
     register_locally,
     register_points,
     register_scan,
@@ -220,6 +221,12 @@ def registration_figures(res: RegistrationResult) -> RegistrationFigures:
         timings=dict(res.timings),
         view_offsets=tuple(_finite(float(v)) for v in res.view_offsets),
     )
+
+
+def registration_model(mesh: Mesh, spacing: float, seed: int = 0) -> RegistrationModel:
+    """The CAD mesh ({W}, mm) sampled every ``spacing`` mm for registration, with
+    ``default_rng(seed)``: every surface samples a mesh alike (reproducible)."""
+    return prepare_model(mesh, np.random.default_rng(seed), spacing=spacing)
 
 
 def registration_settings(inlier_distance: float = INLIER_DISTANCE, threads: int = 1) -> RegistrationSettings:
