@@ -514,3 +514,195 @@ def test_bad_check_inputs_exit_2_naming_the_file_and_field(
     code, _, stderr = run_cli(*_path_args(files, check, tmp_path / "out"), "--check-scan", check.scan)
     assert code == 2 and "go together; missing --check-views, --model" in stderr
     assert not (tmp_path / "out").exists()
+
+
+# Blade scans from ordinary files: a cloud per view (written here by hand, not by services.io), with
+# the joint readings in a sidecar; clouds in the flange frame; a part on a fixture.
+
+
+def _views(scan: Path) -> tuple[list[np.ndarray], np.ndarray]:
+    with np.load(scan) as npz:
+        points, index, q = npz["points_S"], npz["pose_index"], npz["q"]
+    return [points[index == k] for k in range(len(q))], q
+
+
+def _write_ascii_cloud(path: Path, p: np.ndarray) -> None:
+    """PLY, PCD, XYZ (ASCII) and E57 (pye57) clouds, each written without services.io."""
+    rows = "\n".join(" ".join(f"{v:.9g}" for v in row) for row in p) + "\n"
+    suffix = path.suffix
+    if suffix == ".ply":
+        header = f"ply\nformat ascii 1.0\nelement vertex {len(p)}\nproperty float x\nproperty float y\n"
+        path.write_text(header + "property float z\nend_header\n" + rows, encoding="ascii")
+    elif suffix == ".pcd":
+        header = (
+            "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+            f"WIDTH {len(p)}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {len(p)}\nDATA ascii\n"
+        )
+        path.write_text(header + rows, encoding="ascii")
+    elif suffix == ".xyz":
+        path.write_text(rows, encoding="ascii")
+    else:
+        import pye57
+
+        m = p / 1000.0  # E57 is in metres by its standard; the reader converts at the door
+        e57 = pye57.E57(str(path), mode="w")
+        e57.write_scan_raw({"cartesianX": m[:, 0], "cartesianY": m[:, 1], "cartesianZ": m[:, 2]})
+        e57.close()
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".pcd", ".xyz", ".e57"])
+def test_a_blade_scan_reads_from_cloud_files_and_a_joints_sidecar(
+    files: BladeFiles, tmp_path: Path, suffix: str
+) -> None:
+    from services.io.blade_files import read_blade_clouds
+
+    clouds, q = _views(files.scan)
+    paths = [tmp_path / f"view{k}{suffix}" for k in range(len(clouds))]
+    for path, cloud in zip(paths, clouds, strict=True):
+        _write_ascii_cloud(path, cloud.astype(np.float64))
+    sidecar = tmp_path / "joints.csv"
+    sidecar.write_text(
+        "q1,q2,q3,q4,q5,q6\n" + "\n".join(",".join(repr(float(v)) for v in r) for r in q) + "\n"
+    )
+    scan = read_blade_clouds(paths, sidecar)
+    np.testing.assert_array_equal(scan.q, q)
+    np.testing.assert_array_equal(np.bincount(scan.pose_index), [len(c) for c in clouds])
+    tol = 1e-3 if suffix == ".e57" else 1e-4  # E57 stores float32 about the centroid
+    np.testing.assert_allclose(scan.points_S, np.concatenate(clouds), atol=tol)
+
+
+def test_bad_joint_sidecars_are_refused_naming_the_file(files: BladeFiles, tmp_path: Path) -> None:
+    from services.io import DocumentError
+    from services.io.blade_files import read_blade_clouds
+
+    clouds, q = _views(files.scan)
+    paths = [tmp_path / f"v{k}.xyz" for k in range(len(clouds))]
+    for path, cloud in zip(paths, clouds, strict=True):
+        _write_ascii_cloud(path, cloud.astype(np.float64))
+    cases = [
+        ({"q_rad": np.rad2deg(q).tolist()}, "the readings are rad, not degrees"),
+        ({"q_rad": q[:-1].tolist()}, f"{len(q) - 1} rows for {len(q)} cloud files"),
+        ({"q": q.tolist()}, "q_rad: expected a list of joint rows"),
+    ]
+    for i, (content, problem) in enumerate(cases):
+        sidecar = tmp_path / f"joints{i}.json"
+        sidecar.write_text(json.dumps(content), encoding="utf-8")
+        with pytest.raises(DocumentError, match=problem) as err:
+            read_blade_clouds(paths, sidecar)
+        assert str(sidecar) in str(err.value)
+    code, _, stderr = run_cli("register", *paths, "--model", files.mesh, "--calibration", files.calibration)
+    assert code == 2 and "--joints: cloud files in {S} need the joint readings of each view" in stderr
+
+
+def _flange_clouds(files: BladeFiles) -> tuple[list[np.ndarray], CellModel]:
+    """The scan's views mapped into {E} here (T_E_S = (T_S_B · FK(q))⁻¹ on the calibration's cell)."""
+    cell = load_result(files.calibration)[0].model
+    clouds, q = _views(files.scan)
+    T_S_E = cell.T_S_B @ forward_kinematics(cell.robot, q)
+    mapped = []
+    for cloud, T in zip(clouds, T_S_E, strict=True):
+        p = cloud.astype(np.float64) - T[:3, 3]
+        mapped.append(p @ T[:3, :3])  # R^T (p - t), row-wise
+    return mapped, cell
+
+
+def test_a_flange_frame_scan_and_a_fixture_scan_register(files: BladeFiles, tmp_path: Path) -> None:
+    merged = np.array(read_registration(files.registration).registration.T_E_W)
+    clouds_E, _ = _flange_clouds(files)
+    flange = [tmp_path / f"e{k}.ply" for k in range(len(clouds_E))]
+    for path, cloud in zip(flange, clouds_E, strict=True):
+        _write_ascii_cloud(path, cloud)
+    out = tmp_path / "flange.json"
+    code, stdout, stderr = run_cli(
+        "register", *flange, "--frame", "flange", "--model", files.mesh, "--out", out, *SAMPLING, "--json"
+    )
+    assert code == 0, stderr
+    doc = json.loads(stdout)
+    assert doc["schema_id"] == "grindcell.blade-registration/1" and doc["scan_frame"] == "flange"
+    assert doc["calibration"] is None and doc["registration"]["accepted"]
+    dt, dr = clamping_error(np.array(doc["registration"]["T_E_W"]), merged)
+    assert dt < 0.01 and dr < 1e-5  # the same points, mapped outside grindcell
+    # Mapped by nobody knows which calibration: no path from it.
+    code, _, stderr = run_cli(
+        "path", files.blade_dir / "path.json", "--registration", out, "--calibration", files.calibration
+    )
+    assert code == 2 and f"{out}: calibration_sha256: the scan was mapped with no calibration" in stderr
+
+    # The same part on a fixture in front of the scanner: the clouds in {S}, no robot.
+    T_S_X = np.eye(4)
+    T_S_X[:3, :3] = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+    T_S_X[:3, 3] = [40.0, -120.0, 900.0]
+    fixture = [tmp_path / f"s{k}.xyz" for k in range(len(clouds_E))]
+    for path, cloud in zip(fixture, clouds_E, strict=True):
+        _write_ascii_cloud(path, cloud @ T_S_X[:3, :3].T + T_S_X[:3, 3])
+    out = tmp_path / "fixture.json"
+    code, stdout, stderr = run_cli(
+        "register", *fixture, "--frame", "fixture", "--model", files.mesh, "--out", out, *SAMPLING, "--json"
+    )
+    assert code == 0, stderr
+    doc = json.loads(stdout)
+    assert doc["scan_frame"] == "fixture" and doc["registration"]["accepted"]
+    dt, dr = clamping_error(np.array(doc["registration"]["T_E_W"]), T_S_X @ merged)
+    assert dt < 0.01 and dr < 1e-5
+    code, _, stderr = run_cli(
+        "path", files.blade_dir / "path.json", "--registration", out, "--calibration", files.calibration
+    )
+    assert code == 2 and f"{out}: scan_frame: fixture" in stderr
+
+
+def test_prior_nominal_takes_a_standoff_and_an_orientation(files: BladeFiles, tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    code, stdout, stderr = run_cli(
+        "register", files.scan, "--model", files.mesh, "--calibration", files.calibration, "--out", out,
+        "--prior", "nominal", "--prior-standoff", "75", "--prior-rotvec-deg", "0,0,90", *SAMPLING, "--json",
+    )  # fmt: skip
+    assert code in (0, 1), stderr
+    prior = np.array(json.loads(stdout)["T_E_W_prior"])
+    np.testing.assert_allclose(prior[:3, 3], [0.0, 0.0, 75.0])
+    np.testing.assert_allclose(
+        prior[:3, :3], [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], atol=1e-12
+    )
+    code, _, stderr = run_cli(
+        "register", files.scan, "--model", files.mesh, "--calibration", files.calibration, "--out", out,
+        "--prior", "nominal", "--prior-rotvec-deg", "0,90",
+    )  # fmt: skip
+    assert code == 2 and "--prior-rotvec-deg: expected three numbers rx,ry,rz" in stderr
+
+
+def test_cli_and_bus_give_the_same_verdict_on_the_same_scan(files: BladeFiles, tmp_path: Path) -> None:
+    from schemas.path_transform import CarriedPath, CarriedScan, PathTransformRequest
+    from services.path_transformer.handlers import Calibration, ModelCache, carried_scan, transform
+    from services.path_transformer.settings import PathTransformerSettings
+
+    lib, _ = load_result(files.calibration)
+    cal = Calibration(lib.model, lib.prior, "test")
+    clouds, q = _views(files.scan)
+    arrays = {
+        "points_S": np.concatenate(clouds),
+        "pose_index": np.concatenate([np.full(len(c), k) for k, c in enumerate(clouds)]),
+    }
+    settings = PathTransformerSettings().registration()  # the service's defaults
+    models = ModelCache(spacing=1.5, seed=0)
+    for mesh, registration in (
+        (files.mesh, files.registration),
+        (tmp_path / "aviation" / "blade.stl", tmp_path / "wrong.json"),
+    ):
+        if not mesh.is_file():
+            assert run_cli("blade", tmp_path / "aviation", "--kind", "aviation", *MESH)[0] == 0
+            code, _, stderr = run_cli(
+                "register", files.scan, "--model", mesh, "--calibration", files.calibration,
+                "--out", registration, *SAMPLING,
+            )  # fmt: skip
+            assert code == 1, stderr
+        cli = read_registration(registration).registration
+        scan = CarriedScan(q=tuple(tuple(r) for r in q.tolist()))
+        request = PathTransformRequest(request_id="same", mesh_file=str(mesh), scan=scan, path=CarriedPath())
+        reply, _ = transform(
+            request, models.get(read_mesh(mesh)), read_path(files.blade_dir / "path.json"), cal,
+            carried_scan(scan, arrays), settings,
+        )  # fmt: skip
+        bus = reply.registration
+        assert (bus.accepted, bus.message) == (cli.accepted, cli.message)
+        assert reply.state == ("transformed" if cli.accepted else "refused")
+        np.testing.assert_allclose(bus.T_E_W, cli.T_E_W, rtol=0, atol=1e-9)
+        assert (bus.fitness, bus.overlap, bus.view_offsets) == (cli.fitness, cli.overlap, cli.view_offsets)
