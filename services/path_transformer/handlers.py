@@ -393,6 +393,7 @@ class PathTransformer:
             raise Refused("scan: this path transformer has no scanner; carry the scan in the request")
 
         def take(poses: FloatArray) -> BladeScanData:
+            log.info("check views: %d planned, scanning", len(poses))
             points, index, q = acquire(cell, poses, scan.settle_s)
             archive = archive_scan(self._folder(request), points, index, q, "check_scan.npz")
             return BladeScanData(points, index, q, "scanner", str(archive))

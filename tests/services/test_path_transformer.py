@@ -246,6 +246,36 @@ def test_check_views_out_of_reach_are_a_refusal_with_the_strip(
     assert cell.targets == ["blade"] * 4  # the main scan only: nothing moved towards the belt
 
 
+class StoppingShortCell(SimulatedBladeCell):
+    """A robot that reaches the main scan's poses but stops 0.01 rad short at joint 2 afterwards."""
+
+    def move(self, q: np.ndarray) -> RobotState:
+        target = np.asarray(q, dtype=np.float64).copy()
+        if len(self.targets) >= 4:
+            target[1] += 0.01
+        return super().move(target)
+
+
+def test_check_view_readings_off_their_targets_are_refused_as_by_the_cli(
+    settings: PathTransformerSettings,
+    blade: Blade,
+    doc: CalibrationResultDocument,
+    small_run: SimulatedRun,
+    clamping: np.ndarray,
+) -> None:
+    # The check the CLI's path --check-scan makes (services.workflows.blade.check_clampings) runs
+    # on the bus as well: a scan not taken at the check views is refused, not registered.
+    cell = StoppingShortCell(small_run, blade, clamping)
+    scan = ScanNow(check_views_per_strip=1)
+    request = PathTransformRequest(
+        request_id="short", blade="nuclear-900", scan=scan, path=RASTER,
+        calibration=CarriedCalibration(document=doc),
+    )  # fmt: skip
+    with pytest.raises(Refused, match=r"check views: q: pose 0 is 0.01 rad off check view 0 at joint 2"):
+        _transformer(settings, cell).handle(request, {})
+    assert cell.targets == ["blade"] * (4 + 4)  # the main scan and one view per strip were taken
+
+
 def test_a_carried_scan_of_another_blade_is_refused_with_the_reason(
     settings: PathTransformerSettings,
     blade: Blade,
