@@ -144,6 +144,10 @@ def register_command(
             raise ValueError("--calibration: a scan in {S} taken by the robot is mapped into {E} with one")
         if frame != "scanner-robot" and joints is not None:
             raise ValueError(f"--joints: a {frame} scan needs no joint readings")
+        if frame == "flange" and any(s.suffix.lower() == ".npz" for s in scans):
+            raise ValueError(
+                "--frame flange: a .npz scan holds points_S in {S}; give the {E} clouds as cloud files"
+            )
         loaded = None if calibration is None else load_result(calibration)
         data = read_any_blade_scan(scans, joints)
         if frame == "scanner-robot" and data.q.shape[1] == 0:

@@ -592,6 +592,8 @@ def test_bad_joint_sidecars_are_refused_naming_the_file(files: BladeFiles, tmp_p
         assert str(sidecar) in str(err.value)
     code, _, stderr = run_cli("register", *paths, "--model", files.mesh, "--calibration", files.calibration)
     assert code == 2 and "--joints: cloud files in {S} need the joint readings of each view" in stderr
+    code, _, stderr = run_cli("register", files.scan, "--frame", "flange", "--model", files.mesh)
+    assert code == 2 and "--frame flange: a .npz scan holds points_S in {S}" in stderr
 
 
 def _flange_clouds(files: BladeFiles) -> tuple[list[np.ndarray], CellModel]:
