@@ -46,6 +46,7 @@ def test_scanner_sees_imports(tmp_path: Path) -> None:
 #: synthetic sensors); the candidate poses and the blade's scan views it needs live in
 #: ``libcal.planning`` and ``libcal.path``.
 PRODUCTION = (
+    "libcal",
     "services/path_transformer",
     "services/calibration_solver",
     "services/gateway",
@@ -56,9 +57,13 @@ PRODUCTION = (
     "services/bus",
 )
 
-#: The simulation's own workflows, allowed to import it: ``grindcell simulate`` and its scans, the
-#: simulated blade scans, and the set-up's simulated truth (``true_robot``, Table II).
+#: The simulation itself, and its own workflows, allowed to import it: ``grindcell simulate`` and
+#: its scans, the simulated blade scans, and the set-up's simulated truth (``true_robot``, Table II).
 SIMULATION_WORKFLOWS = (
+    *(
+        str(p.relative_to(Path(libcal.__file__).parent.parent))
+        for p in (Path(libcal.__file__).parent / "simulation").rglob("*.py")
+    ),
     "services/workflows/simulate.py",
     "services/workflows/scan_simulation.py",
     "services/workflows/blade_simulation.py",

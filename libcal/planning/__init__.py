@@ -1,6 +1,7 @@
 """Calibration pose planning: collision model, optimal design, the planner."""
 
 from libcal.planning._candidates import physical_poses, uniform_joint_poses
+from libcal.planning._cells import PAPER_C_E, PAPER_T_S_B, UR10_C_E, UR10_T_S_B
 from libcal.planning._collision import Box, in_collision, seed_cell_obstacles, skeleton_points
 from libcal.planning._design import Criterion, criterion_value, select_design, travel_order
 from libcal.planning._planner import PosePlan, plan_poses, predicted_holdout_rms
@@ -18,6 +19,10 @@ from libcal.planning._setup import (
 __all__ = [
     "BUILTIN_SETUPS",
     "GENERIC_C_E",
+    "PAPER_C_E",
+    "PAPER_T_S_B",
+    "UR10_C_E",
+    "UR10_T_S_B",
     "Box",
     "CellSetup",
     "Criterion",

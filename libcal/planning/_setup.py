@@ -12,9 +12,9 @@ from libcal._validation import FloatArray, as_array, as_transform
 from libcal.cell import CellModel
 from libcal.frames import invert, make_transform
 from libcal.kinematics import RobotModel, link_frames
+from libcal.planning._cells import PAPER_C_E, PAPER_T_S_B, UR10_C_E, UR10_T_S_B
 from libcal.planning._collision import Box, seed_cell_obstacles
 from libcal.robots import load_robot
-from libcal.simulation import PAPER_C_E, PAPER_T_S_B, UR10_C_E, UR10_T_S_B
 from libcal.volume import MeasurementVolume
 
 #: The generic set-up aims at this fraction of the arm's length beyond the shoulder.
@@ -136,7 +136,7 @@ def seed_setup() -> CellSetup:
 
 
 def ur10_setup() -> CellSetup:
-    """The UR10 cell: :data:`~libcal.simulation.UR10_T_S_B`, ``UR10_C_E``, no obstacles."""
+    """The UR10 cell: :data:`~libcal.planning.UR10_T_S_B`, ``UR10_C_E``, no obstacles."""
     return CellSetup(
         UR10_T_S_B,
         UR10_C_E,

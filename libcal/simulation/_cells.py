@@ -9,8 +9,8 @@ import numpy as np
 
 from libcal._validation import FloatArray
 from libcal.cell import CellModel
-from libcal.frames import euler_xyz_deg_to_matrix, make_transform
 from libcal.kinematics import RobotModel
+from libcal.planning._cells import PAPER_C_E, PAPER_T_S_B, UR10_C_E, UR10_T_S_B
 from libcal.robots import load_robot
 
 #: Seed Table II, rows i = 1..6: Δa_{i-1} mm, Δα_{i-1} rad, Δd_i mm, Δθ_i rad.
@@ -24,12 +24,6 @@ PAPER_TABLE_II = np.array(
         [0.0016, -0.0018, 0.2042, 0.0102],
     ]
 )
-
-#: Seed Section IV-A: the true ``T_S_B`` (X-Y-Z angles −91°, −8°, −1°; mm) and ``c_E`` (mm).
-PAPER_T_S_B = make_transform(
-    euler_xyz_deg_to_matrix(np.array([-91.0, -8.0, -1.0])), np.array([-1036.0, 1545.0, 1536.0])
-)
-PAPER_C_E = np.array([-35.0, 17.0, 360.0])
 
 
 def paper_dh_errors() -> FloatArray:
@@ -55,18 +49,6 @@ def random_dh_errors(
     n = robot.n_joints
     sigma = np.concatenate([np.full(n, length_sigma), np.full(n, angle_sigma)] * 2)
     return np.asarray(rng.normal(0.0, 1.0, 4 * n) * sigma)
-
-
-#: The UR10 cell's ``T_S_B`` (mm): the scanner looks back at the robot along −x of the base from
-#: 950 mm in front of it, so the middle of the measurement volume lies 700 mm in front of the
-#: base, 200 mm up.
-UR10_T_S_B = np.linalg.inv(
-    make_transform(
-        np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]), np.array([950.0, 0.0, 200.0])
-    )
-)
-#: The UR10 cell's sphere centre on the flange (mm): 150 mm out, slightly off-axis.
-UR10_C_E = np.array([12.0, -8.0, 150.0])
 
 
 #: Robot model name → the DH errors (4n,) of its simulated truth; others get :func:`random_dh_errors`.
