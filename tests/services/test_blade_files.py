@@ -71,3 +71,51 @@ def test_joint_path_outputs(tmp_path: Path, suffix: str) -> None:
     assert len(text) > 100
     with pytest.raises(DocumentError, match=r"unknown output format '\.mod'; use \.json or \.csv"):
         write_joint_path(tmp_path / "grind.mod", path, plan)
+
+
+def _figures() -> dict[str, object]:
+    """A registration's figures as the bus contract has them (written here, not by the code)."""
+    T = np.eye(4)
+    T[2, 3] = 61.5
+    return {
+        "T_E_W": T.tolist(), "accepted": True, "message": "registered", "fitness": 0.84,
+        "inlier_rmse": 0.03, "overlap": 0.77, "condition_number": 573.0, "covariance": None,
+        "candidate_scores": [0.8], "n_points": 30000, "iterations": 5, "timings": {"total": 0.9},
+    }  # fmt: skip
+
+
+def test_registration_files_carry_a_schema_id_and_old_ones_still_read(tmp_path: Path) -> None:
+    import json
+
+    from schemas.blade import BladeRegistrationDocument
+    from services.io.blade_files import read_registration, write_registration
+
+    old = {
+        "scan": "scan.npz", "model": "blade.stl", "calibration": "result.json",
+        "calibration_sha256": "ab" * 32, "T_E_W_prior": None, "registration": _figures(),
+    }  # fmt: skip
+    legacy = tmp_path / "legacy.json"
+    legacy.write_text(json.dumps(old), encoding="utf-8")
+    doc = read_registration(legacy)  # written by grindcell register before the schema had an id
+    assert doc.scan_frame == "scanner-robot" and doc.registration.T_E_W[2][3] == 61.5
+    again = tmp_path / "again.json"
+    write_registration(again, doc)
+    data = json.loads(again.read_text(encoding="utf-8"))
+    assert (
+        data["schema_id"] == "grindcell.blade-registration/1" == BladeRegistrationDocument.schema_id_value()
+    )
+    assert read_registration(again) == doc
+
+    cases = [
+        (
+            {**old, "schema_id": "grindcell.check-views/1"},
+            "schema_id: this is a 'grindcell.check-views/1' document",
+        ),
+        ({"scan": "x"}, "schema_id: missing; expected 'grindcell.blade-registration/1'"),
+        ({**old, "calibration": None}, "calibration, calibration_sha256: a scan mapped from {S} names"),
+    ]
+    for i, (content, problem) in enumerate(cases):
+        bad = tmp_path / f"bad{i}.json"
+        bad.write_text(json.dumps(content), encoding="utf-8")
+        with pytest.raises(DocumentError, match=problem.replace("(", r"\(").replace("{", r"\{")):
+            read_registration(bad)
