@@ -86,6 +86,7 @@ def _figures() -> dict[str, object]:
 
 def test_registration_files_carry_a_schema_id_and_old_ones_still_read(tmp_path: Path) -> None:
     import json
+    import re
 
     from schemas.blade import BladeRegistrationDocument
     from services.io.blade_files import read_registration, write_registration
@@ -117,5 +118,5 @@ def test_registration_files_carry_a_schema_id_and_old_ones_still_read(tmp_path: 
     for i, (content, problem) in enumerate(cases):
         bad = tmp_path / f"bad{i}.json"
         bad.write_text(json.dumps(content), encoding="utf-8")
-        with pytest.raises(DocumentError, match=problem.replace("(", r"\(").replace("{", r"\{")):
+        with pytest.raises(DocumentError, match=re.escape(problem)):
             read_registration(bad)
