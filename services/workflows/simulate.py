@@ -11,12 +11,8 @@ import numpy as np
 from libcal import CellModel, FloatArray, MeasurementVolume
 from libcal.identification import Observations
 from libcal.kinematics import forward_kinematics
-from libcal.simulation import (
-    equal_posture_pairs,
-    measure_centres,
-    physical_poses,
-    uniform_joint_poses,
-)
+from libcal.planning import physical_poses, uniform_joint_poses
+from libcal.simulation import equal_posture_pairs, measure_centres
 from schemas.truth import GroundTruth, PoseSet
 from services.io import CalibrationData, default_ids, truth_to_document
 from services.workflows.registry import DEFAULT_ROBOT

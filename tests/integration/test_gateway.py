@@ -13,7 +13,8 @@ import pytest
 from tests_integration_support import free_base_port
 
 from libcal import MeasurementVolume
-from libcal.simulation import paper_cell, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import paper_cell
 from services.cell.gateway_process import GatewayProcess
 from services.cell.mes_client import MesClient
 from services.cell.readiness import startup_budget_s

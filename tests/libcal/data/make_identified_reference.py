@@ -16,7 +16,8 @@ import numpy as np
 
 from libcal import MeasurementVolume
 from libcal.identification import CalibrationResult, Observations, calibrate_identified
-from libcal.simulation import add_gross_errors, measure_centres, paper_cell, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import add_gross_errors, measure_centres, paper_cell
 
 OUT = Path(__file__).with_name("identified_reference.json")
 
