@@ -8,6 +8,7 @@ this package).
 """
 
 from libcal.noise import repeatability_sigma
+from libcal.planning._cells import PAPER_C_E, PAPER_T_S_B, UR10_C_E, UR10_T_S_B
 from libcal.simulation._blade_scan import (
     BLADE_SCAN_VOLUME,
     BladeScan,
@@ -19,12 +20,8 @@ from libcal.simulation._blade_scan import (
     scan_blade,
 )
 from libcal.simulation._cells import (
-    PAPER_C_E,
-    PAPER_T_S_B,
     PAPER_TABLE_II,
     TRUE_DH_ERRORS,
-    UR10_C_E,
-    UR10_T_S_B,
     paper_cell,
     paper_dh_errors,
     random_dh_errors,

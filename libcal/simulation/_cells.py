@@ -7,7 +7,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from libcal._validation import FloatArray
+from libcal._types import FloatArray
 from libcal.cell import CellModel
 from libcal.kinematics import RobotModel
 from libcal.planning._cells import PAPER_C_E, PAPER_T_S_B, UR10_C_E, UR10_T_S_B
