@@ -13,7 +13,15 @@ from pydantic import BaseModel
 
 from schemas.bus import ErrorReply
 from schemas.calibration import CalibrationDataset, CalibrationResultDocument
-from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, ResultEvent, StartCalibration
+from schemas.jobs import (
+    CancelCalibration,
+    JobAck,
+    JobStatus,
+    ProgressEvent,
+    QueryCalibration,
+    ResultEvent,
+    StartCalibration,
+)
 from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
 from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.planning import PosePlan
@@ -43,9 +51,11 @@ DOCUMENTS: dict[str, type[BaseModel]] = {
 MESSAGES: dict[str, type[BaseModel]] = {
     "bus-error": ErrorReply,
     "bus-calibration-cancel": CancelCalibration,
+    "bus-calibration-query": QueryCalibration,
     "bus-calibration-start": StartCalibration,
     "bus-job-ack": JobAck,
     "bus-job-progress": ProgressEvent,
+    "bus-job-status": JobStatus,
     "bus-job-result": ResultEvent,
     "bus-move-reply": MoveReply,
     "bus-move-request": MoveRequest,

@@ -23,10 +23,16 @@ CANCEL_SCHEMA_ID: Final = "grindcell.calibration-cancel/1"
 ACK_SCHEMA_ID: Final = "grindcell.job-ack/1"
 PROGRESS_SCHEMA_ID: Final = "grindcell.job-progress/1"
 RESULT_SCHEMA_ID: Final = "grindcell.job-result/1"
+QUERY_SCHEMA_ID: Final = "grindcell.calibration-query/1"
+STATUS_SCHEMA_ID: Final = "grindcell.job-status/1"
 
 JobState = Literal["accepted", "planning", "measuring", "solving", "succeeded", "failed", "cancelled"]
 FinalState = Literal["succeeded", "failed", "cancelled"]
 JobId = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")]
+#: A per-dispatch secret: the solver signs the job's events with it (HMAC-SHA256, hex).
+DispatchToken = Annotated[str, Field(pattern=r"^[0-9a-f]{32,128}$")]
+#: Where a job is, as the solver knows it.
+SolverJobState = Literal["running", "finished", "unknown"]
 
 
 class StartCalibration(BusMessage):
@@ -43,6 +49,11 @@ class StartCalibration(BusMessage):
         default=None, description="Passed to a simulated scanner (coarser scans > 1)."
     )
     settle_s: NonNegativeFloat = Field(default=0.0, description="Wait after each move before scanning, s.")
+    token: DispatchToken | None = Field(
+        default=None,
+        description="Per-dispatch secret of the submitter: the solver signs this job's progress and "
+        "result events with it (HMAC-SHA256 of the payload, in the sample's attachment).",
+    )
 
     @model_validator(mode="after")
     def _one_source(self) -> StartCalibration:
@@ -93,3 +104,25 @@ class ResultEvent(BusMessage):
         default=None, description="Where the run's dataset (joint readings, clouds) was archived."
     )
     stamp: AwareDatetime
+
+
+class QueryCalibration(BusMessage):
+    """Ask the solver where a job is: running, finished (with its result), or unknown to it."""
+
+    schema_id: Literal["grindcell.calibration-query/1"] = QUERY_SCHEMA_ID
+    job_id: JobId
+
+
+class JobStatus(BusMessage):
+    """The solver's answer to a :class:`QueryCalibration`.
+
+    A finished job carries its :class:`ResultEvent` exactly as published (``result_payload``, the
+    JSON bytes as text) and that payload's signature (``result_mac``): the submitter checks it
+    with its dispatch token as it checks the published event.
+    """
+
+    schema_id: Literal["grindcell.job-status/1"] = STATUS_SCHEMA_ID
+    job_id: str
+    state: SolverJobState
+    result_payload: str | None = Field(default=None, description="The result event as published (JSON).")
+    result_mac: str | None = Field(default=None, description="HMAC-SHA256 (hex) of result_payload.")

@@ -30,6 +30,7 @@ from services.bus.errors import (
     ServiceUnavailable,
 )
 from services.bus.shm import ShmPool, frame_payload, pool_of
+from services.bus.signing import MAC_FIELD, Signed, sign
 from services.logs import CONTEXT_IDS, current_context, log_context
 
 log = logging.getLogger(__name__)
@@ -89,10 +90,10 @@ def request(
     raise ServiceUnavailable(key, timeout_s)
 
 
-def _context_attachment() -> bytes | None:
-    """The caller's log ids (:func:`services.logs.current_context`) as JSON, if any are set."""
-    ids = current_context()
-    return json.dumps(ids).encode() if ids else None
+def _context_attachment(extra: Mapping[str, str] | None = None) -> bytes | None:
+    """The caller's log ids (:func:`services.logs.current_context`) and ``extra`` as JSON, if any."""
+    fields = {**current_context(), **(extra or {})}
+    return json.dumps(fields).encode() if fields else None
 
 
 def _received_context(attachment: zenoh.ZBytes | None, message: BusMessage) -> dict[str, str | None]:
@@ -207,11 +208,18 @@ def serve(session: zenoh.Session, route: Route) -> tuple[zenoh.Queryable, thread
     return queryable, worker
 
 
-def publish(session: zenoh.Session, key: str, message: BusMessage) -> None:
-    """Publish an event reliably (``CongestionControl.BLOCK``: never dropped)."""
+def publish(session: zenoh.Session, key: str, message: BusMessage, *, token: str | None = None) -> Signed:
+    """Publish an event reliably (``CongestionControl.BLOCK``: never dropped); the payload as sent.
+
+    With ``token`` the payload is signed (:mod:`services.bus.signing`): its HMAC goes in the
+    attachment beside the log ids.
+    """
+    payload = encode(message)
+    mac = None if token is None else sign(token, payload)
     session.put(
         key,
-        encode(message),
+        payload,
         congestion_control=zenoh.CongestionControl.BLOCK,
-        attachment=_context_attachment(),
+        attachment=_context_attachment(None if mac is None else {MAC_FIELD: mac}),
     )
+    return Signed(payload, mac)

@@ -1,12 +1,12 @@
 """``python -m services.calibration_solver``: calibration jobs over the bus.
 
-Serves ``calibration/job`` (start/cancel), publishes ``calibration/progress`` and
+Serves ``calibration/job`` (start/cancel/status query), publishes ``calibration/progress`` and
 ``calibration/result``, and watches the adapters' liveliness tokens.
 """
 
 from __future__ import annotations
 
-from schemas.jobs import CancelCalibration, StartCalibration
+from schemas.jobs import CancelCalibration, QueryCalibration, StartCalibration
 from schemas.topics import Topics
 from services.bus import Route, ServiceHost, bus_session
 from services.calibration_solver.runner import JobRunner
@@ -24,7 +24,13 @@ def main() -> None:
     nominal = settings.nominal()
     with bus_session(settings) as session, ServiceHost(session, topics, "calibration_solver") as host:
         runner = JobRunner(session, topics, settings, nominal)
-        host.serve(Route(topics.calibration_job, (StartCalibration, CancelCalibration), runner.command))
+        host.serve(
+            Route(
+                topics.calibration_job,
+                (StartCalibration, CancelCalibration, QueryCalibration),
+                runner.command,
+            )
+        )
         host.on_liveliness(runner.on_liveliness)
         host.wait()
         runner.shutdown(JOB_STOP_TIMEOUT_S)

@@ -2,12 +2,19 @@
 
 A job is aborted at once when the robot or scanner adapter's liveliness token goes (killed, or
 frozen past the lease): pending requests are cancelled and the job fails with that reason.
+
+Every event of a job is signed with the token its start command carried
+(:mod:`services.bus.signing`), and its result is kept in the job's archive folder before it is
+published (:mod:`services.calibration_solver.archive`): a :class:`QueryCalibration` is answered
+"running", "finished" with that signed result, or "unknown", and a start command for a job that
+has finished there is refused (the robot does not repeat a job's moves).
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -15,10 +22,19 @@ import zenoh
 
 from libcal import CellModel
 from schemas.bus import BusMessage
-from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, StartCalibration
+from schemas.jobs import (
+    CancelCalibration,
+    JobAck,
+    JobStatus,
+    ProgressEvent,
+    QueryCalibration,
+    StartCalibration,
+)
 from schemas.topics import Topics
-from services.bus import Frame, Refused, publish
+from services.bus import Frame, Refused, encode, publish
 from services.bus.rpc import Reply
+from services.bus.signing import Signed, sign
+from services.calibration_solver.archive import record_result, recorded_result
 from services.calibration_solver.handlers import JobControl, run_job
 from services.calibration_solver.settings import SolverSettings
 from services.cell.remote import BusCell
@@ -51,22 +67,42 @@ class JobRunner:
         self._lock = threading.Lock()
         self._job: tuple[str, JobControl, BusCell, threading.Thread] | None = None
 
-    def _publish(self, message: BusMessage) -> None:
-        key = (
-            self._topics.calibration_progress
-            if isinstance(message, ProgressEvent)
-            else self._topics.calibration_result
+    def _publisher(self, job: StartCalibration) -> Callable[[BusMessage], None]:
+        """Publish ``job``'s events signed with its token; its result kept in its folder first."""
+        folder = self._settings.solver_archive_dir / job.job_id
+
+        def send(message: BusMessage) -> None:
+            if isinstance(message, ProgressEvent):
+                publish(self._session, self._topics.calibration_progress, message, token=job.token)
+                return
+            payload = encode(message)
+            record_result(folder, Signed(payload, None if job.token is None else sign(job.token, payload)))
+            publish(self._session, self._topics.calibration_result, message, token=job.token)
+
+        return send
+
+    def status(self, job_id: str) -> JobStatus:
+        """Where ``job_id`` is: running here, finished (its signed result), or unknown."""
+        running = self._running()
+        if running is not None and running[0] == job_id:
+            return JobStatus(job_id=job_id, state="running")
+        kept = recorded_result(self._settings.solver_archive_dir / job_id)
+        if kept is None:
+            return JobStatus(job_id=job_id, state="unknown")
+        return JobStatus(
+            job_id=job_id, state="finished", result_payload=kept.payload.decode(), result_mac=kept.mac
         )
-        publish(self._session, key, message)
 
     def _running(self) -> tuple[str, JobControl, BusCell, threading.Thread] | None:
         job = self._job
         return job if job is not None and job[3].is_alive() else None
 
     def command(self, frame: Frame[Any]) -> Reply:
-        """Handle a start or cancel command (the ``calibration/job`` queryable)."""
+        """Handle a start, cancel or status query (the ``calibration/job`` queryable)."""
         msg = frame.message
         with self._lock:
+            if isinstance(msg, QueryCalibration):
+                return self.status(msg.job_id), {}
             running = self._running()
             if isinstance(msg, CancelCalibration):
                 if running is None or running[0] != msg.job_id:
@@ -76,6 +112,8 @@ class JobRunner:
             if running is not None:
                 raise Refused(f"job {running[0]!r} is still running; cancel it or wait")
             job: StartCalibration = msg
+            if recorded_result(self._settings.solver_archive_dir / job.job_id) is not None:
+                raise Refused(f"job {job.job_id!r} has finished here; query its status for the result")
             control = JobControl()
             cell = BusCell(
                 self._session,
@@ -95,7 +133,7 @@ class JobRunner:
                     cell,
                     self._prior,
                     archive,
-                    self._publish,
+                    self._publisher(job),
                     control,
                 ),
                 kwargs={"setup": self._setup},

@@ -12,14 +12,15 @@ from services.gateway import problems
 from services.gateway.auth import KeyCache, register_key
 from services.gateway.blobs import BlobStore
 from services.gateway.cellbus import CellBus, ZenohCellBus
+from services.gateway.cellowner import CellOwner
 from services.gateway.computed import ComputedOnce
-from services.gateway.db import Database
 from services.gateway.jobs import JobEngine
 from services.gateway.metrics import Metrics
 from services.gateway.problems import Problem
 from services.gateway.registrations import RegistrationEngine
 from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys, registrations
 from services.gateway.settings import GatewaySettings
+from services.gateway.startup import open_database
 from services.gateway.writer import Writer
 from services.logs import CorrelationMiddleware
 from services.store import CalibrationStore
@@ -47,20 +48,27 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         data = settings.gateway_data_dir
+        db = open_database(settings)
         data.mkdir(parents=True, exist_ok=True)
-        db = Database(settings.database_url)
         if settings.gateway_bootstrap_key:
             register_key(db, "bootstrap", ["admin"], settings.gateway_bootstrap_key)
         bus = bus_factory(settings)
         store = CalibrationStore(data / "calibrations")
+        cell = CellOwner()
         engine = JobEngine(
-            db, bus, store, interval_s=settings.gateway_dispatch_interval_s, kfold=settings.gateway_kfold
+            db,
+            bus,
+            store,
+            cell,
+            interval_s=settings.gateway_dispatch_interval_s,
+            kfold=settings.gateway_kfold,
+            archive=settings.solver_archive_dir,
+            grace_s=settings.gateway_solver_grace_s,
         )
         blobs = BlobStore(data / "blobs")
-        regs = RegistrationEngine(db, bus, store, blobs, engine, settings.gateway_dispatch_interval_s)
-        engine.busy = regs.busy
+        regs = RegistrationEngine(db, bus, store, blobs, cell, settings.gateway_dispatch_interval_s)
         app.state.db, app.state.bus, app.state.store, app.state.engine = db, bus, store, engine
-        app.state.blobs, app.state.registrations = blobs, regs
+        app.state.blobs, app.state.registrations, app.state.cell = blobs, regs, cell
         app.state.computed = ComputedOnce(data / "computed")
         writer = Writer(db)
         app.state.writer = writer

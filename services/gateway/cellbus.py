@@ -1,8 +1,9 @@
-"""The gateway's view of the cell's bus: submit and cancel jobs, presence, robot state, events.
+"""The gateway's view of the cell's bus: submit, cancel and query jobs, presence, robot state, events.
 
 :class:`ZenohCellBus` is the production implementation; it forwards the solver's progress and
-result events and the services' liveliness changes to one ``on_event`` callable, in order, from a
-single worker thread (Zenoh callbacks only enqueue).
+result events (each with its payload as sent and signature: :class:`JobEvent`) and the services'
+liveliness changes to one ``on_event`` callable, in order, from a single worker thread (Zenoh
+callbacks only enqueue).
 """
 
 from __future__ import annotations
@@ -17,13 +18,22 @@ from typing import Any, Protocol
 import numpy as np
 import zenoh
 
-from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, ResultEvent, StartCalibration
+from schemas.jobs import (
+    CancelCalibration,
+    JobAck,
+    JobStatus,
+    ProgressEvent,
+    QueryCalibration,
+    ResultEvent,
+    StartCalibration,
+)
 from schemas.motion import RobotState, StateRequest
 from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.topics import Topics
 from services.bus import BusSettings, CodecError, decode, request, zenoh_config
 from services.bus.rpc import QUEUE_DEPTH, drain
 from services.bus.session import close_session, undeclare_all
+from services.bus.signing import Signed, mac_of
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +46,16 @@ class Presence:
     alive: bool
 
 
-BusEvent = ProgressEvent | ResultEvent | Presence
+@dataclass(frozen=True)
+class JobEvent:
+    """A progress or result event as received: the message, and its payload as sent with the
+    signature that came with it (checked against the job's dispatch token by the engine)."""
+
+    message: ProgressEvent | ResultEvent
+    signed: Signed
+
+
+BusEvent = JobEvent | Presence
 
 
 class CellBus(Protocol):
@@ -48,6 +67,14 @@ class CellBus(Protocol):
 
     def cancel(self, job_id: str) -> JobAck:
         """Ask the solver to stop ``job_id``."""
+        ...
+
+    def job_status(self, job_id: str) -> JobStatus:
+        """Ask the solver where ``job_id`` is (``BusError`` if it does not answer)."""
+        ...
+
+    def connected(self) -> bool:
+        """Does this process have a link to the bus now (a router or a peer)?"""
         ...
 
     def transform(
@@ -102,6 +129,18 @@ class ZenohCellBus:
         ack: JobAck = reply.message
         return ack
 
+    def job_status(self, job_id: str) -> JobStatus:
+        msg = QueryCalibration(job_id=job_id)
+        reply = request(
+            self._session, self._topics.calibration_job, msg, (JobStatus,), self._settings.request_timeout_s
+        )
+        status: JobStatus = reply.message
+        return status
+
+    def connected(self) -> bool:
+        info = self._session.info
+        return bool(info.routers_zid()) or bool(info.peers_zid())
+
     def transform(
         self, message: PathTransformRequest, arrays: Mapping[str, np.ndarray]
     ) -> PathTransformReply:
@@ -125,10 +164,13 @@ class ZenohCellBus:
 
     def _enqueue(self, cls: type[ProgressEvent] | type[ResultEvent]) -> Callable[[zenoh.Sample], None]:
         def put(sample: zenoh.Sample) -> None:
+            payload = sample.payload.to_bytes()
             try:
-                self._events.put(decode(sample.payload.to_bytes(), (cls,)).message)
+                message = decode(payload, (cls,)).message
             except CodecError as exc:
                 log.warning("%s: ignored an event: %s", sample.key_expr, exc)
+                return
+            self._events.put(JobEvent(message, Signed(payload, mac_of(sample.attachment))))
 
         return put
 

@@ -1,10 +1,19 @@
 """Calibration jobs between the database and the solver.
 
 Every accepted job is a row before its ``202`` is sent. A dispatcher thread hands the oldest
-queued job to the solver when none is active (the solver runs one at a time); the solver's
-progress and result events, and its liveliness, update the row. At start, an active job left
-by a previous gateway is resumed (handed to the solver again) or, if the solver is absent, failed
-with the reason; if the solver still runs it, the gateway simply listens for its events again.
+queued job to the solver when the cell is free (:class:`~services.gateway.cellowner.CellOwner`),
+with a fresh secret (the dispatch token, kept on the row) the solver signs the job's events with.
+An event is recorded only for a job this gateway dispatched and that is still active, and only if
+its signature holds under that token (:meth:`JobEngine.accepts`); the run's dataset is read only
+from the job's folder inside the solver's archive, never from a path a message names.
+
+When the solver's token goes, the job is not failed at once: the gateway re-reads its state from
+the solver (:class:`~schemas.jobs.QueryCalibration`) until it answers or ``grace_s`` passes while
+this gateway has a link to the bus; a gateway cut off itself (frozen, its link dropped) waits for
+the bus to come back. "Running": it goes on listening; "finished": the job is completed from the
+signed result the solver kept; "unknown" or no answer: failed with the reason. At start, an active
+job left by a previous gateway is settled the same way, and one the solver does not know is
+handed to it again; with the solver absent it is failed with the reason.
 
 Whatever is done for a job runs in its log context (:func:`job_context`): its id and the
 correlation id of the request that submitted it, which the bus forwards with every request.
@@ -13,31 +22,36 @@ correlation id of the request that submitted it, which the bus forwards with eve
 from __future__ import annotations
 
 import logging
-import threading
 import time
 import uuid
-from collections.abc import Callable
 from contextlib import AbstractContextManager
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from schemas.jobs import ProgressEvent, ResultEvent, StartCalibration
-from services.bus import BusError, RemoteError
-from services.gateway.cellbus import BusEvent, CellBus, Presence
+from schemas.jobs import JobStatus, ProgressEvent, ResultEvent, StartCalibration
+from services.bus import BusError, CodecError, RemoteError, decode
+from services.bus.signing import Signed, new_token
+from services.gateway.cellbus import BusEvent, CellBus, JobEvent, Presence
+from services.gateway.cellowner import CellOwner
 from services.gateway.db import CalibrationJob, Database, Observation
 from services.gateway.db.models import ACTIVE_STATUSES, FINAL_STATUSES, utcnow
 from services.gateway.problems import problem
 from services.gateway.verification import verify_and_store
+from services.gateway.worker import Worker
 from services.logs import log_context
 from services.store import CalibrationStore
 
 log = logging.getLogger(__name__)
 
 SOLVER = "calibration_solver"
+#: The dataset a solver archives for a job, inside ``<archive>/<job_id>/``.
+DATASET = "dataset.json"
+#: How often unsettled jobs are asked about while the solver is away, s.
+RECONCILE_POLL_S = 0.1
 
 
 def new_job_id() -> str:
@@ -77,24 +91,56 @@ def _active(s: Session) -> list[CalibrationJob]:
     return list(s.scalars(select(CalibrationJob).where(CalibrationJob.status.in_(ACTIVE_STATUSES))))
 
 
-class JobEngine:
-    """Dispatches queued jobs to the solver and records what the bus reports."""
+def dataset_path(archive: Path, job_id: str) -> Path:
+    """The dataset of ``job_id`` in the solver's ``archive``, resolved.
+
+    Raises
+    ------
+    ValueError
+        The resolved path is not inside the archive (a link pointing out of it).
+    """
+    root = archive.resolve()
+    path = (root / job_id / DATASET).resolve()
+    if not path.is_relative_to(root):
+        raise ValueError(f"dataset: {path} is outside the solver's archive {root}")
+    return path
+
+
+class JobEngine(Worker):
+    """Dispatches queued jobs to the solver and records what the bus reports.
+
+    Parameters
+    ----------
+    archive : the solver's archive folder (its ``GRINDCELL_SOLVER_ARCHIVE_DIR``).
+    grace_s : how long a job whose solver left may go unanswered (with the bus reachable), s.
+    """
 
     def __init__(
-        self, db: Database, bus: CellBus, store: CalibrationStore, *, interval_s: float, kfold: int
+        self,
+        db: Database,
+        bus: CellBus,
+        store: CalibrationStore,
+        cell: CellOwner,
+        *,
+        interval_s: float,
+        kfold: int,
+        archive: Path,
+        grace_s: float,
     ) -> None:
+        super().__init__("gateway-dispatch", interval_s, join_s=5.0)
         self.db = db
         self.bus = bus
         self.store = store
-        self.interval_s = interval_s
+        self.cell = cell
         self.kfold = kfold
-        self._stop = threading.Event()
-        self._kick = threading.Event()
-        self._thread: threading.Thread | None = None
-        #: Held while deciding what drives the robot next (a job or a registration).
-        self.cell_lock = threading.RLock()
-        #: Whether something else holds the cell (set by the registration engine): its reason.
-        self.busy: Callable[[Session], str | None] = lambda s: None
+        self.archive = archive
+        self.grace_s = grace_s
+        #: Jobs whose state must be re-read from the solver → when to give up on it (monotonic).
+        self._unsettled: dict[str, float] = {}
+        #: Accepted successes waiting to be verified and stored, and those being so (by job id).
+        self._pending: dict[str, ResultEvent] = {}
+        self._verifying: set[str] = set()
+        cell.on_release(self.kick)
 
     # -- lifecycle -------------------------------------------------------------------------
     def start(self, recovery_wait_s: float) -> None:
@@ -108,37 +154,25 @@ class JobEngine:
         while SOLVER not in self.bus.live_services() and time.monotonic() < deadline:
             time.sleep(0.05)
         self.recover()
-        self._thread = threading.Thread(target=self._loop, name="gateway-dispatch", daemon=True)
-        self._thread.start()
+        self.start_loop()
 
-    def stop(self) -> None:
-        """Stop dispatching (jobs stay in the database as they are)."""
-        self._stop.set()
-        self._kick.set()
-        if self._thread is not None:
-            self._thread.join(5.0)
+    def step(self) -> None:
+        """Settle the jobs whose solver went away, then dispatch."""
+        self.reconcile()
+        self.dispatch()
 
-    def kick(self) -> None:
-        """Dispatch now instead of at the next interval."""
-        self._kick.set()
-
-    def _loop(self) -> None:
-        while not self._stop.is_set():
-            try:
-                self.dispatch()
-            except Exception:
-                log.exception("dispatch failed")
-            self._kick.wait(self.interval_s)
-            self._kick.clear()
+    def wait_s(self) -> float:
+        return RECONCILE_POLL_S if self._unsettled else self.interval_s
 
     # -- recovery and dispatch -------------------------------------------------------------
     def recover(self) -> None:
-        """Resume or fail the jobs a previous gateway left running or cancelling."""
+        """Settle the jobs a previous gateway left running or cancelling (see the module docstring)."""
         solver_here = SOLVER in self.bus.live_services()
-        with self.cell_lock, self.db.session() as s:
+        with self.cell.deciding(), self.db.session() as s:
             for job in _active(s):
                 with job_context(job):
                     self._recover(job, solver_here)
+        self._store_pending()
 
     def _recover(self, job: CalibrationJob, solver_here: bool) -> None:
         if not solver_here:
@@ -149,17 +183,82 @@ class JobEngine:
                 "the gateway restarted while the job was active and the calibration solver is "
                 "not on the bus: the job's outcome is unknown; submit it again",
             )
-        elif job.status == "cancelling":
-            self._send_cancel(job)
-        else:
+            return
+        try:
+            status = self.bus.job_status(job.id)
+        except BusError as exc:
+            fail(job, "solver-lost", f"the gateway restarted and could not reach the solver: {exc}")
+            return
+        self._settle(job, status, unknown="resume")
+
+    def _settle(self, job: CalibrationJob, status: JobStatus, unknown: Literal["resume", "fail"]) -> None:
+        """Act on what the solver says of ``job`` (its row in the caller's session)."""
+        if status.state == "running":
+            _touch(job, "still running on the solver")
+        elif status.state == "finished":
+            signed = Signed((status.result_payload or "").encode(), status.result_mac)
+            try:
+                result = decode(signed.payload, (ResultEvent,)).message
+            except CodecError as exc:
+                fail(job, "solver-lost", f"the solver's kept result of the job is unreadable: {exc}")
+                return
+            log.info("job %s: finished on the solver while the gateway was away: completing it", job.id)
+            self._record(job, JobEvent(result, signed))
+        elif unknown == "resume" and job.status == "running":
             self._hand_over(job, resumed=True)
+        elif job.status == "cancelling":
+            _finish(job, "cancelled", job_problem(job, "cancelled", "cancelled by request", 409), "cancelled")
+        else:
+            fail(
+                job,
+                "solver-lost",
+                "the calibration solver left the bus and does not know the job any more "
+                "(it restarted): the job's outcome is unknown; submit it again",
+            )
+
+    def reconcile(self) -> None:
+        """Re-read from the solver the state of every job whose solver left the bus."""
+        for job_id, deadline in list(self._unsettled.items()):
+            try:
+                status = self.bus.job_status(job_id)
+            except BusError as exc:
+                now = time.monotonic()
+                if not self.bus.connected():
+                    # Cut off ourselves (frozen, link dropped): nothing is known of the solver.
+                    self._unsettled[job_id] = max(deadline, now + self.grace_s)
+                elif now >= deadline:
+                    self._give_up(job_id, exc)
+                continue
+            with self.cell.deciding(), self.db.session() as s:
+                self._unsettled.pop(job_id, None)
+                job = _by_id(s, job_id)
+                if job is not None and job.status in ACTIVE_STATUSES:
+                    with job_context(job):
+                        self._settle(job, status, unknown="fail")
+            self._store_pending()
+
+    def _give_up(self, job_id: str, exc: BusError) -> None:
+        with self.cell.deciding(), self.db.session() as s:
+            self._unsettled.pop(job_id, None)
+            job = _by_id(s, job_id)
+            if job is None or job.status not in ACTIVE_STATUSES:
+                return
+            with job_context(job):
+                log.warning("job %s: the solver left the bus and did not come back: failed", job.id)
+                fail(
+                    job,
+                    "solver-lost",
+                    "the calibration solver left the bus (killed, crashed or frozen) and did not "
+                    f"answer for the job within {self.grace_s:g} s: {exc}",
+                )
+        self.cell.released()
 
     def dispatch(self) -> None:
-        """Hand the oldest queued job to the solver if none is active and the solver is present."""
+        """Hand the oldest queued job to the solver if the cell is free and the solver is present."""
         if SOLVER not in self.bus.live_services():
             return
-        with self.cell_lock, self.db.session() as s:
-            if _active(s) or self.busy(s) is not None:
+        with self.cell.deciding(), self.db.session() as s:
+            if self.cell.holder(s) is not None:
                 return
             job = s.scalar(
                 select(CalibrationJob).where(CalibrationJob.status == "queued").order_by(CalibrationJob.seq)
@@ -169,15 +268,13 @@ class JobEngine:
                     self._hand_over(job, resumed=False)
 
     def _hand_over(self, job: CalibrationJob, *, resumed: bool) -> None:
-        start = StartCalibration.model_validate(job.request)
+        token = new_token()
+        start = StartCalibration.model_validate({**job.request, "token": token})
         try:
             ack = self.bus.submit(start)
         except RemoteError as exc:
-            if exc.reply.code == "refused" and resumed:
-                # Only the gateway submits jobs, so the one the solver still runs is this one.
-                _touch(job, "still running on the solver after a gateway restart")
-                return
             if exc.reply.code == "refused":
+                job.status = "queued"
                 _touch(job, f"waiting: the solver refused it for now ({exc.reply.message})")
                 return
             fail(job, "solver-refused", f"the solver refused the job: {exc.reply.message}")
@@ -193,6 +290,7 @@ class JobEngine:
             "job %s: handed to the solver (attempt %d%s)", job.id, job.attempts + 1, resumed * ", resumed"
         )
         job.status, job.attempts, job.phase, job.poses_done = "running", job.attempts + 1, ack.state, 0
+        job.dispatch_token = token
         job.started_at = job.started_at or now
         _touch(job, "resumed after a gateway restart: measuring again from the first pose" if resumed else "")
 
@@ -218,7 +316,7 @@ class JobEngine:
 
     def cancel(self, job_id: str) -> CalibrationJob | None:
         """Cancel a queued job at once, or ask the solver to stop an active one."""
-        with self.cell_lock, self.db.session() as s:
+        with self.cell.deciding(), self.db.session() as s:
             job = _by_id(s, job_id)
             if job is None or job.status in FINAL_STATUSES or job.status == "cancelling":
                 return job
@@ -241,69 +339,124 @@ class JobEngine:
                 self._solver_lost()
             elif event.service == SOLVER:
                 self.kick()
-        elif isinstance(event, ProgressEvent):
+        elif isinstance(event.message, ProgressEvent):
             self._progress(event)
         else:
             self._result(event)
 
     def _solver_lost(self) -> None:
-        with self.cell_lock, self.db.session() as s:
+        """Mark the active jobs to be re-read from the solver (:meth:`reconcile`)."""
+        deadline = time.monotonic() + self.grace_s
+        with self.db.session() as s:
             for job in _active(s):
                 with job_context(job):
-                    log.warning("job %s: the solver left the bus: failed", job.id)
-                    fail(
-                        job, "solver-lost", "the calibration solver left the bus (killed, crashed or frozen)"
-                    )
+                    log.warning("job %s: the solver left the bus: re-reading the job's state", job.id)
+                    _touch(job, "the calibration solver left the bus: re-reading the job's state from it")
+                    self._unsettled.setdefault(job.id, deadline)
+        self.kick()
 
-    def _progress(self, event: ProgressEvent) -> None:
+    def accepts(self, job: CalibrationJob | None, event: JobEvent) -> bool:
+        """Does ``event`` belong to ``job`` as dispatched: the job is active (the gateway handed it
+        to the solver and it has not ended, nor is its result being stored) and the event is
+        signed with the dispatch token?"""
+        if job is None or job.status not in ACTIVE_STATUSES or job.id in self._verifying:
+            log.warning("ignored a %s for job %s: not active", event.message.schema_id, event.message.job_id)
+            return False
+        if not event.signed.signed_by(job.dispatch_token):
+            log.warning(
+                "ignored a %s for job %s: not signed with its dispatch token",
+                event.message.schema_id,
+                event.message.job_id,
+            )
+            return False
+        return True
+
+    def _progress(self, event: JobEvent) -> None:
+        progress = event.message
+        assert isinstance(progress, ProgressEvent)
         with self.db.session() as s:
-            job = _by_id(s, event.job_id)
-            if job is None or job.status in FINAL_STATUSES:
+            job = _by_id(s, progress.job_id)
+            if job is None or not self.accepts(job, event):
                 return
-            job.phase, job.poses_total = event.state, event.n_poses
-            _touch(job, event.message)
-            if event.pose_index is not None:
-                job.poses_done = event.pose_index + 1
-                centre = event.centre_S or (None, None, None)
+            job.phase, job.poses_total = progress.state, progress.n_poses
+            _touch(job, progress.message)
+            if progress.pose_index is not None:
+                job.poses_done = progress.pose_index + 1
+                centre = progress.centre_S or (None, None, None)
                 s.add(
                     Observation(
                         job_seq=job.seq,
                         attempt=job.attempts,
-                        pose_index=event.pose_index,
+                        pose_index=progress.pose_index,
                         centre_x=centre[0],
                         centre_y=centre[1],
                         centre_z=centre[2],
-                        n_points=event.n_points,
-                        message=event.message,
-                        stamp=event.stamp,
+                        n_points=progress.n_points,
+                        message=progress.message,
+                        stamp=progress.stamp,
                     )
                 )
 
-    def _result(self, event: ResultEvent) -> None:
-        with self.db.session() as s:
-            job = _by_id(s, event.job_id)
-            if job is None or job.status in FINAL_STATUSES:
+    def _result(self, event: JobEvent) -> None:
+        with self.cell.deciding(), self.db.session() as s:
+            job = _by_id(s, event.message.job_id)
+            if job is None:
                 return
-            context = job_context(job)
-            job.dataset = event.dataset
-            if event.state == "cancelled":
-                detail = event.error or "cancelled"
-                _finish(job, "cancelled", job_problem(job, "cancelled", detail, 409), detail)
-                return
-            if event.state == "failed" or event.result is None:
-                fail(job, "calibration-failed", event.error or "the solver returned no result")
-                return
-            _touch(job, "verifying the result (k-fold) and storing it")
-            cell_id = job.cell_id
-        with context:
-            self._store(event.job_id, cell_id, event, event.stamp)
+            self._unsettled.pop(job.id, None)
+            with job_context(job):
+                self._record(job, event)
+        self._store_pending()
+
+    def _record(self, job: CalibrationJob, event: JobEvent) -> None:
+        """Record a result event on ``job`` if it :meth:`accepts` it; a success is verified and
+        stored after the caller's transaction (:meth:`_after_record`)."""
+        result = event.message
+        assert isinstance(result, ResultEvent)
+        if not self.accepts(job, event):
+            return
+        if result.state == "cancelled":
+            detail = result.error or "cancelled"
+            _finish(job, "cancelled", job_problem(job, "cancelled", detail, 409), detail)
+            return
+        if result.state == "failed" or result.result is None:
+            fail(job, "calibration-failed", result.error or "the solver returned no result")
+            return
+        try:
+            dataset = dataset_path(self.archive, job.id)
+        except ValueError as exc:
+            fail(job, "verification-failed", f"the result could not be verified: {exc}")
+            return
+        if result.dataset is not None and Path(result.dataset).resolve() != dataset:
+            log.warning("job %s: the result names dataset %s; reading %s", job.id, result.dataset, dataset)
+        job.dataset = str(dataset)
+        _touch(job, "verifying the result (k-fold) and storing it")
+        self._verifying.add(job.id)
+        self._pending[job.id] = result
+
+    def _store_pending(self) -> None:
+        """Verify and store the accepted successes (outside any transaction: it takes seconds),
+        then let the other engine look for work."""
+        for job_id in list(self._pending):
+            result = self._pending.pop(job_id, None)
+            if result is None:
+                continue
+            try:
+                with self.db.session() as s:
+                    job = _by_id(s, job_id)
+                    if job is None:
+                        continue
+                    cell_id, context = job.cell_id, job_context(job)
+                with context:
+                    self._store(job_id, cell_id, result, result.stamp)
+            finally:
+                self._verifying.discard(job_id)
+        self.cell.released()
 
     def _store(self, job_id: str, cell_id: str, event: ResultEvent, stamp: datetime) -> None:
-        assert event.result is not None and event.dataset is not None
+        assert event.result is not None
         try:
-            stored, unverified = verify_and_store(
-                self.store, cell_id, event.result, Path(event.dataset), self.kfold
-            )
+            dataset = dataset_path(self.archive, job_id)
+            stored, unverified = verify_and_store(self.store, cell_id, event.result, dataset, self.kfold)
         except (ValueError, OSError) as exc:
             with self.db.session() as s:
                 job = _by_id(s, job_id)

@@ -1,23 +1,32 @@
 """``python -m services.gateway``: the gateway under uvicorn (settings from ``GRINDCELL_*``).
 
 ``--check-config`` prints the effective settings (secrets masked) and exits 0, or names each bad
-variable and exits 2, as every service does (:func:`services.config.startup`).
+variable and exits 2, as every service does (:func:`services.config.startup`). A database that
+cannot be opened and written (read-only, corrupt), or is missing beside a previous gateway's data,
+stops it with one line on stderr and exit 2 (:func:`services.gateway.startup.open_database`).
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 
 import uvicorn
 
-from services.config import startup
+from services.config import EXIT_CONFIG, startup
 from services.gateway.app import create_app
 from services.gateway.settings import GatewaySettings
+from services.gateway.startup import StartupError, open_database
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     """Serve the gateway on ``GRINDCELL_GATEWAY_HOST``:``GRINDCELL_GATEWAY_PORT`` until SIGTERM."""
     settings = startup(GatewaySettings, "gateway", argv)
+    try:
+        open_database(settings).dispose()
+    except StartupError as exc:
+        print(f"grindcell gateway: {exc}", file=sys.stderr)
+        raise SystemExit(EXIT_CONFIG) from None
     uvicorn.run(
         create_app(settings),
         host=settings.gateway_host,

@@ -5,13 +5,14 @@ path transformer when the cell is free (no calibration job active: both drive th
 the blade model, path and calibration carried in the request; the reply's figures are recorded
 and its robot targets (RAPID, KUKA KRL .src/.dat, CSV, JSON) stored as content-addressed files.
 A registration the gateway was waiting on when it stopped is queued again at start (it scans anew).
+A reply is recorded only for the registration it answers (same request id) while that one is still
+running; in the default secure cell the router lets only the path transformer serve the key.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import threading
 import uuid
 from typing import Any
 
@@ -31,11 +32,12 @@ from schemas.path_transform import (
 from services.bus import BusError
 from services.gateway.blobs import BlobStore
 from services.gateway.cellbus import CellBus
+from services.gateway.cellowner import CellOwner
 from services.gateway.db import Artifact, Database, Registration
 from services.gateway.db.models import utcnow
-from services.gateway.jobs import JobEngine
 from services.gateway.problems import ProblemError, problem
 from services.gateway.uploads import load_mesh, load_path, load_scan
+from services.gateway.worker import Worker
 from services.logs import log_context
 from services.store import CalibrationStore
 
@@ -136,7 +138,7 @@ def outcome_of(reply: PathTransformReply) -> dict[str, Any]:
     )
 
 
-class RegistrationEngine:
+class RegistrationEngine(Worker):
     """Runs queued registrations one at a time when the cell is free."""
 
     def __init__(
@@ -145,19 +147,12 @@ class RegistrationEngine:
         bus: CellBus,
         store: CalibrationStore,
         blobs: BlobStore,
-        jobs: JobEngine,
+        cell: CellOwner,
         interval_s: float,
     ) -> None:
-        self.db, self.bus, self.store, self.blobs, self.jobs = db, bus, store, blobs, jobs
-        self.interval_s = interval_s
-        self._stop = threading.Event()
-        self._kick = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def busy(self, s: Session) -> str | None:
-        """Why the cell is not free for a calibration job (a registration runs), or None."""
-        running = s.scalar(select(Registration.id).where(Registration.status == "running"))
-        return None if running is None else f"registration {running} is running"
+        super().__init__("gateway-registrations", interval_s, join_s=10.0)
+        self.db, self.bus, self.store, self.blobs, self.cell = db, bus, store, blobs, cell
+        cell.on_release(self.kick)
 
     def start(self) -> None:
         """Queue again what a previous gateway left running; start the worker."""
@@ -168,34 +163,18 @@ class RegistrationEngine:
                     "queued again after a gateway restart",
                     utcnow(),
                 )
-        self._thread = threading.Thread(target=self._loop, name="gateway-registrations", daemon=True)
-        self._thread.start()
+        self.start_loop()
 
-    def stop(self) -> None:
-        """Stop the worker after the request in flight (if any)."""
-        self._stop.set()
-        self._kick.set()
-        if self._thread is not None:
-            self._thread.join(10.0)
-
-    def kick(self) -> None:
-        """Look for work now."""
-        self._kick.set()
-
-    def _loop(self) -> None:
-        while not self._stop.is_set():
-            try:
-                while self.run_next():
-                    pass
-            except Exception:
-                log.exception("registration worker failed")
-            self._kick.wait(self.interval_s)
-            self._kick.clear()
+    def step(self) -> None:
+        """Run queued registrations while there are any and the cell is free."""
+        ran = True
+        while ran:
+            ran = self.run_next()
 
     def _claim(self) -> tuple[str, str | None] | None:
         """Mark the oldest queued registration running if the cell is free; its id and correlation id."""
-        with self.jobs.cell_lock, self.db.session() as s:
-            if self.jobs.active_job(s) is not None:
+        with self.cell.deciding(), self.db.session() as s:
+            if self.cell.holder(s) is not None:
                 return None
             reg = s.scalar(
                 select(Registration).where(Registration.status == "queued").order_by(Registration.seq)
@@ -234,6 +213,14 @@ class RegistrationEngine:
             log.warning("registration %s: failed: %s", reg_id, exc)
             self._end(reg_id, "failed", error=("transform-failed", f"{exc}"))
             return
+        if reply.request_id != reg_id:
+            log.warning("registration %s: ignored a reply for %r", reg_id, reply.request_id)
+            self._end(
+                reg_id,
+                "failed",
+                error=("transform-failed", f"the reply answers request {reply.request_id!r}, not this one"),
+            )
+            return
         outputs = None
         if reply.outputs is not None:
             texts = {
@@ -265,7 +252,9 @@ class RegistrationEngine:
     ) -> None:
         with self.db.session() as s:
             reg = s.scalar(select(Registration).where(Registration.id == reg_id))
-            assert reg is not None
+            if reg is None or reg.status != "running":
+                log.warning("registration %s: not running any more; its outcome is not recorded", reg_id)
+                return
             now = utcnow()
             reg.status, reg.outcome, reg.outputs, reg.finished_at, reg.updated_at = (
                 status,
@@ -282,4 +271,4 @@ class RegistrationEngine:
                 reg.message = detail
             else:
                 reg.message = "transformed"
-        self.jobs.kick()
+        self.cell.released()

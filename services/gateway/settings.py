@@ -16,6 +16,11 @@ class GatewaySettings(BusSettings):
         default=Path("grindcell-gateway"),
         description="Database (SQLite default), content-addressed files and the calibration store.",
     )
+    gateway_new_database: bool = Field(
+        default=False,
+        description="Start with a new empty SQLite database even though the data folder holds a "
+        "previous gateway's files (else a missing database refuses to start).",
+    )
     gateway_database_url: str | None = Field(
         default=None,
         description="SQLAlchemy URL (e.g. postgresql+psycopg://…); default SQLite in the data directory.",
@@ -31,6 +36,16 @@ class GatewaySettings(BusSettings):
     )
     gateway_recovery_wait_s: PositiveFloat = Field(
         default=1.5, description="At start, how long to wait for the services' liveliness tokens, s."
+    )
+    gateway_solver_grace_s: PositiveFloat = Field(
+        default=3.0,
+        description="How long a job whose solver left the bus may go unanswered (the bus reachable) "
+        "before it is failed, s; meanwhile its state is re-read from the solver.",
+    )
+    solver_archive_dir: Path = Field(
+        default=Path("grindcell-runs"),
+        description="The calibration solver's archive (the solver's own variable): results are read "
+        "only from <dir>/<job_id>/ inside it.",
     )
     gateway_transform_timeout_s: PositiveFloat = Field(
         default=300.0, description="Longest wait for the path transformer's reply, s."

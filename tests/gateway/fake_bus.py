@@ -11,7 +11,7 @@ import numpy as np
 
 from libcal.simulation import paper_cell
 from schemas.bus import BusMessage, ErrorReply
-from schemas.jobs import JobAck, StartCalibration
+from schemas.jobs import JobAck, JobStatus, ProgressEvent, ResultEvent, StartCalibration
 from schemas.motion import RobotState
 from schemas.path_transform import (
     CheckViewFigures,
@@ -21,9 +21,11 @@ from schemas.path_transform import (
     RegistrationFigures,
     ScanSummary,
 )
-from services.bus import RemoteError, ServiceUnavailable
+from services.bus import RemoteError, ServiceUnavailable, encode
+from services.bus.signing import Signed, sign
+from services.calibration_solver.archive import record_result, recorded_result
 from services.calibration_solver.handlers import JobControl, run_job
-from services.gateway.cellbus import BusEvent, Presence
+from services.gateway.cellbus import BusEvent, JobEvent, Presence
 from services.logs import current_context
 from services.robot_adapter.driver import SimulatedRobot
 from services.robot_adapter.handlers import read_state, robot_state
@@ -69,6 +71,10 @@ class FakeBus:
         self._control: JobControl | None = None
         self._thread: threading.Thread | None = None
         self._nominal = paper_cell()[1]
+        #: Whether this process's link to the bus is up (False: the gateway is cut off).
+        self.link = True
+        #: The job the fake solver runs now.
+        self._running: str | None = None
 
     def submit(self, start: StartCalibration) -> JobAck:
         self.dispatched.append(("submit", current_context()))
@@ -76,7 +82,10 @@ class FakeBus:
             raise ServiceUnavailable("calibration/job", 0.1)
         if self._thread is not None and self._thread.is_alive():
             raise RemoteError("calibration/job", ErrorReply(code="refused", message="busy"))
+        if recorded_result(self.archive / start.job_id) is not None:
+            raise RemoteError("calibration/job", ErrorReply(code="refused", message="finished here"))
         self.submitted.append(start)
+        self._running = start.job_id
         self._control = JobControl()
         self._thread = threading.Thread(target=self._run, args=(start, self._control), daemon=True)
         self._thread.start()
@@ -85,11 +94,41 @@ class FakeBus:
     def _run(self, start: StartCalibration, control: JobControl) -> None:
         if self.hold is not None:
             self.hold.wait(30.0)
-        run_job(start, LocalCell(), self._nominal, self.archive, self._publish, control)
+        run_job(start, LocalCell(), self._nominal, self.archive, self._signer(start), control)
 
-    def _publish(self, message: BusMessage) -> None:
-        if self._on_event is not None:
-            self._on_event(message)  # type: ignore[arg-type]
+    def _signer(self, start: StartCalibration) -> Callable[[BusMessage], None]:
+        """Publish as the solver does: signed with the start's token, the result kept first."""
+
+        def publish(message: BusMessage) -> None:
+            assert isinstance(message, ProgressEvent | ResultEvent)
+            payload = encode(message)
+            signed = Signed(payload, None if start.token is None else sign(start.token, payload))
+            if isinstance(message, ResultEvent):
+                record_result(self.archive / start.job_id, signed)
+                self._running = None
+            self.deliver(JobEvent(message, signed))
+
+        return publish
+
+    def deliver(self, event: BusEvent) -> None:
+        """Hand ``event`` to the gateway as the bus would (nothing while the link is down)."""
+        if self._on_event is not None and self.link:
+            self._on_event(event)
+
+    def job_status(self, job_id: str) -> JobStatus:
+        if "calibration_solver" not in self.alive or not self.link:
+            raise ServiceUnavailable("calibration/job", 0.1)
+        if self._running == job_id and self._thread is not None and self._thread.is_alive():
+            return JobStatus(job_id=job_id, state="running")
+        kept = recorded_result(self.archive / job_id)
+        if kept is None:
+            return JobStatus(job_id=job_id, state="unknown")
+        return JobStatus(
+            job_id=job_id, state="finished", result_payload=kept.payload.decode(), result_mac=kept.mac
+        )
+
+    def connected(self) -> bool:
+        return self.link
 
     def cancel(self, job_id: str) -> JobAck:
         self.dispatched.append(("cancel", current_context()))
@@ -179,6 +218,18 @@ class FakeBus:
         self.alive.remove(service)
         if self._on_event is not None:
             self._on_event(Presence(service, False))
+
+    def cut(self) -> None:
+        """This process loses its link: every service seems to leave, events are lost."""
+        for s in list(self.alive):
+            self.deliver(Presence(s, False))
+        self.link = False
+
+    def rejoin(self) -> None:
+        """The link is back: the services' tokens are seen again."""
+        self.link = True
+        for s in self.alive:
+            self.deliver(Presence(s, True))
 
     def close(self) -> None:
         self._on_event = None  # like a gateway gone: later events reach nobody

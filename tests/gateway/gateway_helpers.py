@@ -44,9 +44,11 @@ class Gateway:
         raise AssertionError(f"job {job_id} did not reach the condition: {job}")
 
 
-def settings_for(tmp: Path) -> GatewaySettings:
+def settings_for(tmp: Path, archive: Path | None = None) -> GatewaySettings:
     return GatewaySettings(
         cell_id="cell1",
+        solver_archive_dir=archive or tmp / "runs",
+        gateway_solver_grace_s=0.5,
         gateway_data_dir=tmp / "gw",
         gateway_bootstrap_key=ADMIN_KEY,
         gateway_dispatch_interval_s=0.05,
@@ -58,7 +60,7 @@ def settings_for(tmp: Path) -> GatewaySettings:
 
 def open_gateway(tmp: Path, bus: FakeBus) -> Iterator[Gateway]:
     """A running gateway on ``tmp`` with ``bus``, and keys of each scope."""
-    settings = settings_for(tmp)
+    settings = settings_for(tmp, bus.archive)
     app = create_app(settings, lambda _: bus)
     with TestClient(app) as client:
         keys = {"admin": ADMIN_KEY}

@@ -1,8 +1,15 @@
 """The engine: SQLite in WAL mode with ``synchronous=FULL`` (a committed job survives a power cut),
-or any SQLAlchemy URL (PostgreSQL); the schema is brought up to date with Alembic at start."""
+or any SQLAlchemy URL (PostgreSQL); the schema is brought up to date with Alembic at start.
+
+A :class:`Database` remembers what it opened: the SQLite file's device and inode, and a boot row
+it writes (:meth:`Database.mark_boot`). :meth:`Database.identity_problem` says when the file was
+deleted or replaced under the running gateway, which ``/readyz`` reports.
+"""
 
 from __future__ import annotations
 
+import os
+import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -12,6 +19,8 @@ from alembic import command
 from alembic.config import Config
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
+
+from services.gateway.db.models import GatewayBoot
 
 MIGRATIONS = Path(__file__).with_name("migrations")
 
@@ -55,6 +64,12 @@ class Database:
             Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
         migrate(url)
         self.url = url
+        #: The SQLite file (None for a server database) and its (device, inode) when opened.
+        sqlite = url.startswith("sqlite:///")
+        self.file: Path | None = Path(url.removeprefix("sqlite:///")) if sqlite else None
+        self._inode = _inode(self.file)
+        #: The id of the row :meth:`mark_boot` wrote (None before).
+        self.boot_id: str | None = None
         self.engine = make_engine(url)
         self._sessions = sessionmaker(self.engine, expire_on_commit=False)
         #: SQLite only: one connection of its own for point reads on the event loop (a polled
@@ -71,8 +86,39 @@ class Database:
         with self._sessions() as session, session.begin():
             yield session
 
+    def mark_boot(self) -> str:
+        """Write this start's boot row; its id (also :attr:`boot_id`)."""
+        boot = uuid.uuid4().hex
+        with self.session() as s:
+            s.add(GatewayBoot(id=boot))
+        self.boot_id = boot
+        return boot
+
+    def identity_problem(self) -> str | None:
+        """Why the database is not the one opened at start (file gone or replaced, boot row
+        missing), or None."""
+        if self.file is not None:
+            now = _inode(self.file)
+            if now is None:
+                return f"the database file {self.file} is gone"
+            if now != self._inode:
+                return f"the database file {self.file} was replaced"
+        if self.boot_id is not None:
+            with self.session() as s:
+                if s.get(GatewayBoot, self.boot_id) is None:
+                    return "the database lost the row written at start"
+        return None
+
     def dispose(self) -> None:
         """Close the pools' connections."""
         self.engine.dispose()
         if self.loop_engine is not None:
             self.loop_engine.dispose()
+
+
+def _inode(file: Path | None) -> tuple[int, int] | None:
+    try:
+        st = os.stat(file) if file is not None else None
+    except FileNotFoundError:
+        return None
+    return None if st is None else (st.st_dev, st.st_ino)

@@ -20,6 +20,8 @@ JOB_STATUSES: tuple[JobStatus, ...] = get_args(JobStatus)
 FINAL_STATUSES: frozenset[str] = frozenset({"succeeded", "failed", "cancelled"})
 #: States in which the solver holds the job.
 ACTIVE_STATUSES: frozenset[str] = frozenset({"running", "cancelling"})
+#: States a registration never leaves.
+REGISTRATION_FINAL_STATUSES: frozenset[str] = frozenset({"succeeded", "failed", "refused"})
 
 
 def utcnow() -> datetime:
@@ -68,6 +70,9 @@ class CalibrationJob(Base):
     calibration_cell: Mapped[str | None] = mapped_column(String(64))
     calibration_version: Mapped[int | None] = mapped_column(Integer)
     dataset: Mapped[str | None] = mapped_column(Text, doc="Where the solver archived the run.")
+    dispatch_token: Mapped[str | None] = mapped_column(
+        String(128), doc="The secret of the latest dispatch: the solver signs the job's events with it."
+    )
     idempotency_key: Mapped[str | None] = mapped_column(String(255))
     correlation_id: Mapped[str | None] = mapped_column(
         String(128), doc="X-Correlation-ID of the request that submitted it; its dispatch logs under it."
@@ -130,6 +135,15 @@ class Registration(Base):
     started_at: Mapped[datetime | None] = mapped_column(UtcDateTime)
     updated_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(UtcDateTime)
+
+
+class GatewayBoot(Base):
+    """One row per gateway start: ``/readyz`` reads its own back to know the file is the one it opened."""
+
+    __tablename__ = "gateway_boots"
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    started_at: Mapped[datetime] = mapped_column(UtcDateTime, default=utcnow)
 
 
 class Artifact(Base):

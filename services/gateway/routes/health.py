@@ -28,12 +28,13 @@ def healthz() -> dict[str, str]:
     responses={503: {"description": "Not ready: the database or the solver is missing."}},
 )
 def readyz(request: Request) -> JSONResponse:
-    """Ready when the database answers and the calibration solver is on the bus."""
+    """Ready when the database answers and is the one opened at start (same file, its boot row
+    there), and the calibration solver is on the bus."""
     checks: dict[str, Any] = {}
     try:
         with request.app.state.db.session() as s:
             s.execute(text("SELECT 1"))
-        checks["database"] = "ok"
+        checks["database"] = request.app.state.db.identity_problem() or "ok"
     except Exception as exc:
         checks["database"] = f"error: {type(exc).__name__}"
     checks["calibration_solver"] = "ok" if SOLVER in request.app.state.bus.live_services() else "absent"

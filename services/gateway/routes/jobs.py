@@ -20,7 +20,7 @@ from services.gateway.api_models import (
 from services.gateway.auth import Principal, require
 from services.gateway.db import CalibrationJob as JobRow
 from services.gateway.db import Observation
-from services.gateway.db.models import JobStatus
+from services.gateway.db.models import FINAL_STATUSES, JobStatus
 from services.gateway.deps import (
     API,
     JobColumns,
@@ -242,7 +242,7 @@ def cancel_job(
     """
     with request.app.state.db.session() as s:
         current = _load(s, job_id)
-        if current.status in ("succeeded", "failed", "cancelled"):
+        if current.status in FINAL_STATUSES:
             raise ProblemError("job-finished", 409, f"job {job_id} has already ended ({current.status})")
 
     def create(s: Session) -> Created:
