@@ -176,6 +176,15 @@ def router_config(variant: Variant) -> dict[str, Any]:
     }
 
 
+def loopback_router_config(port: int, users_file: Path) -> dict[str, Any]:
+    """The ``tcp`` router configuration on ``127.0.0.1:port`` with the dictionary ``users_file``:
+    the local secure cell (``grindcell cell up``) runs the deployment's access control as is."""
+    config = router_config("tcp")
+    config["listen"] = {"endpoints": [f"tcp/127.0.0.1:{port}"]}
+    config["transport"]["auth"]["usrpwd"]["dictionary_file"] = str(users_file)
+    return config
+
+
 _HEADERS: Final[Mapping[Variant, str]] = {
     "tcp": "TCP; clients authenticate with username/password (transport/auth/usrpwd).",
     "tls": "TLS (server certificate); clients authenticate with username/password.",

@@ -23,30 +23,72 @@ from schemas.path_transform import (
 from schemas.topics import Topics
 from services.bus import BusError, BusSettings, bus_session, configure_logging, live_services
 from services.cell.client import JobFollower, submit, transform
-from services.cell.launcher import Launcher, endpoints
+from services.cell.credentials import CellCredentials, default_folder
+from services.cell.launcher import Launcher, client_settings
 from services.io import DocumentError, load_document
 
-cell_app = typer.Typer(help="Run the cell's processes on the bus (peers on loopback).", no_args_is_help=True)
+cell_app = typer.Typer(
+    help="Run the cell's processes on loopback behind an authenticating router with access control.",
+    no_args_is_help=True,
+)
 
 CellOpt = Annotated[str, typer.Option("--cell", help="Cell id (the key prefix cell/<id>/).")]
-PortOpt = Annotated[int, typer.Option("--base-port", help="First of the services' loopback ports.")]
+PortOpt = Annotated[
+    int, typer.Option("--base-port", help="The router's loopback port (dev peer mode: the first service's).")
+]
+SecretsOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--secrets",
+        help="Folder of the cell's generated bus passwords [default: $XDG_STATE_HOME/grindcell/<cell>/bus].",
+    ),
+]
+DevOpt = Annotated[
+    bool,
+    typer.Option(
+        "--dev-peer-mode",
+        help="DEVELOPMENT ONLY: unauthenticated Zenoh peers, no router, no access control. Gives up "
+        "every bus check: any process on this host can move the robot, answer for a service and "
+        "publish job events (the gateway still refuses events not signed for a job it dispatched).",
+    ),
+]
 
 
-def _client(cell: str, base_port: int) -> BusSettings:
-    return BusSettings(cell_id=cell, connect=tuple(endpoints(base_port)))
+def _client(cell: str, base_port: int, secrets: Path | None, dev: bool) -> BusSettings:
+    """The operator's session: authenticated against the cell's router, or a dev peer."""
+    creds = None if dev else CellCredentials(secrets or default_folder(cell))
+    if creds is not None and not creds.users_file.is_file():
+        typer.echo(
+            f"error: no bus credentials in {creds.folder}: is the cell up (grindcell cell up)?", err=True
+        )
+        raise typer.Exit(2)
+    return client_settings(cell, base_port, "operator", creds)
 
 
 @cell_app.command("up")
-def up(cell: CellOpt = "cell1", base_port: PortOpt = 7460) -> None:
-    """Start adapters, solver and path transformer; restart crashed ones; stop on Ctrl-C/SIGTERM."""
+def up(
+    cell: CellOpt = "cell1",
+    base_port: PortOpt = 7460,
+    secrets: SecretsOpt = None,
+    dev_peer_mode: DevOpt = False,
+) -> None:
+    """Start the router, adapters, solver and path transformer; restart crashed ones; stop on
+    Ctrl-C/SIGTERM. The bus passwords are generated into --secrets (kept if there)."""
     configure_logging("INFO")
-    Launcher(cell, base_port).run()
+    if dev_peer_mode:
+        logging.getLogger(__name__).warning("development peer mode: no authentication, no access control")
+    Launcher(cell, base_port, secure=not dev_peer_mode, credentials=secrets).run()
 
 
 @cell_app.command("status")
-def status(cell: CellOpt = "cell1", base_port: PortOpt = 7460) -> None:
+def status(
+    cell: CellOpt = "cell1",
+    base_port: PortOpt = 7460,
+    secrets: SecretsOpt = None,
+    dev_peer_mode: DevOpt = False,
+) -> None:
     """List the services whose liveliness tokens are alive (exit 1 if none)."""
-    with bus_session(_client(cell, base_port)) as session:
+    with bus_session(_client(cell, base_port, secrets, dev_peer_mode)) as session:
         names = live_services(session, Topics(cell), timeout_s=1.5)
     for name in names:
         typer.echo(name)
@@ -70,11 +112,13 @@ def calibrate(
     timeout_s: Annotated[float, typer.Option("--timeout", help="Longest silence of the job, s.")] = 120.0,
     cell: CellOpt = "cell1",
     base_port: PortOpt = 7460,
+    secrets: SecretsOpt = None,
+    dev_peer_mode: DevOpt = False,
 ) -> None:
     """Submit a planned calibration job, print its progress (stderr) and result (stdout, JSON)."""
     logging.basicConfig(level="WARNING")
     job = StartCalibration(job_id=job_id, plan=poses, seed=seed, pitch_scale=pitch_scale)
-    with bus_session(_client(cell, base_port)) as session:
+    with bus_session(_client(cell, base_port, secrets, dev_peer_mode)) as session:
         follower = JobFollower(session, Topics(cell))
         try:
             submit(session, Topics(cell), job)
@@ -154,6 +198,8 @@ def transform_cmd(
     timeout_s: Annotated[float, typer.Option("--timeout", help="Longest wait for the reply, s.")] = 300.0,
     cell: CellOpt = "cell1",
     base_port: PortOpt = 7460,
+    secrets: SecretsOpt = None,
+    dev_peer_mode: DevOpt = False,
 ) -> None:
     """Scan the blade the robot holds, register it, transform the raster path; print the figures and
     write the RAPID module (exit 1 if the registration was refused, 2 on a bus or input error)."""
@@ -177,7 +223,7 @@ def transform_cmd(
     except (DocumentError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-    with bus_session(_client(cell, base_port)) as session:
+    with bus_session(_client(cell, base_port, secrets, dev_peer_mode)) as session:
         try:
             reply = transform(session, Topics(cell), message, timeout_s).message
         except BusError as exc:

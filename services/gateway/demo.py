@@ -75,7 +75,7 @@ def run_demo(out: Path, say: Callable[[str], None], poses: int = 24) -> dict[str
         "GRINDCELL_DATA_DIR": str(out / "store"),
     }
     logs = out / "logs"
-    launcher = Launcher(CELL, base, extra_env=env, max_restarts=0, log_dir=logs)
+    launcher = Launcher(CELL, base, extra_env=env, max_restarts=0, log_dir=logs, credentials=out / "bus")
     key = "gck_" + secrets.token_urlsafe(24)
     gateway = GatewayProcess(
         CELL,
@@ -83,7 +83,12 @@ def run_demo(out: Path, say: Callable[[str], None], poses: int = 24) -> dict[str
         out / "gateway",
         endpoints(base),
         key,
-        {"GRINDCELL_LEASE_MS": "1000", "GRINDCELL_LOG_LEVEL": "WARNING"},
+        {
+            **launcher.client_env("gateway"),
+            "GRINDCELL_LEASE_MS": "1000",
+            "GRINDCELL_LOG_LEVEL": "WARNING",
+            "GRINDCELL_SOLVER_ARCHIVE_DIR": env["GRINDCELL_SOLVER_ARCHIVE_DIR"],
+        },
         log=logs / "gateway.log",
     )
     say(

@@ -25,6 +25,7 @@ def test_a_million_points_cross_bit_identical(tmp_path: Path) -> None:
         services=("scanner_adapter",),
         max_restarts=0,
         extra_env={"GRINDCELL_SCANNER_MODE": "replay", "GRINDCELL_SCANNER_REPLAY_DIR": str(tmp_path)},
+        secure=False,  # the bulk figure is the peers' own link
     )
     launcher.start()
     try:

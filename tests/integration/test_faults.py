@@ -72,9 +72,12 @@ def test_out_of_limit_move_is_refused_and_the_job_reports_it(cell) -> None:
     _, nominal = paper_cell()
     bad = np.array(_poses(13))
     bad[5, 2] = nominal.robot.joint_limits[2, 1] + 0.2
-    with pytest.raises(RemoteError, match=r"joint 3 target .* outside its limits"):
+    with (
+        cell.open_as("calibration_solver") as solver,
+        pytest.raises(RemoteError, match=r"joint 3 target .* outside its limits"),
+    ):
         request(
-            cell.session,
+            solver,
             cell.topics.robot_move,
             MoveRequest(request_id="m", q=tuple(bad[5])),
             (RobotState,),
@@ -89,11 +92,12 @@ def test_out_of_limit_move_is_refused_and_the_job_reports_it(cell) -> None:
 
 
 def test_malformed_and_wrong_version_requests_are_rejected_and_service_keeps_serving(cell) -> None:
-    for payload in (b"\x00garbage", b'{"schema_id": "grindcell.scan-request/9", "request_id": "x"}'):
-        replies = list(cell.session.get(cell.topics.scanner_scan, payload=payload, timeout=5.0))
-        assert replies[0].err is not None
-        assert b"bad-request" in replies[0].err.payload.to_bytes()
-    reply = request(cell.session, cell.topics.scanner_scan, ScanRequest(request_id="ok"), (ScanReply,), 10.0)
+    with cell.open_as("calibration_solver") as solver:
+        for payload in (b"\x00garbage", b'{"schema_id": "grindcell.scan-request/9", "request_id": "x"}'):
+            replies = list(solver.get(cell.topics.scanner_scan, payload=payload, timeout=5.0))
+            assert replies[0].err is not None
+            assert b"bad-request" in replies[0].err.payload.to_bytes()
+        reply = request(solver, cell.topics.scanner_scan, ScanRequest(request_id="ok"), (ScanReply,), 10.0)
     assert reply.arrays["points"].shape[1] == 3
     state = request(cell.session, cell.topics.robot_state, StateRequest(request_id="s"), (RobotState,), 5.0)
     assert len(state.message.q) == 6
@@ -103,4 +107,10 @@ def test_every_service_exits_within_5_s_of_sigterm(cell) -> None:
     t0 = time.monotonic()
     codes = cell.launcher.stop(timeout_s=5.0)
     assert time.monotonic() - t0 < 5.0
-    assert codes == {"robot_adapter": 0, "scanner_adapter": 0, "calibration_solver": 0, "path_transformer": 0}
+    assert codes == {
+        "robot_adapter": 0,
+        "scanner_adapter": 0,
+        "calibration_solver": 0,
+        "path_transformer": 0,
+        "bus_router": 0,
+    }

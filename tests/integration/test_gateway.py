@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -10,49 +9,25 @@ from typing import Any
 
 import numpy as np
 import pytest
-from tests_integration_support import free_base_port
+from cell_processes import running_gateway, wait_ready_http
 
 from libcal import MeasurementVolume
 from libcal.simulation import paper_cell, physical_poses
-from services.cell.readiness import startup_budget_s
 from services.gateway.client import MesClient
 from services.gateway.process import GatewayProcess
-
-ADMIN = "gck_integration-admin-0123456789"
 
 
 def _poses(n: int, seed: int) -> list[list[float]]:
     return physical_poses(paper_cell()[1], MeasurementVolume(), n, np.random.default_rng(seed)).tolist()
 
 
-def _connect(cell: Any) -> list[str]:
-    return [e for m in cell.launcher.managed for e in json.loads(m.env["GRINDCELL_LISTEN"])]
-
-
 @pytest.fixture
 def gateway(cell: Any, tmp_path: Path) -> Iterator[tuple[GatewayProcess, MesClient]]:
-    gw = GatewayProcess(
-        cell.topics.cell_id,
-        free_base_port(1),
-        tmp_path / "gw",
-        _connect(cell),
-        ADMIN,
-        {"GRINDCELL_LEASE_MS": "1000", "GRINDCELL_GATEWAY_KFOLD": "4"},
-    )
-    gw.start()
-    client = MesClient(gw.url, ADMIN)
-    try:
+    with running_gateway(cell, tmp_path / "gw") as (gw, client):
         yield gw, client
-    finally:
-        client.close()
-        gw.stop()
 
 
-def _ready(client: MesClient) -> None:
-    deadline = time.monotonic() + startup_budget_s(1)  # grows with the machine's load
-    while client.http.get("/readyz").status_code != 200:
-        assert time.monotonic() < deadline, client.http.get("/readyz").text
-        time.sleep(0.1)
+_ready = wait_ready_http
 
 
 def test_mes_job_progress_result_activation(gateway: tuple[GatewayProcess, MesClient]) -> None:

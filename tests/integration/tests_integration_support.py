@@ -3,19 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+from cell_processes import BLADE_MESH, CELL, MODEL_SPACING
 
 from libcal import MeasurementVolume
 from libcal.simulation import paper_cell, physical_poses
 from services.cell.ports import free_base_port
 
 __all__ = ["BLADE_MESH", "CELL", "MODEL_SPACING", "free_base_port", "joint_targets"]
-
-#: The cell id of the integration cell.
-CELL = "it"
-#: Coarse blades (sections along the span, points per side) and CAD sampling (mm) keep a
-#: registration under a second.
-BLADE_MESH = (60, 40)
-MODEL_SPACING = 1.5
 
 
 def joint_targets(n: int, seed: int) -> tuple[tuple[float, ...], ...]:
