@@ -11,8 +11,11 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import zenoh
 
+from libcal import MeasurementVolume
+from libcal.simulation import paper_cell, physical_poses
 from schemas.topics import Topics
 from services.bus import bus_session, live_services
 from services.cell.launcher import DEFAULT_SERVICES, Launcher
@@ -28,6 +31,13 @@ CELL = "it"
 BLADE_MESH = (60, 40)
 MODEL_SPACING = 1.5
 ADMIN = "gck_integration-admin-0123456789"
+
+
+def joint_targets(n: int, seed: int) -> tuple[tuple[float, ...], ...]:
+    """``n`` joint targets (rad) that show the sphere to the scanner in the seed paper's cell."""
+    _, nominal = paper_cell()
+    q = physical_poses(nominal, MeasurementVolume(), n, np.random.default_rng(seed))
+    return tuple(tuple(float(x) for x in row) for row in q)
 
 
 @dataclass

@@ -57,9 +57,16 @@ class FakeBus:
     """:class:`~services.gateway.cellbus.CellBus` with the solver's ``run_job`` in a thread."""
 
     def __init__(
-        self, archive: Path, *, alive: list[str] | None = None, hold: threading.Event | None = None
+        self,
+        archive: Path,
+        *,
+        alive: list[str] | None = None,
+        hold: threading.Event | None = None,
+        survive_close: bool = False,
     ) -> None:
         self.archive = archive
+        #: A job goes on after the gateway closed the bus (the solver outlives a gateway restart).
+        self.survive_close = survive_close
         self.alive = list(SERVICES if alive is None else alive)
         self.hold = hold
         self.submitted: list[StartCalibration] = []
@@ -114,6 +121,12 @@ class FakeBus:
         """Hand ``event`` to the gateway as the bus would (nothing while the link is down)."""
         if self._on_event is not None and self.link:
             self._on_event(event)
+
+    def wait_job_end(self, timeout_s: float = 60.0) -> None:
+        """Until the fake solver's job thread has ended."""
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+            assert not self._thread.is_alive()
 
     def job_status(self, job_id: str) -> JobStatus:
         if "calibration_solver" not in self.alive or not self.link:
@@ -233,6 +246,8 @@ class FakeBus:
 
     def close(self) -> None:
         self._on_event = None  # like a gateway gone: later events reach nobody
+        if self.survive_close:
+            return
         if self._control is not None:
             self._control.stop("bus closed", "cancelled")
         if self.hold is not None:
