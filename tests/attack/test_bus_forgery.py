@@ -77,7 +77,7 @@ def test_forged_results_for_a_running_and_a_queued_job_change_neither(
         while _status(mes, running)["progress"]["poses_done"] < 1:
             assert time.monotonic() < deadline
             time.sleep(0.05)
-        queued = mes.submit_calibration({**body, "poses": [list(q) for q in joint_targets(14, 3)], "seed": 3})
+        queued = mes.submit_calibration({**body, "poses": [list(q) for q in joint_targets(14, 3)], "seed": 5})
         assert _status(mes, queued)["status"] == "queued"
         messages = _forgeries(running["id"]) + _forgeries(queued["id"])
         sent = 2 * len(messages)

@@ -61,25 +61,22 @@ def test_unsigned_or_wrongly_signed_events_change_no_job(tmp_path: Path) -> None
         assert (first["attempts"], second["attempts"]) == (1, 1)
 
 
-def test_the_dataset_is_read_from_the_archive_never_from_the_message(tmp_path: Path) -> None:
+def test_a_dataset_resolving_outside_the_archive_is_refused(tmp_path: Path) -> None:
     outside = tmp_path / "elsewhere"
     outside.mkdir()
-    bus = FakeBus(tmp_path / "runs")
+    hold = threading.Event()
+    bus = FakeBus(tmp_path / "runs", hold=hold, survive_close=True)
     for gw in open_gateway(tmp_path, bus):
         job = gw.client.post("/v1/calibration-jobs", json=JOB, headers=gw.headers()).json()
-        done = gw.wait_job(job["id"], lambda j: j["status"] in FINAL, 240.0)
-        assert done["status"] == "succeeded", done["error"]
-        # The job's folder replaced by a link out of the archive: refused, naming the archive.
-        link_job = gw.client.post(
-            "/v1/calibration-jobs", json={**JOB, "seed": 7}, headers=gw.headers()
-        ).json()
-        gw.wait_job(link_job["id"], lambda j: j["status"] == "running")
-        bus.wait_job_end()
-        folder = bus.archive / link_job["id"]
-        folder.rename(outside / link_job["id"])
-        folder.symlink_to(outside / link_job["id"])
+        gw.wait_job(job["id"], lambda j: j["status"] == "running")
+    hold.set()
+    bus.wait_job_end()
+    # The job's folder replaced by a link out of the archive while the gateway was down.
+    folder = bus.archive / job["id"]
+    folder.rename(outside / job["id"])
+    folder.symlink_to(outside / job["id"])
     for gw in open_gateway(tmp_path, bus):
-        end = gw.wait_job(link_job["id"], lambda j: j["status"] in FINAL, 240.0)
+        end = gw.wait_job(job["id"], lambda j: j["status"] in FINAL, 240.0)
     assert end["status"] == "failed" and "outside the solver's archive" in end["error"]["detail"]
 
 
