@@ -111,7 +111,10 @@ COMMANDS: dict[str, Lazy] = {
         "services.cli._store:store_app",
         "The calibration lifecycle store: immutable versions per cell, one active.",
     ),
-    "cell": Lazy("services.cli._cell:cell_app", "Run the cell's processes on the bus (peers on loopback)."),
+    "cell": Lazy(
+        "services.cli._cell:cell_app",
+        "Run the cell's processes on loopback behind an authenticating router with access control.",
+    ),
     "robot": Lazy(
         "services.cli._robot:robot_app",
         "Robot models: from a vendor's DH table or a URDF; validate, show, list.",

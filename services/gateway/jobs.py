@@ -193,7 +193,9 @@ class JobEngine(Worker):
 
     def _settle(self, job: CalibrationJob, status: JobStatus, unknown: Literal["resume", "fail"]) -> None:
         """Act on what the solver says of ``job`` (its row in the caller's session)."""
-        if status.state == "running":
+        if status.state == "running" and job.status == "cancelling":
+            self._send_cancel(job)
+        elif status.state == "running":
             _touch(job, "still running on the solver")
         elif status.state == "finished":
             signed = Signed((status.result_payload or "").encode(), status.result_mac)

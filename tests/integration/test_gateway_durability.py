@@ -18,13 +18,10 @@ from services.gateway.client import MesClient
 FREEZE_S = 8.0
 
 
-def _running_job(mes: MesClient, n: int, seed: int) -> dict[str, Any]:
-    body = {
-        "job_order": f"WO-{seed}",
-        "equipment": "CELL-IT",
-        "poses": [list(q) for q in joint_targets(n, seed)],
-    }
-    job = mes.submit_calibration({**body, "seed": seed})
+def _running_job(mes: MesClient) -> dict[str, Any]:
+    """A job that calibrates (the poses and seed of test_calibration_job), once it is measuring."""
+    poses = [list(q) for q in joint_targets(14, 3)]
+    job = mes.submit_calibration({"job_order": "WO-D", "equipment": "CELL-IT", "poses": poses, "seed": 5})
     deadline = time.monotonic() + 60.0
     while mes.get(job["href"]).json()["progress"]["poses_done"] < 1:
         assert time.monotonic() < deadline
