@@ -77,7 +77,7 @@ def test_forged_results_for_a_running_and_a_queued_job_change_neither(
         while _status(mes, running)["progress"]["poses_done"] < 1:
             assert time.monotonic() < deadline
             time.sleep(0.05)
-        queued = mes.submit_calibration({**body, "poses": [list(q) for q in joint_targets(14, 3)], "seed": 5})
+        queued = mes.submit_calibration({**body, "poses": [list(q) for q in joint_targets(20, 4)], "seed": 4})
         assert _status(mes, queued)["status"] == "queued"
         messages = _forgeries(running["id"]) + _forgeries(queued["id"])
         sent = 2 * len(messages)
@@ -111,7 +111,7 @@ def test_forged_results_for_a_running_and_a_queued_job_change_neither(
     attack_tally.forged(sent, accepted=accepted)
     attack_tally.lost(sum(e["status"] not in FINAL for e in ends))
     assert mid[0] == "running" and mid[1] in ("queued", "running")
-    for end, n in zip(ends, (24, 14), strict=True):
+    for end, n in zip(ends, (24, 20), strict=True):
         assert end["status"] == "succeeded", end["error"]
         assert end["attempts"] == 1 and end["progress"]["poses_total"] == n and end["result"] is not None
 

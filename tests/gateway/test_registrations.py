@@ -252,3 +252,21 @@ def test_check_views_with_an_uploaded_scan_are_rejected_naming_the_field(
         "check_views_per_strip": 0,
     }
     assert gw.client.post("/v1/blade-registrations", json=off, headers=gw.headers()).status_code == 404
+
+
+def test_a_reply_answering_another_request_is_not_recorded(
+    calibrated: Gateway, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    gw = calibrated
+    real = gw.bus.transform
+
+    def forged(message: Any, arrays: Any) -> Any:
+        return real(message, arrays).model_copy(update={"request_id": "br-someone-else"})
+
+    monkeypatch.setattr(gw.bus, "transform", forged)
+    r = gw.client.post(
+        "/v1/blade-registrations", json={**REG, "calibration": "cell1:v1"}, headers=gw.headers()
+    )
+    reg = _wait(gw, r.json()["href"])
+    assert reg["status"] == "failed" and reg["targets"] is None and reg["outcome"] is None
+    assert "answers request 'br-someone-else', not this one" in reg["error"]["detail"]
