@@ -158,6 +158,7 @@ def test_cell_transform_command_asks_for_check_views(cell, tmp_path) -> None:
     rapid = tmp_path / "GrindPath.mod"
     args = ["cell", "transform", "--calibration", str(calibration), "--strips", "2", "--spacing", "40"]
     args += ["--check-views", "1", "--rapid", str(rapid), "--cell", CELL, "--base-port", str(cell.base_port)]
+    args += ["--secrets", str(cell.launcher.credentials.folder)]  # the operator's password of this cell
     out = CliRunner().invoke(app, args)
     assert out.exit_code == 0, out.output
     assert "check views: 4 of 4 accepted (1 per strip)" in out.output
