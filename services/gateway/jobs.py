@@ -296,12 +296,6 @@ class JobEngine(Worker):
         job.started_at = job.started_at or now
         _touch(job, "resumed after a gateway restart: measuring again from the first pose" if resumed else "")
 
-    @staticmethod
-    def active_job(s: Session) -> CalibrationJob | None:
-        """The job the solver holds, if any."""
-        active = _active(s)
-        return active[0] if active else None
-
     def _send_cancel(self, job: CalibrationJob) -> None:
         try:
             self.bus.cancel(job.id)
