@@ -99,7 +99,7 @@ def _run_cell(
         "GRINDCELL_TRANSFORMER_ARCHIVE_DIR": str(out / "transforms"),
         "GRINDCELL_DATA_DIR": str(out / "store"),
     }
-    launcher = Launcher(CELL, base, extra_env=env, max_restarts=0, log_dir=logs)
+    launcher = Launcher(CELL, base, extra_env=env, max_restarts=0, log_dir=logs, credentials=out / "bus")
     key = "gck_" + secrets.token_urlsafe(24)
     gateway = GatewayProcess(
         CELL,
@@ -107,7 +107,12 @@ def _run_cell(
         out / "gateway",
         endpoints(base),
         key,
-        {"GRINDCELL_LEASE_MS": "1000", "GRINDCELL_LOG_LEVEL": "WARNING"},
+        {
+            **launcher.client_env("gateway"),
+            "GRINDCELL_LEASE_MS": "1000",
+            "GRINDCELL_LOG_LEVEL": "WARNING",
+            "GRINDCELL_SOLVER_ARCHIVE_DIR": env["GRINDCELL_SOLVER_ARCHIVE_DIR"],
+        },
         log=logs / "gateway.log",
     )
     say(
