@@ -14,7 +14,7 @@ from pydantic import BaseModel
 from schemas.bus import ErrorReply
 from schemas.calibration import CalibrationDataset, CalibrationResultDocument
 from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, ResultEvent, StartCalibration
-from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
+from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest, SweepReply, SweepRequest
 from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.planning import PosePlan
 from schemas.robot import RobotSpec
@@ -49,6 +49,8 @@ MESSAGES: dict[str, type[BaseModel]] = {
     "bus-job-result": ResultEvent,
     "bus-move-reply": MoveReply,
     "bus-move-request": MoveRequest,
+    "bus-sweep-reply": SweepReply,
+    "bus-sweep-request": SweepRequest,
     "bus-path-transform-reply": PathTransformReply,
     "bus-path-transform-request": PathTransformRequest,
     "bus-robot-state": RobotState,

@@ -1,4 +1,4 @@
-"""Robot-adapter messages: the robot's state, and joint-target moves."""
+"""Robot-adapter messages: the robot's state, joint-target moves, and sweeps about a pose."""
 
 from __future__ import annotations
 
@@ -13,6 +13,8 @@ STATE_REQUEST_SCHEMA_ID: Final = "grindcell.robot-state-request/1"
 ROBOT_STATE_SCHEMA_ID: Final = "grindcell.robot-state/1"
 MOVE_REQUEST_SCHEMA_ID: Final = "grindcell.move-request/1"
 MOVE_REPLY_SCHEMA_ID: Final = "grindcell.move-reply/1"
+SWEEP_REQUEST_SCHEMA_ID: Final = "grindcell.sweep-request/1"
+SWEEP_REPLY_SCHEMA_ID: Final = "grindcell.sweep-reply/1"
 
 
 class StateRequest(BusMessage):
@@ -58,3 +60,24 @@ class MoveReply(BusMessage):
     request_id: str
     state: RobotState
     duration_s: NonNegativeFloat
+
+
+class SweepRequest(BusMessage):
+    """Sweep the joints about where the robot stands, forward and back, once:
+    ``q(t) = q_ref + sin(2π t / duration_s) · dq`` for ``0 ≤ t ≤ duration_s``; the reply comes
+    when the robot is back at ``q_ref``. A line profiler records while the part crosses its laser."""
+
+    schema_id: Literal["grindcell.sweep-request/1"] = SWEEP_REQUEST_SCHEMA_ID
+    request_id: str = Field(min_length=1)
+    dq: tuple[FiniteFloat, ...] = Field(min_length=1, description="Amplitude per joint, rad.")
+    duration_s: PositiveFloat = Field(description="The whole sweep, forward and back, s.")
+
+
+class SweepReply(BusMessage):
+    """A finished sweep: where it started and ended (``state``) and when it ran (wall clock)."""
+
+    schema_id: Literal["grindcell.sweep-reply/1"] = SWEEP_REPLY_SCHEMA_ID
+    request_id: str
+    state: RobotState
+    started: AwareDatetime = Field(description="When the sweep began (t = 0).")
+    duration_s: PositiveFloat

@@ -60,6 +60,11 @@ class Topics:
         return f"{self.root}/robot/move"
 
     @property
+    def robot_sweep(self) -> str:
+        """Queryable of the robot adapter: a sweep about the current pose, replied when back."""
+        return f"{self.root}/robot/sweep"
+
+    @property
     def calibration_job(self) -> str:
         """Queryable of the calibration solver: start or cancel a job."""
         return f"{self.root}/calibration/job"

@@ -1,7 +1,9 @@
 """The robot-controller interface, and a simulated robot behind it.
 
 :class:`RobotDriver` is what a controller adapter implements: :class:`SimulatedRobot` here, the
-ABB controller over Robot Web Services in :mod:`services.robot_adapter.abb.rws`.
+ABB controller over Robot Web Services in :mod:`services.robot_adapter.abb.rws`. A driver that can
+also sweep about its pose while a line profiler records (:class:`SweepingDriver`) serves
+``robot/sweep``; today that is the simulated robot only.
 """
 
 from __future__ import annotations
@@ -58,6 +60,17 @@ class RobotDriver(Protocol):
         ...
 
 
+class SweepingDriver(RobotDriver, Protocol):
+    """A controller that sweeps its joints about the current pose, forward and back, once."""
+
+    def sweep(self, dq: FloatArray, duration: float) -> float:
+        """Run ``q(t) = q_ref + sin(2π t / duration)·dq`` (rad) for ``0 ≤ t ≤ duration`` s in real
+        time, ``q_ref`` the current joints; block until back and return the wall-clock time
+        (``time.time()``) of ``t = 0``. Raises :class:`Refused` when ``q_ref ± dq`` leaves the
+        joint limits or the robot is moving."""
+        ...
+
+
 def check_targets(q: FloatArray, limits: FloatArray) -> FloatArray:
     """``q`` as an (n,) float array inside ``limits`` (n, 2) rad, or :class:`Refused` naming why."""
     q = np.asarray(q, dtype=np.float64)
@@ -103,6 +116,8 @@ class SimulatedRobot:
         self._q: FloatArray = np.zeros(n) if home is None else np.asarray(home, dtype=np.float64)
         self._scatter: FloatArray = np.zeros(3)
         self._moving = False
+        #: the sweep under way: (q_ref, dq, wall-clock start, duration), or None
+        self._sweep: tuple[FloatArray, FloatArray, float, float] | None = None
         self._lock = threading.Lock()
 
     @property
@@ -111,9 +126,14 @@ class SimulatedRobot:
         return self._nominal.joint_limits
 
     def read(self) -> Reading:
-        """Joint readings, nominal flange pose, and the true (scattered) flange pose."""
+        """Joint readings, nominal flange pose, and the true (scattered) flange pose; during a
+        sweep, those of the instant of reading."""
         with self._lock:
-            q, scatter, moving = self._q.copy(), self._scatter.copy(), self._moving
+            q, scatter, moving, sweep = self._q.copy(), self._scatter.copy(), self._moving, self._sweep
+        if sweep is not None:
+            q_ref, dq, start, duration = sweep
+            phase = min(max(time.time() - start, 0.0), duration) / duration
+            q = q_ref + np.sin(2.0 * np.pi * phase) * dq
         true = forward_kinematics(self._true, q[None])[0]
         true = make_transform(np.eye(3), scatter) @ true
         return Reading(q, forward_kinematics(self._nominal, q[None])[0], moving, true)
@@ -135,3 +155,26 @@ class SimulatedRobot:
                 self._scatter = self._rng.normal(0.0, self._sigma, 3)
                 self._moving = False
         return duration
+
+    def sweep(self, dq: FloatArray, duration: float) -> float:
+        """Sweep about the current joints in real time (``time_scale`` does not apply: a profiler
+        records it); the scatter of the pose holds throughout. See :class:`SweepingDriver`."""
+        dq = np.asarray(dq, dtype=np.float64)
+        if not np.isfinite(duration) or duration <= 0:
+            raise Refused(f"duration_s: a sweep takes a positive time, got {duration}")
+        with self._lock:
+            if self._moving:
+                raise Refused("the robot is already moving")
+            q_ref = self._q.copy()
+            if dq.shape != q_ref.shape:
+                raise Refused(f"dq: the robot has {len(q_ref)} joints, got {dq.size} amplitudes")
+            for end in (q_ref + dq, q_ref - dq):
+                check_targets(end, self.joint_limits)
+            start = time.time()
+            self._moving, self._sweep = True, (q_ref, dq, start, duration)
+        try:
+            time.sleep(max(0.0, start + duration - time.time()))
+        finally:
+            with self._lock:
+                self._moving, self._sweep = False, None
+        return start

@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from libcal._validation import FloatArray
-from schemas.motion import MoveReply, MoveRequest, RobotState
+from schemas.motion import MoveReply, MoveRequest, RobotState, SweepReply, SweepRequest
+from services.bus import Refused
 from services.robot_adapter.driver import Reading, RobotDriver
 
 
@@ -42,3 +43,25 @@ def move(driver: RobotDriver, request: MoveRequest) -> MoveReply:
     """
     duration = driver.move(np.asarray(request.q), request.speed)
     return MoveReply(request_id=request.request_id, state=read_state(driver), duration_s=duration)
+
+
+def sweep(driver: RobotDriver, request: SweepRequest) -> SweepReply:
+    """Sweep about the current pose (a :class:`~services.robot_adapter.driver.SweepingDriver`);
+    the reply comes when back.
+
+    Raises
+    ------
+    Refused
+        A driver that cannot sweep (the RWS driver: its RAPID module has no sweep), amplitudes
+        that leave the joint limits or do not match the joints, or a move under way.
+    """
+    sweep_fn = getattr(driver, "sweep", None)
+    if sweep_fn is None:
+        raise Refused(f"robot/sweep: the {type(driver).__name__} driver cannot sweep about a pose")
+    started = float(sweep_fn(np.asarray(request.dq), request.duration_s))
+    return SweepReply(
+        request_id=request.request_id,
+        state=read_state(driver),
+        started=datetime.fromtimestamp(started, UTC),
+        duration_s=request.duration_s,
+    )

@@ -42,9 +42,26 @@ class RobotAdapterSettings(SimulatedCellSettings):
         default=False,
         description="Emulated controllers only: the simulated true flange pose (simulated scanner).",
     )
+    robot_egm_target: str | None = Field(
+        default=None,
+        pattern=r"^[^:\s]+:\d{1,5}$",
+        description=(
+            "Simulated robot: HOST:PORT to stream its readings to as EGM (a controller streams its "
+            "own); None: no stream."
+        ),
+    )
+    robot_egm_rate: PositiveFloat = Field(default=250.0, description="Simulated robot: the EGM rate, Hz.")
+    robot_egm_clock_offset_s: float = Field(
+        default=0.0, description="Simulated robot: its EGM clock minus this host's, s."
+    )
 
     @model_validator(mode="after")
     def _robot_url(self) -> RobotAdapterSettings:
+        if self.robot_egm_target is not None and self.robot_url != "simulated":
+            raise ValueError(
+                "robot_egm_target: only the simulated robot streams EGM from the adapter; a "
+                "controller streams its own (docs/abb.md)"
+            )
         if self.robot_url == "simulated":
             return self
         from services.robot_adapter.abb.rws_connect import parse_robot_url

@@ -51,6 +51,21 @@ def sphere_scan(
     return np.asarray(cloud.points, dtype=np.float32)
 
 
+def seen_cell(state: RobotState, true: CellModel) -> CellModel:
+    """The true cell as the scanner sees it at ``state``: the robot's repeatability scatter (its
+    true flange pose minus the true kinematics at the joint readings) folded into ``T_S_B``, so
+    the true kinematics at ``state.q`` put the flange exactly where the simulated robot has it.
+
+    Raises
+    ------
+    Refused
+        The robot reports no simulated truth (a simulated scanner needs the simulated robot).
+    """
+    q = np.asarray(state.q, dtype=np.float64)[None]
+    scatter = _true_flange(state) @ invert(forward_kinematics(true.robot, q)[0])
+    return CellModel(robot=true.robot, T_S_B=true.T_S_B @ scatter, c_E=true.c_E)
+
+
 def blade_scan(
     state: RobotState,
     true: CellModel,
@@ -73,9 +88,7 @@ def blade_scan(
         The robot reports no simulated truth (a simulated scanner needs the simulated robot).
     """
     q = np.asarray(state.q, dtype=np.float64)[None]
-    scatter = _true_flange(state) @ invert(forward_kinematics(true.robot, q)[0])
-    seen = CellModel(robot=true.robot, T_S_B=true.T_S_B @ scatter, c_E=true.c_E)
-    scan = scan_blade(seen, q, blade.mesh, T_E_W, rng, scanner=scanner, fixture_E=fixture_E)
+    scan = scan_blade(seen_cell(state, true), q, blade.mesh, T_E_W, rng, scanner=scanner, fixture_E=fixture_E)
     return np.asarray(scan.points_S, dtype=np.float32)
 
 

@@ -2,8 +2,9 @@
 
 The simulated scanner asks the robot adapter where the robot is (``robot/state``) for every scan
 and scans what the request's ``target`` says the robot holds: the sphere, or the blade. The
-export-folder scanner writes the robot's pose into each trigger; the profiles scanner assembles its
-sweep at the robot's reported flange pose.
+export-folder scanner writes the robot's pose into each trigger; the profiles scanner has the robot
+adapter sweep about the pose (``robot/sweep``) while it records, and assembles the sweep at the
+robot's reported flange pose.
 """
 
 from __future__ import annotations
@@ -19,18 +20,23 @@ from libcal.simulation import (
     nominal_blade_clamping,
     random_clamping,
 )
-from schemas.motion import RobotState, StateRequest
+from schemas.motion import RobotState, StateRequest, SweepReply, SweepRequest
 from schemas.scan import ScanRequest
 from schemas.topics import Topics
-from services.bus import Frame, Refused, Route, ServiceHost, bus_session, request
+from services.bus import BusError, Frame, Refused, Route, ServiceHost, bus_session, request
 from services.bus.rpc import Reply
 from services.cell.blades import named_blade
 from services.cell.simulated import simulated_cell
 from services.config import startup
 from services.robot_adapter.egm import EgmReceiver
 from services.scanner_adapter.export_folder import ExportFolderScanner
-from services.scanner_adapter.handlers import ReplayScanner, blade_scan, scan_reply, sphere_scan
-from services.scanner_adapter.profiles import ProfileScanner, SimulatedProfiler
+from services.scanner_adapter.handlers import ReplayScanner, blade_scan, scan_reply, seen_cell, sphere_scan
+from services.scanner_adapter.profiles import (
+    ProfileScanner,
+    ProfileSource,
+    SimulatedProfiler,
+    sweep_amplitude,
+)
 from services.scanner_adapter.settings import ScannerAdapterSettings
 
 
@@ -89,35 +95,53 @@ def _export_folder(session: zenoh.Session, topics: Topics, settings: ScannerAdap
 def _profiles(
     session: zenoh.Session, topics: Topics, settings: ScannerAdapterSettings, egm: EgmReceiver
 ) -> Any:
-    assert settings.scanner_profiler_swing is not None  # the settings validator guarantees it
     true, nominal = simulated_cell(settings)
-    q_ref, dq, period, epoch = settings.scanner_profiler_swing
     rng = np.random.default_rng(settings.scanner_seed)
-    profiler = SimulatedProfiler(
-        true.robot,
-        true,
-        np.asarray(q_ref),
-        np.asarray(dq),
-        period,
-        epoch,
-        settings.scanner_profiler_clock_offset_s,
-        rng,
+    offset = settings.scanner_profiler_clock_offset_s
+    swing = settings.scanner_profiler_swing
+    fixed = (
+        None
+        if swing is None
+        else SimulatedProfiler(
+            true.robot, true, np.asarray(swing[0]), np.asarray(swing[1]), swing[2], swing[3], offset, rng
+        )
     )
     scanner = ProfileScanner(
         egm,
-        profiler,
+        fixed,
         nominal.T_S_B,
         rng,
         sweep_s=settings.scanner_sweep_s,
         latency=settings.scanner_latency_s,
     )
 
+    def robot_sweep(req: ScanRequest, state: RobotState) -> ProfileSource:
+        """Have the robot sweep about ``state``; the profiler that saw it."""
+        q_ref = np.asarray(state.q)
+        dq = sweep_amplitude(nominal, q_ref, settings.scanner_sweep_reach_mm)
+        message = SweepRequest(request_id=req.request_id, dq=tuple(dq), duration_s=settings.scanner_sweep_s)
+        try:
+            reply: SweepReply = request(
+                session,
+                topics.robot_sweep,
+                message,
+                (SweepReply,),
+                settings.scanner_sweep_s + settings.request_timeout_s,
+            ).message
+        except BusError as exc:
+            raise Refused(f"profiles: the robot's sweep failed: {exc}") from exc
+        seen, started = seen_cell(state, true), reply.started.timestamp()
+        return SimulatedProfiler(
+            seen.robot, seen, q_ref, dq, reply.duration_s, started, offset, rng, once=True
+        )
+
     def scan(frame: Frame[Any]) -> Reply:
         req: ScanRequest = frame.message
         state = _robot_pose(session, topics, settings, req.request_id)
         if state.T_B_E is None:
             raise Refused("profiles: the robot reports no flange pose to assemble the sweep at")
-        result = scanner.scan(np.asarray(state.T_B_E))
+        sweep = None if fixed is not None else (lambda: robot_sweep(req, state))
+        result = scanner.scan(np.asarray(state.T_B_E), sweep)
         return scan_reply(req, result.source), {"points": result.points}
 
     return scan

@@ -8,14 +8,21 @@ put the sphere in one place). Both passes are then assembled (:func:`libcal.prof
 assemble_profiles`) at the reference pose — the robot adapter's reading of the pose the sweep is
 about — which is the pose the cloud is paired with.
 
+In a calibration job the robot makes the sweep: :func:`sweep_amplitude` picks the joint
+amplitude that carries the sphere across the laser plane and back about the calibration pose, the
+scanner adapter asks the robot adapter for it (``robot/sweep``) while it records, and the EGM
+stream is the robot's own feedback of that motion.
+
 :class:`SimulatedProfiler` is a profile source with its own clock: it profiles the sphere the
-simulated robot swings (:func:`libcal.simulation.joint_sweep`, the motion the emulated
-controller streams) and stamps the profiles on a clock ``clock_offset`` s off this host's.
+simulated robot sweeps (:func:`libcal.simulation.joint_sweep`: the sweep the robot reports it ran,
+or the fixed swing the EGM emulator is started with) and stamps the profiles on a clock
+``clock_offset`` s off this host's.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -46,7 +53,8 @@ class SimulatedProfiler:
     robot that swings its joints (``q_ref``, ``dq`` rad, ``period`` s, ``epoch`` wall-clock s).
 
     ``robot`` and ``cell`` (``T_S_B``, ``c_E``) place the sphere; stamps are wall-clock time plus
-    ``clock_offset``; ``rate`` profiles per second.
+    ``clock_offset``; ``rate`` profiles per second. ``once``: the robot sweeps one period from
+    ``epoch`` and stands at ``q_ref`` before and after (a sweep about a pose), not for ever.
     """
 
     robot: RobotModel
@@ -60,12 +68,14 @@ class SimulatedProfiler:
     rate: float = 500.0
     pitch_scale: float = 3.0
     scanner: LaserScanner | None = None
+    once: bool = False
 
     def profiles(self, start: float, stop: float) -> ProfileSet:
         """The profiles of the window, computed from the motion at the wall-clock instants."""
         to_wall = time.time() - time.monotonic()
         t = np.arange(start + to_wall, stop + to_wall, 1.0 / self.rate)
-        q = joint_sweep(self.q_ref, self.dq, self.period, self.epoch, t)
+        moving = np.clip(t, self.epoch, self.epoch + self.period) if self.once else t
+        q = joint_sweep(self.q_ref, self.dq, self.period, self.epoch, moving)
         T_S_E = self.cell.T_S_B @ forward_kinematics(self.robot, q)
         centres = transform_points(T_S_E, self.cell.c_E)
         stem = T_S_E[0, :3, 3] - centres[0]
@@ -101,7 +111,7 @@ class ProfileScanner:
     Parameters
     ----------
     egm : the running EGM receiver.
-    source : the profiler.
+    source : the profiler of a robot that sweeps on its own; None: every scan is given the sweep.
     T_S_B : (4, 4) the prior scanner pose (its rotation carries the robot's motion into {S}).
     sweep_s : s, the sweep's duration (forward and back).
     latency : s, given; None to estimate it from every scan.
@@ -114,7 +124,7 @@ class ProfileScanner:
     def __init__(
         self,
         egm: EgmReceiver,
-        source: ProfileSource,
+        source: ProfileSource | None,
         T_S_B: FloatArray,
         rng: np.random.Generator,
         *,
@@ -131,8 +141,14 @@ class ProfileScanner:
             margin_s,
         )
 
-    def scan(self, T_B_E_ref: FloatArray) -> ProfileScan:
+    def scan(
+        self, T_B_E_ref: FloatArray, run_sweep: Callable[[], ProfileSource] | None = None
+    ) -> ProfileScan:
         """One sweep assembled at ``T_B_E_ref`` (4, 4) mm.
+
+        ``run_sweep`` makes the robot sweep (blocking until it is back) and returns the source that
+        profiled it; None: the robot sweeps on its own, ``sweep_s`` s are recorded from
+        ``source``. The EGM stream and the profiles are taken ``margin_s`` either side.
 
         Raises
         ------
@@ -145,7 +161,15 @@ class ProfileScanner:
         except EgmStreamError as exc:
             raise Refused(f"profiles: {exc}") from exc
         begin = time.monotonic()
-        time.sleep(self.sweep_s + 2 * self.margin_s)
+        time.sleep(self.margin_s)
+        if run_sweep is None:
+            if self.source is None:
+                raise Refused("profiles: no sweep to record — the scan needs the robot's sweep")
+            time.sleep(self.sweep_s)
+            source = self.source
+        else:
+            source = run_sweep()
+        time.sleep(self.margin_s)
         end = time.monotonic()
         time.sleep(self.egm.max_delay)  # the stream's last packets may still be on their way
         try:
@@ -153,7 +177,7 @@ class ProfileScanner:
         except EgmStreamError as exc:
             raise Refused(f"profiles: the sweep's pose stream is broken: {exc}") from exc
         times, _, poses = stream_arrays(samples)
-        profiles = self.source.profiles(begin + self.margin_s, end - self.margin_s)
+        profiles = source.profiles(begin + self.margin_s, end - self.margin_s)
         # Only profiles the stream covers, with the margin to spare for the latency still unknown.
         on = profiles.times + self.initial_latency
         profiles = profiles.subset((on >= times[0] + self.margin_s) & (on <= times[-1] - self.margin_s))
@@ -168,3 +192,21 @@ class ProfileScanner:
         except ValueError as exc:
             raise Refused(f"profiles: {exc}") from exc
         return ProfileScan(np.asarray(cloud, dtype=np.float32), latency, std, self.latency is None)
+
+
+def sweep_amplitude(nominal: CellModel, q_ref: FloatArray, reach: float = 40.0) -> FloatArray:
+    """The joint amplitude ``dq`` (n,) rad of a sweep about ``q_ref`` (n,) rad that carries the
+    sphere centre across the laser plane ``y_S = 0`` and back: to first order (the ``nominal``
+    cell's centre Jacobian by central differences, least joint motion) along ``y_S`` by
+    ``±(|y_S(q_ref)| + reach)`` mm, ``x_S`` and ``z_S`` held.
+
+    ``reach`` (mm) is how far past the plane the centre goes: the sphere's radius and a margin.
+    """
+    q = np.asarray(q_ref, dtype=np.float64)
+    h = 1e-6
+    probes = np.vstack([q, q + h * np.eye(len(q)), q - h * np.eye(len(q))])
+    centres = transform_points(nominal.T_S_B @ forward_kinematics(nominal.robot, probes), nominal.c_E)
+    n = len(q)
+    J = (centres[1 : n + 1] - centres[n + 1 :]).T / (2 * h)
+    dq = np.linalg.lstsq(J, np.array([0.0, abs(centres[0, 1]) + reach, 0.0]), rcond=None)[0]
+    return np.asarray(dq, dtype=np.float64)

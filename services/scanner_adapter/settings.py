@@ -59,11 +59,16 @@ class ScannerAdapterSettings(BladeSettings, SimulatedCellSettings):
         default=None, description="Profiles: t_robot − t_scanner, s; None: estimated from every sweep."
     )
     scanner_sweep_s: PositiveFloat = Field(default=2.5, description="Profiles: the sweep's duration, s.")
+    scanner_sweep_reach_mm: PositiveFloat = Field(
+        default=40.0,
+        description="Profiles: how far past the laser plane the robot's sweep carries the sphere centre, mm.",
+    )
     scanner_profiler_swing: tuple[tuple[float, ...], tuple[float, ...], PositiveFloat, float] | None = Field(
         default=None,
         description=(
-            "Profiles, simulated profiler: the robot's swing (q_ref rad, dq rad, period s, epoch "
-            "wall-clock s), the same the EGM emulator is started with."
+            "Profiles, simulated profiler: None (the default) — at every scan the robot adapter "
+            "sweeps about the pose (robot/sweep); else a robot that swings on its own (q_ref rad, "
+            "dq rad, period s, epoch wall-clock s), the swing the EGM emulator is started with."
         ),
     )
     scanner_profiler_clock_offset_s: float = Field(
@@ -76,9 +81,4 @@ class ScannerAdapterSettings(BladeSettings, SimulatedCellSettings):
             raise ValueError("scanner_replay_dir: the replay scanner needs a folder of clouds")
         if self.scanner_mode == "export-folder" and self.scanner_export_dir is None:
             raise ValueError("scanner_export_dir: the export-folder scanner needs the vendor's export folder")
-        if self.scanner_mode == "profiles" and self.scanner_profiler_swing is None:
-            raise ValueError(
-                "scanner_profiler_swing: the profiles scanner has only the simulated profiler, "
-                "which needs the robot's swing"
-            )
         return self
