@@ -19,7 +19,7 @@ import numpy as np
 
 from libcal import CellModel, MeasurementVolume
 from libcal._validation import FloatArray
-from libcal.fitting import fit_sphere
+from libcal.fitting import SphereAcceptance, fit_sphere
 from libcal.identification import calibrate_from_scans
 from libcal.planning import CellSetup, plan_poses
 from schemas.bus import BusMessage
@@ -141,10 +141,12 @@ def run_job(
     publish: Callable[[BusMessage], None],
     control: JobControl,
     setup: CellSetup | None = None,
+    acceptance: SphereAcceptance | None = None,
 ) -> ResultEvent:
     """Run ``job`` to its end and return the result event (also published).
 
-    ``setup`` (the cell's volume and obstacles) is where planned poses are planned.
+    ``setup`` (the cell's volume and obstacles) is where planned poses are planned;
+    ``acceptance`` the scans' acceptance rule (None: libcal's default).
 
     Failures (a refused move, a lost or silent adapter, joint readings the robot cannot have —
     :func:`services.io.check_plausible` —, too few accepted scans) end the job with state
@@ -182,7 +184,12 @@ def run_job(
         ids = default_ids("p", n)
         check_plausible(prior.robot, q_read, None, [repr(i) for i in ids])
         cal = calibrate_from_scans(
-            q_read, clouds, prior, np.random.default_rng(job.seed), repeatability=DEFAULT_REPEATABILITY
+            q_read,
+            clouds,
+            prior,
+            np.random.default_rng(job.seed),
+            repeatability=DEFAULT_REPEATABILITY,
+            acceptance=acceptance,
         )
         verdict = judge_fit(cal.result, scan_centre_cov(cal.scans, DEFAULT_REPEATABILITY))
         check = fit_check_record(verdict.reasons, verdict.consistency, verdict.noise)

@@ -98,7 +98,7 @@ class JobRunner:
                     self._publish,
                     control,
                 ),
-                kwargs={"setup": self._setup},
+                kwargs={"setup": self._setup, "acceptance": self._settings.acceptance()},
                 name=f"job-{job.job_id}",
                 daemon=True,
             )

@@ -65,6 +65,16 @@ def _robot_env(robot: str) -> dict[str, str]:
     return {"GRINDCELL_ROBOT_URL": robot}
 
 
+def _egm_env(env: dict[str, str]) -> dict[str, str]:
+    """With the simulated robot and the profiles scanner, the robot adapter streams its motion as
+    EGM to the scanner's receiver (a controller streams its own: docs/abb.md)."""
+    if env.get("GRINDCELL_ROBOT_URL") != "simulated" or env.get("GRINDCELL_SCANNER_MODE") != "profiles":
+        return {}
+    host = env["GRINDCELL_SCANNER_EGM_HOST"]
+    host = "127.0.0.1" if host == "0.0.0.0" else host  # the receiver binds all; send to loopback
+    return {"GRINDCELL_ROBOT_EGM_TARGET": f"{host}:{env['GRINDCELL_SCANNER_EGM_PORT']}"}
+
+
 @cell_app.command("up")
 def up(
     cell: CellOpt = "cell1",
@@ -83,6 +93,7 @@ def up(
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+    env |= _egm_env(env)
     configure_logging("INFO")
     Launcher(cell, base_port, extra_env=env).run()
 

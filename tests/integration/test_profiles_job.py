@@ -2,7 +2,13 @@
 has the simulated robot sweep about it (``robot/sweep``), the robot adapter streams its own motion
 as EGM, the latency is estimated from each sweep, and the calibration lands where the simulated
 area scanner's does. Packets lost or late on the way (a UDP relay of the test's own between the
-robot and the scanner) fail the job clearly within 2 s, store nothing, and the next job works."""
+robot and the scanner) fail the job clearly within 2 s, store nothing, and the next job works.
+
+The poses put the sphere centre on the laser plane (a profiles job's poses should: the sweep is
+then shortest) and the solver accepts scans whose free-fit diameter is within 0.25 mm: a sphere
+assembled on the uncalibrated robot's motion is stretched by its kinematic scale error along the
+sweep (±0.16 mm with the paper's Table II errors; 0.000 mm when the profiler's robot is the
+nominal one), past the area scanner's 0.1 mm rule."""
 
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ from conftest import Cell
 from tests_integration_support import CELL, free_base_port, joint_targets
 
 from libcal import CellModel, forward_kinematics
+from libcal.fitting import SphereAcceptance
 from libcal.identification import calibrate_from_scans
 from libcal.simulation import paper_cell, scan_area
 from schemas.jobs import ProgressEvent, StartCalibration
@@ -34,7 +41,26 @@ from services.cell.scanner_url import scanner_env
 
 SWEEP_S, MAX_DELAY_S, MARGIN_S = 1.5, 0.5, 0.1
 ROBOT_CLOCK, SCANNER_CLOCK = 5.0, 5.0 - 0.0121  # τ = t_robot − t_scanner = 12.1 ms
-N_POSES = 12
+N_POSES = 14
+DIAMETER_TOLERANCE_MM = 0.25
+
+
+def _on_the_plane(n: int, seed: int) -> tuple[tuple[float, ...], ...]:
+    """``n`` calibration poses of the paper's cell moved (Newton on the nominal model's numerical
+    Jacobian, least joint motion) until the sphere centre is on the laser plane y_S = 0."""
+    _, nominal = paper_cell()
+
+    def y(q: np.ndarray) -> float:
+        T = nominal.T_S_B @ forward_kinematics(nominal.robot, q[None])[0]
+        return float((T[:3, :3] @ nominal.c_E + T[:3, 3])[1])
+
+    poses = []
+    for q in np.array(joint_targets(n, seed)):
+        for _ in range(5):
+            g = np.array([(y(q + 1e-6 * e) - y(q - 1e-6 * e)) / 2e-6 for e in np.eye(len(q))])
+            q = q - g * y(q) / (g @ g)
+        poses.append(tuple(float(x) for x in q))
+    return tuple(poses)
 
 
 class Relay:
@@ -91,6 +117,7 @@ def profiles_cell(tmp_path: Path) -> Iterator[tuple[Cell, Relay]]:
         "GRINDCELL_ROBOT_EGM_CLOCK_OFFSET_S": str(ROBOT_CLOCK),
         "GRINDCELL_SOLVER_ARCHIVE_DIR": str(tmp_path / "runs"),
         "GRINDCELL_SOLVER_SCAN_TIMEOUT_S": "30",
+        "GRINDCELL_SOLVER_DIAMETER_TOLERANCE_MM": str(DIAMETER_TOLERANCE_MM),
         "GRINDCELL_DATA_DIR": str(tmp_path / "store"),
         **scanner_env(
             f"profiles://127.0.0.1:{egm_port}?sweep_s={SWEEP_S}&max_delay_ms={1e3 * MAX_DELAY_S:.0f}"
@@ -164,6 +191,7 @@ def _failing_job(cell: Cell, relay: Relay, mode: str, job_id: str, message: str)
     # then the error within 2 s.
     assert time.monotonic() - last[0] < SWEEP_S + 2 * MARGIN_S + MAX_DELAY_S + 2.0
     assert not (cell.archive / job_id).exists()  # nothing stored
+    time.sleep(relay.late_by + MAX_DELAY_S)  # packets the fault held back are through: it is over
 
 
 def test_profiles_job_calibrates_like_the_area_scanner_and_egm_faults_fail_the_job(
@@ -173,7 +201,7 @@ def test_profiles_job_calibrates_like_the_area_scanner_and_egm_faults_fail_the_j
     _failing_job(cell, relay, "lose", "lost", "lost between")
     _failing_job(cell, relay, "late", "late", "ms late")
 
-    poses = joint_targets(N_POSES, 4)
+    poses = _on_the_plane(N_POSES, 4)
     follower = JobFollower(cell.session, cell.topics)
     submit(cell.session, cell.topics, StartCalibration(job_id="ok", poses=poses, seed=5))
     result = follower.wait("ok", timeout_s=240.0)
@@ -186,7 +214,8 @@ def test_profiles_job_calibrates_like_the_area_scanner_and_egm_faults_fail_the_j
     q = np.array([o["q"] for o in dataset["observations"]])
     clouds = [np.load(folder / o["cloud"]) for o in dataset["observations"]]
     _, nominal = paper_cell()
-    local = calibrate_from_scans(q, clouds, nominal, np.random.default_rng(5)).result
+    acceptance = SphereAcceptance(diameter_tolerance=DIAMETER_TOLERANCE_MM)
+    local = calibrate_from_scans(q, clouds, nominal, np.random.default_rng(5), acceptance=acceptance).result
     assert abs(result.result.residual_rms - local.rms) < 1e-9  # the archive is what was solved
     profiles_err = _holdout(local.model)
     area_err = _area_reference(np.array(poses), 5)

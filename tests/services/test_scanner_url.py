@@ -37,11 +37,9 @@ def test_profiles_url(monkeypatch: pytest.MonkeyPatch) -> None:
     assert s.scanner_egm_max_delay_s == pytest.approx(0.04)
 
 
-def test_profiles_without_the_swing_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    with pytest.raises(
-        ValueError, match="scanner_profiler_swing: the profiles scanner has only the simulated"
-    ):
-        _settings(scanner_env("profiles://127.0.0.1:6510"), monkeypatch)
+def test_profiles_without_a_swing_has_the_robot_sweep(monkeypatch: pytest.MonkeyPatch) -> None:
+    s = _settings(scanner_env("profiles://127.0.0.1:6510"), monkeypatch)
+    assert s.scanner_profiler_swing is None and s.scanner_sweep_reach_mm == 40.0
 
 
 @pytest.mark.parametrize(
