@@ -47,20 +47,24 @@ DIAMETER_TOLERANCE_MM = 0.25
 
 def _on_the_plane(n: int, seed: int) -> tuple[tuple[float, ...], ...]:
     """``n`` calibration poses of the paper's cell moved (Newton on the nominal model's numerical
-    Jacobian, least joint motion) until the sphere centre is on the laser plane y_S = 0."""
+    Jacobian, least joint motion) until the sphere centre is on the laser plane y_S = 0, each
+    0.1 rad inside the joint limits (room for a sweep of a few hundredths)."""
     _, nominal = paper_cell()
+    limits = nominal.robot.joint_limits
 
     def y(q: np.ndarray) -> float:
         T = nominal.T_S_B @ forward_kinematics(nominal.robot, q[None])[0]
         return float((T[:3, :3] @ nominal.c_E + T[:3, 3])[1])
 
     poses = []
-    for q in np.array(joint_targets(n, seed)):
+    for q in np.array(joint_targets(n + 6, seed)):
         for _ in range(5):
             g = np.array([(y(q + 1e-6 * e) - y(q - 1e-6 * e)) / 2e-6 for e in np.eye(len(q))])
             q = q - g * y(q) / (g @ g)
-        poses.append(tuple(float(x) for x in q))
-    return tuple(poses)
+        if np.all(q > limits[:, 0] + 0.1) and np.all(q < limits[:, 1] - 0.1):
+            poses.append(tuple(float(x) for x in q))
+    assert len(poses) >= n
+    return tuple(poses[:n])
 
 
 class Relay:
