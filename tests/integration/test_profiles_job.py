@@ -28,6 +28,7 @@ from tests_integration_support import CELL, free_base_port, joint_targets
 from libcal import CellModel, forward_kinematics
 from libcal.fitting import SphereAcceptance
 from libcal.identification import calibrate_from_scans
+from libcal.noise import repeatability_sigma
 from libcal.simulation import paper_cell, scan_area
 from schemas.jobs import ProgressEvent, StartCalibration
 from schemas.motion import MoveReply, MoveRequest
@@ -154,7 +155,7 @@ def _area_calibration(q: np.ndarray, seed: int) -> CellModel:
     rng = np.random.default_rng(seed)
     T = true.T_S_B @ forward_kinematics(true.robot, q)
     centres = np.einsum("nij,j->ni", T[:, :3, :3], true.c_E) + T[:, :3, 3]
-    centres = centres + rng.normal(0.0, 0.11 / 2.8, centres.shape)  # ≈ the RP scatter's σ
+    centres = centres + rng.normal(0.0, repeatability_sigma(0.11), centres.shape)  # the RP scatter
     clouds = []
     for c, t in zip(centres, T[:, :3, 3], strict=True):
         stem = (t - c) / np.linalg.norm(t - c)
@@ -225,7 +226,7 @@ def test_profiles_job_calibrates_like_the_area_scanner_and_egm_faults_fail_the_j
     area_err = _area_reference(np.array(poses), 5)
     print(f"held-out centre RMS: profiles {profiles_err:.4f} mm, area scanner {area_err:.4f} mm")
     print(f"residual RMS: profiles {result.result.residual_rms:.4f} mm")
-    assert profiles_err < 2.0 * area_err + 0.05
+    assert profiles_err < 1.5 * area_err + 0.02
 
     # One more sweep: the latency the scanner estimated from it is the clocks' 12.1 ms.
     request(cell.session, cell.topics.robot_move, MoveRequest(request_id="m", q=poses[0]), (MoveReply,), 30.0)
