@@ -23,7 +23,7 @@ from schemas.jobs import (
     ResultEvent,
     StartCalibration,
 )
-from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
+from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest, SweepReply, SweepRequest
 from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.planning import PosePlan
 from schemas.robot import RobotSpec
@@ -62,6 +62,8 @@ MESSAGES: dict[str, type[BaseModel]] = {
     "bus-job-result": ResultEvent,
     "bus-move-reply": MoveReply,
     "bus-move-request": MoveRequest,
+    "bus-sweep-reply": SweepReply,
+    "bus-sweep-request": SweepRequest,
     "bus-path-transform-reply": PathTransformReply,
     "bus-path-transform-request": PathTransformRequest,
     "bus-robot-state": RobotState,
