@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from libcal import MeasurementVolume, forward_kinematics
-from libcal.simulation import paper_cell, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import paper_cell
 from schemas.motion import SweepRequest
 from services.bus import Refused
 from services.robot_adapter.driver import Reading, SimulatedRobot
