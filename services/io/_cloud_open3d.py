@@ -82,12 +82,24 @@ def _split_header(path: Path, data: bytes, end: bytes, what: str) -> tuple[list[
     raise DocumentError(path, f"not a {what} file: no header ending in a {end.decode()!r} line")
 
 
-def _ply_layout(path: Path, data: bytes) -> _Layout:
+#: One PLY element of a header: its name, declared count and properties (name, bytes; None: a list).
+_PlyElement = tuple[str, int, list[tuple[str, int | None]]]
+#: Bytes of a list's count in binary PLY, by its type (``property list uchar int …``).
+_LIST_COUNT = 1
+#: The fewest characters of one ASCII value: a digit and its separator.
+_ASCII_VALUE = 2
+#: How far LZF (the compression of ``binary_compressed`` PCD) can expand its input: a 3-byte
+#: back-reference stands for at most 264 bytes.
+_LZF_MAX_RATIO = 88
+
+
+def _ply_header(path: Path, data: bytes) -> tuple[str, list[_PlyElement], int, int]:
+    """A PLY header's format, elements, data offset and length in lines."""
     if not data.startswith(b"ply"):
         raise DocumentError(path, "not a PLY file: it does not start with 'ply'")
     lines, start = _split_header(path, data, b"end_header", "PLY")
     encoding = ""
-    elements: list[tuple[str, int, list[tuple[str, int | None]]]] = []
+    elements: list[_PlyElement] = []
     for line in lines:
         w = line.split()
         if len(w) >= 2 and w[0] == "format":
@@ -98,6 +110,44 @@ def _ply_layout(path: Path, data: bytes) -> _Layout:
             elements.append((w[1], int(w[2]), []))
         elif len(w) >= 3 and w[0] == "property" and elements:
             elements[-1][2].append((w[-1], None if w[1] == "list" else _PLY_SIZES.get(w[1])))
+    return encoding, elements, start, len(lines)
+
+
+def _too_many(path: Path, field: str, count: int, what: str, need: int, have: int) -> DocumentError:
+    return DocumentError(
+        path,
+        f"{field}: the header declares {count} {what}, which need at least {need} bytes of data; "
+        f"the file holds {have}",
+    )
+
+
+def check_ply_counts(path: Path, data: bytes) -> None:
+    """Refuse a PLY whose elements (vertices, faces, …) need more data than the file holds — before
+    a reader allocates the declared count.
+
+    Each element needs at least its fixed-size properties (binary) or two characters per value
+    (ASCII) per entry; a list property at least its count.
+
+    Raises
+    ------
+    DocumentError
+        Not a PLY header, or an ``element <name> <count>`` line the data cannot hold (named).
+    """
+    encoding, elements, start, _ = _ply_header(path, data)
+    have = len(data) - start
+    need = 0
+    for name, count, props in elements:
+        if encoding == "ascii":
+            row = _ASCII_VALUE * max(len(props), 1)
+        else:
+            row = sum(_LIST_COUNT if size is None else size for _, size in props)
+        need += count * row
+        if need > have:
+            raise _too_many(path, f"element {name} {count}", count, f"{name} entries", need, have)
+
+
+def _ply_layout(path: Path, data: bytes) -> _Layout:
+    encoding, elements, start, header_lines = _ply_header(path, data)
     names = [e[0] for e in elements]
     if "vertex" not in names:
         raise DocumentError(path, "PLY without a vertex element: no points")
@@ -113,7 +163,7 @@ def _ply_layout(path: Path, data: bytes) -> _Layout:
         skip = None if any(s is None for _, s in before) else sum(n * (s or 0) for n, s in before)
     else:
         skip = sum(e[1] for e in elements[:k])
-    return _Layout(encoding, count, start, len(lines), skip, row, len(props))
+    return _Layout(encoding, count, start, header_lines, skip, row, len(props))
 
 
 def _pcd_layout(path: Path, data: bytes) -> _Layout:
@@ -140,6 +190,19 @@ def _pcd_layout(path: Path, data: bytes) -> _Layout:
         raise DocumentError(path, "corrupt PCD header: FIELDS, SIZE and COUNT differ in length")
     row = sum(s * c for s, c in zip(sizes, counts, strict=True))
     return _Layout(encoding, points, start, len(lines), 0, row, sum(counts))
+
+
+def _check_pcd_points(path: Path, data: bytes, layout: _Layout) -> None:
+    """Refuse a PCD whose ``POINTS`` need more data than the file holds (LZF-compressed data may
+    expand :data:`_LZF_MAX_RATIO` times)."""
+    have = len(data) - layout.data_start
+    if layout.encoding == "ascii":
+        need = layout.points * _ASCII_VALUE * max(layout.columns, 1)
+    else:
+        ratio = _LZF_MAX_RATIO if "compressed" in layout.encoding else 1
+        need = -(-layout.points * (layout.row or 0) // ratio)
+    if need > have:
+        raise _too_many(path, f"POINTS {layout.points}", layout.points, "points", need, have)
 
 
 def _check_data(path: Path, kind: str, data: bytes, layout: _Layout) -> None:
@@ -182,6 +245,11 @@ def read_open3d(path: Path, fmt: Open3DFormat) -> FloatArray:
     kind = fmt.upper()
     layout = _ply_layout(path, data) if fmt == "ply" else _pcd_layout(path, data)
     _check_data(path, kind, data, layout)
+    # What _check_data cannot measure: every PLY element, compressed PCD data.
+    if fmt == "ply":
+        check_ply_counts(path, data)
+    else:
+        _check_pcd_points(path, data, layout)
     with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
         cloud = o3d.io.read_point_cloud(path, format=fmt)
     points = np.asarray(cloud.points, dtype=np.float64)

@@ -37,11 +37,16 @@ from libcal.path import (
 )
 from schemas.geometry import Transform
 from schemas.path_transform import RegistrationFigures
+from services.io._cloud_open3d import check_ply_counts
 from services.io._errors import DocumentError, describe_validation_error
 from services.io._files import format_json, read_json, write_text
 
 MESH_SUFFIXES = (".stl", ".ply", ".obj")
 PATH_COLUMNS = ("x", "y", "z", "nx", "ny", "nz", "ax", "ay", "az", "feed", "strip", "side")
+#: Bytes of a binary STL's header (80) and triangle count (4), and of one triangle record.
+_STL_HEADER, _STL_TRIANGLE = 84, 50
+#: The largest strip or side index of a path: what an ``int32`` (the robot controllers') holds.
+MAX_PATH_INDEX = 2**31 - 1
 
 
 def _mesh_suffix(path: Path) -> str:
@@ -55,9 +60,10 @@ def _mesh_suffix(path: Path) -> str:
 
 def read_mesh(path: Path) -> Mesh:
     """Load a triangle mesh (mm, {W}); coincident vertices (STL stores them per face) are merged."""
-    _mesh_suffix(path)
+    suffix = _mesh_suffix(path)
     if not path.is_file():
         raise DocumentError(path, "no such file")
+    check_mesh_counts(path, suffix)
     import open3d as o3d  # half a second: loaded by the first mesh read, not by every importer
 
     mesh = o3d.io.read_triangle_mesh(path)
@@ -70,6 +76,35 @@ def read_mesh(path: Path) -> Mesh:
         return Mesh(v, f)
     except ValueError as exc:
         raise DocumentError(path, str(exc)) from exc
+
+
+def check_mesh_counts(path: Path, suffix: str) -> None:
+    """Refuse a mesh file whose header declares more vertices, faces or triangles than its data
+    can hold (PLY elements, a binary STL's triangle count), before Open3D allocates them.
+
+    An ASCII STL (``solid …``, not the size of a binary one) and OBJ declare no counts.
+    """
+    if suffix == ".ply":
+        with path.open("rb") as f:
+            check_ply_counts(path, f.read())
+        return
+    if suffix != ".stl":
+        return
+    size = path.stat().st_size
+    with path.open("rb") as f:
+        head = f.read(_STL_HEADER)
+    if len(head) < _STL_HEADER:
+        return  # shorter than a binary header: ASCII or nothing, which read_mesh refuses
+    declared = int.from_bytes(head[80:84], "little")
+    need = _STL_HEADER + declared * _STL_TRIANGLE
+    if need == size or head.startswith(b"solid"):
+        return
+    if need > size:
+        raise DocumentError(
+            path,
+            f"triangle count: the binary STL header declares {declared} triangles ({need} bytes); "
+            f"the file holds {size}",
+        )
 
 
 def write_mesh(path: Path, mesh: Mesh) -> None:
@@ -109,6 +144,16 @@ def _replacing(path: Path, suffix: str) -> Iterator[Path]:
 
 
 def _path_from_table(path: Path, table: np.ndarray) -> GrindingPath:
+    for k in (PATH_COLUMNS.index("strip"), PATH_COLUMNS.index("side")):
+        column = table[:, k]
+        bad = ~(np.isfinite(column) & (np.abs(column) <= MAX_PATH_INDEX) & (column == np.round(column)))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise DocumentError(
+                path,
+                f"waypoint {i}: {PATH_COLUMNS[k]} is {column[i]!r}; expected an integer within "
+                f"±{MAX_PATH_INDEX}",
+            )
     try:
         T = contact_frames(table[:, 0:3], table[:, 3:6], table[:, 6:9])
         return GrindingPath(T, table[:, 9], table[:, 10].astype(np.int64), table[:, 11].astype(np.int64))
@@ -145,10 +190,14 @@ def read_path(path: Path) -> GrindingPath:
         if not path.is_file():
             raise DocumentError(path, "no such file")
         reader = csv.DictReader(io.StringIO(path.read_text(encoding="utf-8")))
-        missing = [c for c in PATH_COLUMNS[:-1] if c not in (reader.fieldnames or [])]
-        if missing:
-            raise DocumentError(path, f"missing columns {missing}; need {', '.join(PATH_COLUMNS)}")
-        rows_csv = list(reader)
+        try:
+            fields = reader.fieldnames or []
+            missing = [c for c in PATH_COLUMNS[:-1] if c not in fields]
+            if missing:
+                raise DocumentError(path, f"missing columns {missing}; need {', '.join(PATH_COLUMNS)}")
+            rows_csv = list(reader)
+        except csv.Error as exc:  # e.g. a field longer than csv.field_size_limit()
+            raise DocumentError(path, f"line {reader.line_num}: {exc}") from None
         if not rows_csv:
             raise DocumentError(path, "no waypoints")
         try:
@@ -293,7 +342,10 @@ def read_blade_scan(path: Path) -> BladeScanFile:
             p.ndim == 2 and p.shape[1:] == (3,) and len(p) > 0,
             f"points_S: expected (M, 3), M ≥ 1, got {p.shape}",
         ),
-        (q.ndim == 2 and len(q) > 0, f"q: expected joint readings (K, n) rad, got shape {q.shape}"),
+        (
+            q.ndim == 2 and len(q) > 0 and q.shape[1] > 0,
+            f"q: expected joint readings (K, n) rad, K, n ≥ 1, got shape {q.shape}",
+        ),
         (floats, f"points_S, q: expected floating-point arrays, got {p.dtype}, {q.dtype}"),
         (
             floats and np.isfinite(p).all() and np.isfinite(q).all(),
