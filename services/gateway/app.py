@@ -14,6 +14,7 @@ from services.gateway.blobs import BlobStore
 from services.gateway.cellbus import CellBus, ZenohCellBus
 from services.gateway.computed import ComputedOnce
 from services.gateway.db import Database
+from services.gateway.guards import ApiKeyFirst, BodyLimit, ErrorGuard
 from services.gateway.jobs import JobEngine
 from services.gateway.metrics import Metrics
 from services.gateway.problems import Problem
@@ -91,20 +92,24 @@ def create_app(
     for module in (jobs, calibrations, registrations, artifacts, cell, keys, health):
         app.include_router(module.router)
     _register_problem_schema(app)
-    _outermost_correlation(app)
+    _outermost_guards(app, settings)
     return app
 
 
-def _outermost_correlation(app: FastAPI) -> None:
-    """Run every request in its correlation id's log context, outside even Starlette's error handler.
+def _outermost_guards(app: FastAPI, settings: GatewaySettings) -> None:
+    """Run every request in its correlation id's log context, then through the guards of
+    :mod:`services.gateway.guards` (errors, API key, body size), outside even Starlette's error
+    handler.
 
     ``add_middleware`` would put :class:`CorrelationMiddleware` inside ``ServerErrorMiddleware``,
-    so a 500 would leave without the ``X-Correlation-ID`` header and its log line without the id.
+    so a 500 would leave without the ``X-Correlation-ID`` header and its log line without the id;
+    and the guards must run before routing reads a body.
     """
     build = app.build_middleware_stack
 
     def stack() -> ASGIApp:
-        return CorrelationMiddleware(build())
+        guarded = ApiKeyFirst(BodyLimit(build(), settings), app.state.keys, lambda: app.state.db)
+        return CorrelationMiddleware(ErrorGuard(guarded))
 
     app.build_middleware_stack = stack  # type: ignore[method-assign]
 

@@ -38,6 +38,11 @@ KEY_CACHE_S = 5.0
 #: Most keys remembered (unknown ones included) before the cache starts over.
 KEY_CACHE_SIZE = 10_000
 
+#: Where :class:`~services.gateway.guards.ApiKeyFirst` leaves a request's principal (``request.state``).
+PRINCIPAL_STATE = "principal"
+#: The challenge of a 401 answer.
+CHALLENGE = {"WWW-Authenticate": 'ApiKey header="X-API-Key"'}
+
 api_key_header = APIKeyHeader(name="X-API-Key", auto_error=False, description="An API key of the gateway.")
 
 
@@ -133,12 +138,17 @@ class KeyCache:
 
 
 async def authenticate(request: Request, key: str | None) -> Principal:
-    """The principal of ``key`` (raises the 401 problem).
+    """The principal of ``key`` (raises the 401 problem): the one
+    :class:`~services.gateway.guards.ApiKeyFirst` found for the request before its body was read,
+    else looked up here.
 
     A key seen within :data:`KEY_CACHE_S` is answered from memory on the event loop; only a
     cache miss reads the database, in the thread pool.
     """
-    challenge = {"WWW-Authenticate": 'ApiKey header="X-API-Key"'}
+    found = getattr(request.state, PRINCIPAL_STATE, None)
+    if isinstance(found, Principal):
+        return found
+    challenge = CHALLENGE
     if not key:
         raise ProblemError("unauthenticated", 401, "an API key is required in X-API-Key", challenge)
     cache: KeyCache = request.app.state.keys

@@ -6,6 +6,9 @@
 
 from __future__ import annotations
 
+import logging
+import secrets
+from collections.abc import MutableMapping
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -14,6 +17,8 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
+
+log = logging.getLogger(__name__)
 
 TYPE_BASE = "https://grindcell.dev/problems/"
 MEDIA_TYPE = "application/problem+json"
@@ -70,6 +75,35 @@ class ProblemError(Exception):
         self.kind, self.status, self.detail, self.headers, self.extra = kind, status, detail, headers, extra
 
 
+#: Where a request's error id is kept in its ASGI scope's ``state``.
+ERROR_ID = "error_id"
+
+
+def scope_state(scope: MutableMapping[str, Any]) -> dict[str, Any]:
+    """The request's ``state`` (what Starlette's ``request.state`` reads and writes)."""
+    state: dict[str, Any] = scope.setdefault("state", {})
+    return state
+
+
+def new_error_id() -> str:
+    """A fresh id for one unexpected error (its answer and its log line)."""
+    return "err-" + secrets.token_hex(8)
+
+
+def internal_problem(error_id: str, instance: str | None) -> dict[str, Any]:
+    """The answer to an unexpected error: nothing of the exception, only the id to find it by."""
+    detail = f"an unexpected error occurred; the gateway's log has it under {error_id}"
+    return problem("internal", 500, detail, instance, error_id=error_id)
+
+
+def log_unexpected(scope: MutableMapping[str, Any], error_id: str, exc: BaseException) -> None:
+    """Log an unexpected error with its id and traceback; remember the id in the request's scope."""
+    scope_state(scope)[ERROR_ID] = error_id
+    log.error(
+        "unexpected error %s on %s %s", error_id, scope.get("method", ""), scope.get("path", ""), exc_info=exc
+    )
+
+
 def problem_response(doc: dict[str, Any], headers: dict[str, str] | None = None) -> JSONResponse:
     """``doc`` as a response with the problem media type."""
     return JSONResponse(doc, status_code=int(doc["status"]), media_type=MEDIA_TYPE, headers=headers)
@@ -121,10 +155,18 @@ def install(app: FastAPI) -> None:
             headers["Allow"] = ", ".join(allowed_methods(request))
         return problem_response(doc, headers or None)
 
+    @app.exception_handler(MemoryError)
+    async def _memory(request: Request, exc: MemoryError) -> JSONResponse:
+        detail = "the request needs more memory than the gateway can give it; send less at once"
+        return problem_response(problem("too-large", 413, detail, request.url.path))
+
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
-        doc = problem("internal", 500, f"{type(exc).__name__}: {exc}", request.url.path)
-        return problem_response(doc)
+        # Starlette re-raises after this answer; services.gateway.guards.ErrorGuard keeps it
+        # from the server (which would close the connection) and does not log it twice.
+        error_id = new_error_id()
+        log_unexpected(request.scope, error_id, exc)
+        return problem_response(internal_problem(error_id, request.url.path))
 
 
 #: OpenAPI ``responses`` entries for the problem statuses a route can answer.

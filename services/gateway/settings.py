@@ -26,6 +26,9 @@ class GatewaySettings(BusSettings):
         default=None, description="An admin API key registered (hashed) at start if not yet known."
     )
     gateway_max_upload_bytes: PositiveInt = Field(default=64 << 20, description="Largest upload, bytes.")
+    gateway_max_body_bytes: PositiveInt = Field(
+        default=1 << 20, description="Largest body of a request other than an upload (JSON), bytes."
+    )
     gateway_dispatch_interval_s: PositiveFloat = Field(
         default=0.2, description="How often queued jobs are offered to the solver, s."
     )

@@ -97,7 +97,7 @@ def test_without_a_usable_header_each_request_gets_a_new_id(
 
 def test_errors_carry_the_id_too(recording: tuple[TestClient, RecordingBus]) -> None:
     client, _ = recording
-    unknown = client.get("/v1/nowhere", headers={"X-Correlation-ID": "c-404"})
+    unknown = client.get("/v1/nowhere", headers={"X-API-Key": ADMIN_KEY, "X-Correlation-ID": "c-404"})
     assert unknown.status_code == 404 and unknown.headers["x-correlation-id"] == "c-404"
     no_key = client.get(STATE, headers={"X-Correlation-ID": "c-401"})
     assert no_key.status_code == 401 and no_key.headers["x-correlation-id"] == "c-401"
@@ -113,7 +113,10 @@ def test_an_unexpected_error_answers_500_with_the_id_and_logs_it(
     assert answer.status_code == 500
     assert answer.headers["content-type"].startswith("application/problem+json")
     assert answer.headers["x-correlation-id"] == "c-500"
-    failed = _records(captured, f"GET {STATE} failed")
+    error_id = answer.json()["error_id"]
+    assert re.fullmatch(r"err-[0-9a-f]{16}", error_id) and error_id in answer.json()["detail"]
+    assert "garbled" not in answer.text and "RuntimeError" not in answer.text  # no exception text out
+    failed = _records(captured, f"unexpected error {error_id} on GET {STATE}")
     assert len(failed) == 1 and failed[0]["correlation_id"] == "c-500"
     assert "the adapter's reply was garbled" in failed[0]["exc"]
 
