@@ -17,6 +17,7 @@ from services.gateway.db import Database
 from services.gateway.guards import ApiKeyFirst, BodyLimit, ErrorGuard
 from services.gateway.jobs import JobEngine
 from services.gateway.metrics import Metrics
+from services.gateway.offload import Offload
 from services.gateway.problems import Problem
 from services.gateway.registrations import RegistrationEngine
 from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys, registrations
@@ -63,6 +64,7 @@ def create_app(
         app.state.db, app.state.bus, app.state.store, app.state.engine = db, bus, store, engine
         app.state.blobs, app.state.registrations = blobs, regs
         app.state.computed = ComputedOnce(data / "computed")
+        app.state.offload = Offload(settings.gateway_cpu_workers)
         writer = Writer(db)
         app.state.writer = writer
         writer.start()

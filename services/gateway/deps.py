@@ -1,29 +1,127 @@
-"""Shared pieces of the routes: the app's state, calibration ids, representations."""
+"""Shared pieces of the routes: the app's objects as typed dependencies, calibration ids,
+representations.
+
+The lifespan of :func:`services.gateway.app.create_app` creates the gateway's objects once; a
+route names what it uses by a type alias (``db: DbDep``, ``settings: SettingsDep``, …) and
+FastAPI hands it over. Only this module knows where the app keeps them.
+"""
 
 from __future__ import annotations
 
 import base64
 import binascii
 from datetime import datetime, timedelta
-from typing import Any, Protocol
+from typing import Annotated, Any, Protocol
 
-from fastapi import Request
+from fastapi import Depends, Request
 from sqlalchemy import Engine, FromClause, Row, select
 from starlette.concurrency import run_in_threadpool
 
 from services.gateway.api_models import CalibrationRefOut
+from services.gateway.auth import KeyCache
+from services.gateway.blobs import BlobStore
+from services.gateway.cellbus import CellBus
+from services.gateway.computed import ComputedOnce
 from services.gateway.db import CalibrationJob, Database
 from services.gateway.db.models import FINAL_STATUSES
+from services.gateway.jobs import JobEngine
+from services.gateway.metrics import Metrics
+from services.gateway.offload import Offload
 from services.gateway.problems import ProblemError
+from services.gateway.registrations import RegistrationEngine
 from services.gateway.settings import GatewaySettings
+from services.gateway.writer import Writer
+from services.store import CalibrationStore
 
 API = "/v1"
+#: The largest row ``seq`` a cursor may name: SQLite's and PostgreSQL's ``BIGINT``.
+MAX_CURSOR_SEQ = 2**63 - 1
 
 
-def settings_of(request: Request) -> GatewaySettings:
+def get_settings(request: Request) -> GatewaySettings:
     """The running gateway's settings."""
     settings: GatewaySettings = request.app.state.settings
     return settings
+
+
+def get_db(request: Request) -> Database:
+    """The gateway's database."""
+    db: Database = request.app.state.db
+    return db
+
+
+def get_store(request: Request) -> CalibrationStore:
+    """The calibration store."""
+    store: CalibrationStore = request.app.state.store
+    return store
+
+
+def get_engine(request: Request) -> JobEngine:
+    """The calibration-job engine."""
+    engine: JobEngine = request.app.state.engine
+    return engine
+
+
+def get_registrations(request: Request) -> RegistrationEngine:
+    """The blade-registration engine."""
+    engine: RegistrationEngine = request.app.state.registrations
+    return engine
+
+
+def get_blobs(request: Request) -> BlobStore:
+    """The content-addressed files (uploads, robot targets)."""
+    blobs: BlobStore = request.app.state.blobs
+    return blobs
+
+
+def get_bus(request: Request) -> CellBus:
+    """The cell's bus."""
+    bus: CellBus = request.app.state.bus
+    return bus
+
+
+def get_computed(request: Request) -> ComputedOnce:
+    """The answers computed once (reports, comparisons)."""
+    computed: ComputedOnce = request.app.state.computed
+    return computed
+
+
+def get_writer(request: Request) -> Writer:
+    """The gateway's one database writer."""
+    writer: Writer = request.app.state.writer
+    return writer
+
+
+def get_keys(request: Request) -> KeyCache:
+    """The API-key cache."""
+    keys: KeyCache = request.app.state.keys
+    return keys
+
+
+def get_metrics(request: Request) -> Metrics:
+    """The app's Prometheus metrics."""
+    metrics: Metrics = request.app.state.metrics
+    return metrics
+
+
+def get_offload(request: Request) -> Offload:
+    """The bounded worker turns for CPU-heavy request work."""
+    offload: Offload = request.app.state.offload
+    return offload
+
+
+SettingsDep = Annotated[GatewaySettings, Depends(get_settings)]
+DbDep = Annotated[Database, Depends(get_db)]
+StoreDep = Annotated[CalibrationStore, Depends(get_store)]
+EngineDep = Annotated[JobEngine, Depends(get_engine)]
+RegistrationsDep = Annotated[RegistrationEngine, Depends(get_registrations)]
+BlobsDep = Annotated[BlobStore, Depends(get_blobs)]
+BusDep = Annotated[CellBus, Depends(get_bus)]
+ComputedDep = Annotated[ComputedOnce, Depends(get_computed)]
+WriterDep = Annotated[Writer, Depends(get_writer)]
+KeysDep = Annotated[KeyCache, Depends(get_keys)]
+MetricsDep = Annotated[Metrics, Depends(get_metrics)]
+OffloadDep = Annotated[Offload, Depends(get_offload)]
 
 
 def _row_by_id(engine: Engine, table: FromClause, key: str) -> Row[Any] | None:
@@ -31,14 +129,13 @@ def _row_by_id(engine: Engine, table: FromClause, key: str) -> Row[Any] | None:
         return conn.execute(select(table).where(table.c.id == key)).one_or_none()
 
 
-async def read_by_id(request: Request, table: FromClause, key: str, what: str) -> Row[Any]:
+async def read_by_id(db: Database, table: FromClause, key: str, what: str) -> Row[Any]:
     """The row of ``table`` whose ``id`` is ``key``: one Core read, on the event loop with SQLite
     (:attr:`Database.loop_engine`: cheaper than a thread hop, never waits for a writer in WAL
     mode), else in the thread pool. A 404 problem naming ``what`` when there is none.
 
     For the resources the MES polls; the row's columns carry the ORM attributes' names.
     """
-    db: Database = request.app.state.db
     if db.loop_engine is not None:
         row = _row_by_id(db.loop_engine, table, key)
     else:
@@ -154,12 +251,18 @@ def encode_cursor(seq: int) -> str:
 
 
 def decode_cursor(cursor: str) -> int:
-    """The row ``seq`` of a cursor (400 problem if it is not one)."""
+    """The row ``seq`` of a cursor (422 problem if it is not one this API returns, or names a row
+    past :data:`MAX_CURSOR_SEQ`, which no database integer holds)."""
     try:
         text = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
         kind, _, value = text.partition(":")
-        if kind != "seq" or not value.isdigit():
+        if kind != "seq" or not value.isascii() or not value.isdigit() or len(value) > 19:
             raise ValueError(text)
-        return int(value)
+        seq = int(value)
     except (ValueError, binascii.Error, UnicodeDecodeError):
-        raise ProblemError("bad-cursor", 400, "cursor: not a cursor this API returned") from None
+        raise ProblemError("bad-cursor", 422, "cursor: not a cursor this API returned") from None
+    if seq > MAX_CURSOR_SEQ:
+        raise ProblemError(
+            "bad-cursor", 422, f"cursor: names row {seq}, past the last possible {MAX_CURSOR_SEQ}"
+        )
+    return seq

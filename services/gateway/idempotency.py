@@ -120,11 +120,10 @@ def _replay_committed(
 
 
 def run_once(
-    request: Request, principal: Principal, digest: str, create: Callable[[Session], Created]
+    request: Request, db: Database, principal: Principal, digest: str, create: Callable[[Session], Created]
 ) -> JSONResponse:
-    """Run ``create`` in a transaction, or replay the response recorded for the request's key."""
+    """Run ``create`` in a transaction of ``db``, or replay the response recorded for the request's key."""
     key = _key(request)
-    db: Database = request.app.state.db
     if key is None:
         with db.session() as s:
             return _response(create(s), replayed=False)
@@ -137,13 +136,18 @@ def run_once(
 
 
 async def run_once_queued(
-    request: Request, principal: Principal, digest: str, create: Callable[[Session], Created]
+    request: Request,
+    writer: Writer,
+    db: Database,
+    principal: Principal,
+    digest: str,
+    create: Callable[[Session], Created],
 ) -> JSONResponse:
-    """:func:`run_once` through the gateway's one writer (:class:`~services.gateway.writer.Writer`):
-    the request waits for its batch's commit without holding a thread. ``create`` runs on the
-    writer's thread: it must take what it needs of the request (context variables included) first."""
+    """:func:`run_once` through the gateway's one writer (:class:`~services.gateway.writer.Writer`
+    of ``db``): the request waits for its batch's commit without holding a thread. ``create`` runs
+    on the writer's thread: it must take what it needs of the request (context variables
+    included) first."""
     key = _key(request)
-    writer: Writer = request.app.state.writer
     if key is None:
         return await asyncio.wrap_future(writer.submit(lambda s: _response(create(s), replayed=False)))
     operation = f"{request.method} {request.url.path}"
@@ -152,4 +156,4 @@ async def run_once_queued(
             writer.submit(lambda s: _once_in(s, operation, principal, key, digest, create))
         )
     except IntegrityError:  # another gateway process on the same database committed the key first
-        return _replay_committed(request.app.state.db, operation, principal, key, digest)
+        return _replay_committed(db, operation, principal, key, digest)

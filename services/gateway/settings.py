@@ -29,6 +29,9 @@ class GatewaySettings(BusSettings):
     gateway_max_body_bytes: PositiveInt = Field(
         default=1 << 20, description="Largest body of a request other than an upload (JSON), bytes."
     )
+    gateway_cpu_workers: PositiveInt = Field(
+        default=2, description="Requests whose CPU-heavy work (parsing, compare, report) runs at once."
+    )
     gateway_dispatch_interval_s: PositiveFloat = Field(
         default=0.2, description="How often queued jobs are offered to the solver, s."
     )

@@ -113,7 +113,7 @@ def test_list_filters_and_cursor_pagination(tmp_path: Path) -> None:
         )
         assert naive.status_code == 422
         bad = gw.client.get("/v1/calibration-jobs", params={"cursor": "zz"}, headers=gw.headers("read"))
-        assert bad.status_code == 400
+        assert bad.status_code == 422 and bad.json()["detail"].startswith("cursor: ")
 
 
 def test_cancel_queued_and_running(tmp_path: Path) -> None:

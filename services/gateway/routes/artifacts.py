@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import uuid
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Query, Request
@@ -16,7 +17,8 @@ from services.gateway.api_models import Artifact, ArtifactList
 from services.gateway.auth import Principal, require
 from services.gateway.blobs import BlobStore
 from services.gateway.db import Artifact as ArtifactRow
-from services.gateway.deps import API, iso, settings_of
+from services.gateway.db import Database
+from services.gateway.deps import API, BlobsDep, DbDep, OffloadDep, SettingsDep, iso
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
 from services.gateway.uploads import (
@@ -70,35 +72,48 @@ def artifact_out(row: ArtifactRow) -> dict[str, Any]:
     }
 
 
-def _blobs(request: Request) -> BlobStore:
-    blobs: BlobStore = request.app.state.blobs
-    return blobs
+@dataclass(frozen=True)
+class _Uploads:
+    """What storing an upload needs: the request (its Idempotency-Key), the database, the files."""
+
+    request: Request
+    db: Database
+    blobs: BlobStore
+    principal: Principal
+
+
+def _uploads(
+    request: Request,
+    db: DbDep,
+    blobs: BlobsDep,
+    principal: Annotated[Principal, Depends(require("operate"))],
+) -> _Uploads:
+    return _Uploads(request, db, blobs, principal)
+
+
+UploadsDep = Annotated[_Uploads, Depends(_uploads)]
 
 
 async def _upload(
-    request: Request,
-    principal: Principal,
+    to: _Uploads,
+    settings: SettingsDep,
+    offload: OffloadDep,
     kind: str,
     name: str,
     media_types: dict[str, str],
     summarize: Callable[[bytes, str, int], dict[str, Any]],
 ) -> JSONResponse:
-    """Check an upload's type (415) and size (413), read and summarise it (``summarize(data, media,
-    limit)`` refuses what it cannot read, 422) and store it; nothing is stored when refused."""
-    media = require_media(request, media_types)
-    limit = settings_of(request).gateway_max_upload_bytes
-    data = await read_limited(request, limit)
-    return _store(request, principal, kind, name, data, media, summarize(data, media, limit))
+    """Check an upload's type (415) and size (413), read it, then summarise it (``summarize(data,
+    media, limit)`` refuses what it cannot read, 422) and store it in a worker turn, off the event
+    loop; nothing is stored when refused."""
+    media = require_media(to.request, media_types)
+    limit = settings.gateway_max_upload_bytes
+    data = await read_limited(to.request, limit)
+    return await offload.run(lambda: _store(to, kind, name, data, media, summarize(data, media, limit)))
 
 
 def _store(
-    request: Request,
-    principal: Principal,
-    kind: str,
-    name: str,
-    data: bytes,
-    media: str,
-    summary: dict[str, Any],
+    to: _Uploads, kind: str, name: str, data: bytes, media: str, summary: dict[str, Any]
 ) -> JSONResponse:
     """Record a validated upload (its bytes first, then the row); same name + same bytes is a no-op."""
 
@@ -109,7 +124,7 @@ def _store(
             if existing.sha256 != sha:
                 raise ProblemError("name-taken", 409, f"a {kind} named {name!r} exists with other content")
             return Created(200, artifact_out(existing), artifact_out(existing)["href"])
-        _blobs(request).put(data)
+        to.blobs.put(data)
         row = ArtifactRow(
             id=f"{_ID_PREFIX[kind]}-{uuid.uuid4().hex[:16]}",
             kind=kind,
@@ -124,7 +139,8 @@ def _store(
         out = artifact_out(row)
         return Created(201, out, out["href"])
 
-    return run_once(request, principal, body_digest(f"{kind}\n{name}\n{media}\n".encode() + data), create)
+    digest = body_digest(f"{kind}\n{name}\n{media}\n".encode() + data)
+    return run_once(to.request, to.db, to.principal, digest, create)
 
 
 _UPLOAD_RESPONSES = {
@@ -148,13 +164,14 @@ def _upload_doc(media_types: dict[str, str]) -> dict[str, Any]:
     openapi_extra=_upload_doc(MESH_MEDIA_TYPES),
 )
 async def upload_blade_model(
-    request: Request, name: NameQuery, principal: Annotated[Principal, Depends(require("operate"))]
+    to: UploadsDep, name: NameQuery, settings: SettingsDep, offload: OffloadDep
 ) -> JSONResponse:
     """The body is the file; its Content-Type names the format. Oversized (413), wrong type (415)
     or unreadable (422) uploads are refused and nothing is stored."""
     return await _upload(
-        request,
-        principal,
+        to,
+        settings,
+        offload,
         "blade-model",
         name,
         MESH_MEDIA_TYPES,
@@ -171,12 +188,12 @@ async def upload_blade_model(
     openapi_extra=_upload_doc(PATH_MEDIA_TYPES),
 )
 async def upload_path(
-    request: Request, name: NameQuery, principal: Annotated[Principal, Depends(require("operate"))]
+    to: UploadsDep, name: NameQuery, settings: SettingsDep, offload: OffloadDep
 ) -> JSONResponse:
     """Waypoints (contact point, outward normal, strip axis, feed mm/s, strip, side), each a proper
     contact frame; refused like a blade model otherwise."""
     return await _upload(
-        request, principal, "path", name, PATH_MEDIA_TYPES, lambda d, m, _: path_summary(load_path(d, m))
+        to, settings, offload, "path", name, PATH_MEDIA_TYPES, lambda d, m, _: path_summary(load_path(d, m))
     )
 
 
@@ -189,7 +206,7 @@ async def upload_path(
     openapi_extra=_upload_doc(SCAN_MEDIA_TYPES),
 )
 async def upload_blade_scan(
-    request: Request, name: NameQuery, principal: Annotated[Principal, Depends(require("operate"))]
+    to: UploadsDep, name: NameQuery, settings: SettingsDep, offload: OffloadDep
 ) -> JSONResponse:
     """A scan of the clamped blade taken elsewhere (``grindcell scan-blade`` writes one): the clouds
     of all poses in the scanner frame, the pose of each point and the joint readings at each pose.
@@ -197,7 +214,7 @@ async def upload_blade_scan(
     other uploads (finite values, pose indices within the readings, arrays no larger than
     4 × the upload limit unpacked)."""
     return await _upload(
-        request, principal, "blade-scan", name, SCAN_MEDIA_TYPES,
+        to, settings, offload, "blade-scan", name, SCAN_MEDIA_TYPES,
         lambda d, m, limit: scan_summary(load_scan(d, m, NPZ_EXPANSION * limit)),
     )  # fmt: skip
 
@@ -211,9 +228,10 @@ async def upload_blade_scan(
     openapi_extra=_upload_doc(DATASET_MEDIA_TYPES),
 )
 async def upload_calibration_dataset(
-    request: Request,
+    to: UploadsDep,
     name: NameQuery,
-    principal: Annotated[Principal, Depends(require("operate"))],
+    settings: SettingsDep,
+    offload: OffloadDep,
     robot: Annotated[
         str, Query(min_length=1, max_length=64, description="A built-in robot model name (no files).")
     ],
@@ -230,19 +248,22 @@ async def upload_calibration_dataset(
     document that command writes. A line or column that cannot be read, readings outside the
     joint limits, degrees given as radians or metres given as mm are refused (422, naming the
     line, column or observation and the fix); nothing is stored then."""
-    media = require_media(request, DATASET_MEDIA_TYPES)
-    limit = settings_of(request).gateway_max_upload_bytes
-    data = await read_limited(request, limit)
-    doc, summary = load_measurements(
-        data, media, robot, angle_unit=angle_unit, length_unit=length_unit, sphere_diameter=diameter
-    )
-    content = (format_json(document_data(doc)) + "\n").encode()
-    return _store(request, principal, "dataset", name, content, "application/json", summary)
+    media = require_media(to.request, DATASET_MEDIA_TYPES)
+    data = await read_limited(to.request, settings.gateway_max_upload_bytes)
+
+    def store() -> JSONResponse:
+        doc, summary = load_measurements(
+            data, media, robot, angle_unit=angle_unit, length_unit=length_unit, sphere_diameter=diameter
+        )
+        content = (format_json(document_data(doc)) + "\n").encode()
+        return _store(to, "dataset", name, content, "application/json", summary)
+
+    return await offload.run(store)
 
 
 def _lister(kind: str) -> Callable[..., dict[str, Any]]:
-    def list_artifacts(request: Request, _: Annotated[Principal, Depends(require("read"))]) -> dict[str, Any]:
-        with request.app.state.db.session() as s:
+    def list_artifacts(db: DbDep, _: Annotated[Principal, Depends(require("read"))]) -> dict[str, Any]:
+        with db.session() as s:
             rows = s.scalars(
                 select(ArtifactRow).where(ArtifactRow.kind == kind).order_by(ArtifactRow.seq.desc())
             )
@@ -252,8 +273,8 @@ def _lister(kind: str) -> Callable[..., dict[str, Any]]:
     return list_artifacts
 
 
-def _load(request: Request, kind: str, artifact_id: str) -> dict[str, Any]:
-    with request.app.state.db.session() as s:
+def _load(db: Database, kind: str, artifact_id: str) -> dict[str, Any]:
+    with db.session() as s:
         row = s.scalar(select(ArtifactRow).where(ArtifactRow.kind == kind, ArtifactRow.id == artifact_id))
         if row is None:
             raise ProblemError("not-found", 404, f"no {kind} {artifact_id!r}")
@@ -262,9 +283,9 @@ def _load(request: Request, kind: str, artifact_id: str) -> dict[str, Any]:
 
 def _getter(kind: str) -> Callable[..., dict[str, Any]]:
     def get_artifact(
-        artifact_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+        artifact_id: str, db: DbDep, _: Annotated[Principal, Depends(require("read"))]
     ) -> dict[str, Any]:
-        return _load(request, kind, artifact_id)
+        return _load(db, kind, artifact_id)
 
     get_artifact.__doc__ = f"One uploaded {kind}."
     return get_artifact
@@ -272,10 +293,10 @@ def _getter(kind: str) -> Callable[..., dict[str, Any]]:
 
 def _downloader(kind: str) -> Callable[..., Response]:
     def download_artifact(
-        artifact_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+        artifact_id: str, db: DbDep, blobs: BlobsDep, _: Annotated[Principal, Depends(require("read"))]
     ) -> Response:
-        out = _load(request, kind, artifact_id)
-        return Response(_blobs(request).get(out["sha256"]), media_type=out["media_type"])
+        out = _load(db, kind, artifact_id)
+        return Response(blobs.get(out["sha256"]), media_type=out["media_type"])
 
     download_artifact.__doc__ = f"The bytes of an uploaded {kind}, as uploaded."
     return download_artifact

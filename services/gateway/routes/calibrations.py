@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -13,9 +14,18 @@ from sqlalchemy.orm import Session
 
 from services.gateway.api_models import ActivateRequest, Activation, Calibration, CalibrationList, Comparison
 from services.gateway.auth import Principal, require
-from services.gateway.computed import ComputedOnce, digest_key, file_sha256
+from services.gateway.computed import digest_key, file_sha256
 from services.gateway.db import CalibrationJob
-from services.gateway.deps import API, calibration_id, parse_calibration_id, settings_of
+from services.gateway.deps import (
+    API,
+    ComputedDep,
+    DbDep,
+    OffloadDep,
+    SettingsDep,
+    StoreDep,
+    calibration_id,
+    parse_calibration_id,
+)
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
 from services.gateway.verification import load_scans, repeatability_of
@@ -35,33 +45,42 @@ _MEDIA = {"dh": "text/csv", "urdf": "application/xml", "json": "application/json
 _SUFFIX = {"dh": "csv", "urdf": "urdf", "json": "json"}
 
 
-def _store(request: Request) -> CalibrationStore:
-    store: CalibrationStore = request.app.state.store
-    return store
+@dataclass(frozen=True)
+class _Calibrations:
+    """The calibrations of the cell this gateway serves."""
+
+    cell_id: str
+    store: CalibrationStore
+
+    def cell(self, cell_id: str) -> str:
+        """``cell_id`` if it is this gateway's cell (else the 404 problem)."""
+        if cell_id != self.cell_id:
+            served = self.cell_id
+            raise ProblemError("not-found", 404, f"this gateway serves cell {served!r}, not {cell_id!r}")
+        return cell_id
+
+    def stored(self, cid: str) -> StoredCalibration:
+        """The stored calibration of id ``cid`` (404 problem if there is none)."""
+        cell, version = parse_calibration_id(cid)
+        self.cell(cell)
+        try:
+            return self.store.load(cell, version)
+        except DocumentError as exc:
+            raise ProblemError("damaged-calibration", 500, exc.problem) from None
+        except ValueError as exc:
+            raise ProblemError("not-found", 404, str(exc)) from None
+
+    def active_version(self, cell: str) -> int | None:
+        """The version active in ``cell``, if any."""
+        activation = self.store.active(cell)
+        return None if activation is None else activation.version
 
 
-def _cell(request: Request, cell_id: str) -> str:
-    if cell_id != settings_of(request).cell_id:
-        raise ProblemError(
-            "not-found", 404, f"this gateway serves cell {settings_of(request).cell_id!r}, not {cell_id!r}"
-        )
-    return cell_id
+def _calibrations(settings: SettingsDep, store: StoreDep) -> _Calibrations:
+    return _Calibrations(settings.cell_id, store)
 
 
-def _stored(request: Request, cid: str) -> StoredCalibration:
-    cell, version = parse_calibration_id(cid)
-    _cell(request, cell)
-    try:
-        return _store(request).load(cell, version)
-    except DocumentError as exc:
-        raise ProblemError("damaged-calibration", 500, exc.problem) from None
-    except ValueError as exc:
-        raise ProblemError("not-found", 404, str(exc)) from None
-
-
-def _active_version(request: Request, cell: str) -> int | None:
-    activation = _store(request).active(cell)
-    return None if activation is None else activation.version
+CalibrationsDep = Annotated[_Calibrations, Depends(_calibrations)]
 
 
 def calibration_out(stored: StoredCalibration, active_version: int | None) -> dict[str, Any]:
@@ -111,12 +130,12 @@ def calibration_out(stored: StoredCalibration, active_version: int | None) -> di
     responses=problem_responses(401, 403, 404),
 )
 def list_calibrations(
-    cell_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    cell_id: str, cal: CalibrationsDep, _: Annotated[Principal, Depends(require("read"))]
 ) -> dict[str, Any]:
     """Every stored calibration of the cell by version; unreadable files are listed with why."""
-    cell = _cell(request, cell_id)
-    active = _active_version(request, cell)
-    history = _store(request).history(cell)
+    cell = cal.cell(cell_id)
+    active = cal.active_version(cell)
+    history = cal.store.history(cell)
     items = [calibration_out(h.stored, active) for h in history if h.stored is not None]
     problems = [f"version {h.version}: {h.problem}" for h in history if h.stored is None]
     return {"items": items, "problems": problems}
@@ -130,11 +149,11 @@ def list_calibrations(
     responses=problem_responses(401, 403, 404),
 )
 def get_active(
-    cell_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    cell_id: str, cal: CalibrationsDep, _: Annotated[Principal, Depends(require("read"))]
 ) -> dict[str, Any]:
     """The calibration the cell uses now (404 if none was activated)."""
-    cell = _cell(request, cell_id)
-    stored = _store(request).active_calibration(cell)
+    cell = cal.cell(cell_id)
+    stored = cal.store.active_calibration(cell)
     if stored is None:
         raise ProblemError("no-active-calibration", 404, f"cell {cell!r} has no active calibration")
     return calibration_out(stored, stored.version)
@@ -148,11 +167,11 @@ def get_active(
     responses=problem_responses(401, 403, 404),
 )
 def get_calibration(
-    calibration_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    calibration_id: str, cal: CalibrationsDep, _: Annotated[Principal, Depends(require("read"))]
 ) -> dict[str, Any]:
     """Summary figures, the verdict and links of one calibration."""
-    stored = _stored(request, calibration_id)
-    return calibration_out(stored, _active_version(request, stored.cell_id))
+    stored = cal.stored(calibration_id)
+    return calibration_out(stored, cal.active_version(stored.cell_id))
 
 
 @router.get(
@@ -162,10 +181,10 @@ def get_calibration(
     responses={200: {"content": {"application/json": {}}}, **problem_responses(401, 403, 404)},
 )
 def get_document(
-    calibration_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    calibration_id: str, cal: CalibrationsDep, _: Annotated[Principal, Depends(require("read"))]
 ) -> JSONResponse:
     """The stored ``grindcell.calibration-result/1`` document."""
-    return JSONResponse(_stored(request, calibration_id).document.model_dump(mode="json"))
+    return JSONResponse(cal.stored(calibration_id).document.model_dump(mode="json"))
 
 
 @router.post(
@@ -180,16 +199,18 @@ def activate(
     body: ActivateRequest,
     request: Request,
     principal: Annotated[Principal, Depends(require("operate"))],
+    cal: CalibrationsDep,
+    db: DbDep,
 ) -> JSONResponse:
     """Make the calibration the cell's active one. It needs a GO verdict, or ``force`` (admin scope),
     which is recorded; a NO-GO without force is a 409 naming the failed checks."""
-    stored = _stored(request, calibration_id)
+    stored = cal.stored(calibration_id)
     if body.force and "admin" not in principal.scopes:
         raise ProblemError("forbidden", 403, "force needs the 'admin' scope", required="admin")
 
     def create(s: Session) -> Created:
         try:
-            done = _store(request).activate(stored.cell_id, stored.version, force=body.force)
+            done = cal.store.activate(stored.cell_id, stored.version, force=body.force)
         except ValueError as exc:
             raise ProblemError("not-accepted", 409, str(exc)) from None
         a = done.activation
@@ -206,7 +227,7 @@ def activate(
         return Created(200, out.model_dump(mode="json"))
 
     digest = body_digest(f"{calibration_id}\n{body.model_dump_json()}".encode())
-    return run_once(request, principal, digest, create)
+    return run_once(request, db, principal, digest, create)
 
 
 @router.get(
@@ -216,9 +237,11 @@ def activate(
     summary="Compare two calibrations",
     responses=problem_responses(401, 403, 404, 422),
 )
-def compare(
+async def compare(
     calibration_id: str,
-    request: Request,
+    cal: CalibrationsDep,
+    computed: ComputedDep,
+    offload: OffloadDep,
     _: Annotated[Principal, Depends(require("read"))],
     other: Annotated[
         str, Query(description="The calibration to compare against, e.g. cell1:v2.", max_length=100)
@@ -235,9 +258,8 @@ def compare(
 ) -> dict[str, Any]:
     """Distances between the predicted sphere centres of the two models over workspace poses (mm);
     computed once per pair of calibration contents, poses and seed."""
-    a, b = _stored(request, other), _stored(request, calibration_id)
 
-    def figures() -> str:
+    def figures(a: StoredCalibration, b: StoredCalibration) -> str:
         comparison, workspace = compare_results(
             result_from_document(a.document)[0], result_from_document(b.document)[0], poses=poses, seed=seed
         )
@@ -252,9 +274,12 @@ def compare(
         }
         return json.dumps(out)
 
-    computed: ComputedOnce = request.app.state.computed
-    key = digest_key(COMPARE_KEY, a.sha256, b.sha256, str(poses), str(seed))
-    return {"a": other, "b": calibration_id, **json.loads(computed.get(key, figures))}
+    def answer() -> dict[str, Any]:  # in a worker turn: loading both documents is work too
+        a, b = cal.stored(other), cal.stored(calibration_id)
+        key = digest_key(COMPARE_KEY, a.sha256, b.sha256, str(poses), str(seed))
+        return {"a": other, "b": calibration_id, **json.loads(computed.get(key, lambda: figures(a, b)))}
+
+    return await offload.run(answer)
 
 
 @router.get(
@@ -268,14 +293,14 @@ def compare(
 )
 def export(
     calibration_id: str,
-    request: Request,
+    cal: CalibrationsDep,
     _: Annotated[Principal, Depends(require("read"))],
     format: Annotated[
         ExportFormat, Query(description="dh: CSV (mm, rad); urdf: metres; json: robot file.")
     ] = "dh",
 ) -> PlainTextResponse:
     """The calibrated model as a downloadable file."""
-    stored = _stored(request, calibration_id)
+    stored = cal.stored(calibration_id)
     text = export_text(result_from_document(stored.document)[0], stored.document, format)
     name = f"{stored.cell_id}-v{stored.version}.{_SUFFIX[format]}"
     return PlainTextResponse(
@@ -300,25 +325,32 @@ def _dataset_of(s: Session, stored: StoredCalibration) -> Path | None:
     summary="The calibration report (HTML)",
     responses={200: {"content": {"text/html": {}}}, **problem_responses(401, 403, 404)},
 )
-def report(
-    calibration_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+async def report(
+    calibration_id: str,
+    cal: CalibrationsDep,
+    db: DbDep,
+    computed: ComputedDep,
+    offload: OffloadDep,
+    _: Annotated[Principal, Depends(require("read"))],
 ) -> HTMLResponse:
     """Parameters with σ and reasons, held-out figures and verdict, the paper's metrics before and
     after (from the job's archived scans, when the gateway ran the job), and the plots."""
-    stored = _stored(request, calibration_id)
-    with request.app.state.db.session() as s:
-        dataset = _dataset_of(s, stored)
-    if dataset is not None and not dataset.exists():
-        dataset = None
     title = f"Calibration {calibration_id}"
 
-    def page() -> str:
-        from services.gateway.report import render_report  # matplotlib and Jinja: on the first report
+    def html() -> str:  # in a worker turn: the document, the archive's digest, the first rendering
+        stored = cal.stored(calibration_id)
+        with db.session() as s:
+            dataset = _dataset_of(s, stored)
+        if dataset is not None and not dataset.exists():
+            dataset = None
 
-        scans = None if dataset is None else load_scans(dataset, repeatability_of(stored.document))
-        return render_report(stored.document, scans, title=title)
+        def page() -> str:
+            from services.gateway.report import render_report  # matplotlib and Jinja: on the first report
 
-    computed: ComputedOnce = request.app.state.computed
-    scans_digest = "no-scans" if dataset is None else file_sha256(dataset)
-    key = digest_key(REPORT_KEY, stored.sha256, scans_digest, title)
-    return HTMLResponse(computed.get(key, page))
+            scans = None if dataset is None else load_scans(dataset, repeatability_of(stored.document))
+            return render_report(stored.document, scans, title=title)
+
+        scans_digest = "no-scans" if dataset is None else file_sha256(dataset)
+        return computed.get(digest_key(REPORT_KEY, stored.sha256, scans_digest, title), page)
+
+    return HTMLResponse(await offload.run(html))

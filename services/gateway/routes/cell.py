@@ -4,25 +4,28 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Request
+from fastapi import APIRouter, Depends
 
 from schemas.topics import SERVICES
 from services.bus import BusError
 from services.gateway.api_models import CellServices, RobotStateOut
 from services.gateway.auth import Principal, require
 from services.gateway.cellbus import CellBus
-from services.gateway.deps import API, settings_of
+from services.gateway.deps import API, BusDep, SettingsDep
 from services.gateway.problems import ProblemError, problem_responses
 
 router = APIRouter(prefix=f"{API}/cells", tags=["cell"])
 
 
-def _bus(request: Request, cell_id: str) -> CellBus:
-    served = settings_of(request).cell_id
+def _cell_bus(cell_id: str, settings: SettingsDep, bus: BusDep) -> CellBus:
+    """The bus of the cell ``cell_id`` of the path, if this gateway serves it (else 404)."""
+    served = settings.cell_id
     if cell_id != served:
         raise ProblemError("not-found", 404, f"this gateway serves cell {served!r}, not {cell_id!r}")
-    bus: CellBus = request.app.state.bus
     return bus
+
+
+CellBusDep = Annotated[CellBus, Depends(_cell_bus)]
 
 
 @router.get(
@@ -33,10 +36,10 @@ def _bus(request: Request, cell_id: str) -> CellBus:
     responses=problem_responses(401, 403, 404),
 )
 def services(
-    cell_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    cell_id: str, bus: CellBusDep, _: Annotated[Principal, Depends(require("read"))]
 ) -> dict[str, Any]:
     """Which services have a liveliness token now, and which of the known ones do not."""
-    present = _bus(request, cell_id).live_services()
+    present = bus.live_services()
     return {"cell_id": cell_id, "present": present, "missing": [s for s in SERVICES if s not in present]}
 
 
@@ -48,11 +51,11 @@ def services(
     responses=problem_responses(401, 403, 404, 503),
 )
 def robot_state(
-    cell_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    cell_id: str, bus: CellBusDep, _: Annotated[Principal, Depends(require("read"))]
 ) -> dict[str, Any]:
     """Joint readings and nominal flange pose from the robot adapter (503 if it does not answer)."""
     try:
-        state = _bus(request, cell_id).robot_state()
+        state = bus.robot_state()
     except BusError as exc:
         raise ProblemError("robot-unavailable", 503, str(exc), {"Retry-After": "5"}) from None
     return {

@@ -4,20 +4,20 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 from fastapi.responses import JSONResponse, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from sqlalchemy import text
 
+from services.gateway.deps import BusDep, DbDep, MetricsDep
 from services.gateway.jobs import SOLVER
-from services.gateway.metrics import Metrics
 
 router = APIRouter(tags=["health"])
 
 
 @router.get("/healthz", operation_id="getHealth", summary="Liveness")
-def healthz() -> dict[str, str]:
-    """The process is up."""
+async def healthz() -> dict[str, str]:
+    """The process is up (answered on the event loop: it stays fast while uploads are parsed)."""
     return {"status": "ok"}
 
 
@@ -27,16 +27,16 @@ def healthz() -> dict[str, str]:
     summary="Readiness",
     responses={503: {"description": "Not ready: the database or the solver is missing."}},
 )
-def readyz(request: Request) -> JSONResponse:
+def readyz(db: DbDep, bus: BusDep) -> JSONResponse:
     """Ready when the database answers and the calibration solver is on the bus."""
     checks: dict[str, Any] = {}
     try:
-        with request.app.state.db.session() as s:
+        with db.session() as s:
             s.execute(text("SELECT 1"))
         checks["database"] = "ok"
     except Exception as exc:
         checks["database"] = f"error: {type(exc).__name__}"
-    checks["calibration_solver"] = "ok" if SOLVER in request.app.state.bus.live_services() else "absent"
+    checks["calibration_solver"] = "ok" if SOLVER in bus.live_services() else "absent"
     ready = all(v == "ok" for v in checks.values())
     return JSONResponse(
         {"status": "ready" if ready else "not-ready", "checks": checks}, 200 if ready else 503
@@ -50,8 +50,7 @@ def readyz(request: Request) -> JSONResponse:
     response_class=Response,
     responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}},
 )
-def metrics(request: Request) -> Response:
+def metrics(m: MetricsDep, db: DbDep, bus: BusDep) -> Response:
     """Request counts and latencies by route, jobs by status, services present."""
-    m: Metrics = request.app.state.metrics
-    m.refresh(request.app.state.db, request.app.state.bus)
+    m.refresh(db, bus)
     return Response(generate_latest(m.registry), media_type=CONTENT_TYPE_LATEST)

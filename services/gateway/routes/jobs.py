@@ -20,27 +20,25 @@ from services.gateway.api_models import (
 from services.gateway.auth import Principal, require
 from services.gateway.db import CalibrationJob as JobRow
 from services.gateway.db import Observation
-from services.gateway.db.models import JobStatus
+from services.gateway.db.models import FINAL_STATUSES, JobStatus
 from services.gateway.deps import (
     API,
+    DbDep,
+    EngineDep,
     JobColumns,
+    SettingsDep,
+    WriterDep,
     decode_cursor,
     encode_cursor,
     job_out,
     read_by_id,
-    settings_of,
 )
 from services.gateway.idempotency import Created, body_digest, run_once, run_once_queued
-from services.gateway.jobs import JobEngine, new_job_id
+from services.gateway.jobs import new_job_id
 from services.gateway.problems import ProblemError, problem_responses
 from services.logs import current_context
 
 router = APIRouter(prefix=f"{API}/calibration-jobs", tags=["calibration jobs"])
-
-
-def _engine(request: Request) -> JobEngine:
-    engine: JobEngine = request.app.state.engine
-    return engine
 
 
 def _load(s: Session, job_id: str) -> JobRow:
@@ -71,13 +69,16 @@ async def create_job(
     body: CalibrationJobCreate,
     request: Request,
     principal: Annotated[Principal, Depends(require("operate"))],
+    settings: SettingsDep,
+    db: DbDep,
+    writer: WriterDep,
+    engine: EngineDep,
 ) -> JSONResponse:
     """Store the job (before answering) and queue it for the solver.
 
     With an ``Idempotency-Key``, a repeat of the same body returns the same job; another body
     with the same key is refused (422).
     """
-    settings = settings_of(request)
     key, correlation_id = request.headers.get("Idempotency-Key"), current_context().get("correlation_id")
 
     def create(s: Session) -> Created:  # on the writer's thread
@@ -107,8 +108,9 @@ async def create_job(
         out = job_out(job)
         return Created(202, out, out["href"], {"Retry-After": str(settings.gateway_retry_after_s)})
 
-    response = await run_once_queued(request, principal, body_digest(body.model_dump_json().encode()), create)
-    _engine(request).kick()
+    digest = body_digest(body.model_dump_json().encode())
+    response = await run_once_queued(request, writer, db, principal, digest, create)
+    engine.kick()
     return response
 
 
@@ -119,13 +121,11 @@ async def create_job(
     summary="Get a calibration job",
     responses=problem_responses(401, 403, 404),
 )
-async def get_job(
-    job_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
-) -> JSONResponse:
+async def get_job(job_id: str, db: DbDep, _: Annotated[Principal, Depends(require("read"))]) -> JSONResponse:
     """Status, progress, timestamps, error and the result link of one job."""
     # The MES polls this: one Core read (read_by_id) and the dict as JSON (job_out writes what the
     # response model would), without the ORM or a second pass through the model.
-    row = await read_by_id(request, JobRow.__table__, job_id, "calibration job")
+    row = await read_by_id(db, JobRow.__table__, job_id, "calibration job")
     return JSONResponse(job_out(cast(JobColumns, row)))
 
 
@@ -149,7 +149,7 @@ def _zoned(text: str) -> datetime:
     responses=problem_responses(400, 401, 403, 422),
 )
 def list_jobs(
-    request: Request,
+    db: DbDep,
     _: Annotated[Principal, Depends(require("read"))],
     status: Annotated[list[JobStatus] | None, Query(description="Only jobs in these states.")] = None,
     job_order: Annotated[str | None, Query(max_length=128)] = None,
@@ -183,7 +183,7 @@ def list_jobs(
             query = query.where(JobRow.created_at > bound if after else JobRow.created_at < bound)
     if cursor is not None:
         query = query.where(JobRow.seq < decode_cursor(cursor))
-    with request.app.state.db.session() as s:
+    with db.session() as s:
         rows = list(s.scalars(query))
     page = rows[:limit]
     next_cursor = encode_cursor(page[-1].seq) if len(rows) > limit else None
@@ -198,10 +198,10 @@ def list_jobs(
     responses=problem_responses(401, 403, 404),
 )
 def list_observations(
-    job_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    job_id: str, db: DbDep, _: Annotated[Principal, Depends(require("read"))]
 ) -> dict[str, Any]:
     """Every pose of the job's latest attempt: fitted sphere centre in {S} (mm) and point count."""
-    with request.app.state.db.session() as s:
+    with db.session() as s:
         job = _load(s, job_id)
         rows = s.scalars(
             select(Observation)
@@ -234,21 +234,25 @@ def list_observations(
     },
 )
 def cancel_job(
-    job_id: str, request: Request, principal: Annotated[Principal, Depends(require("operate"))]
+    job_id: str,
+    request: Request,
+    principal: Annotated[Principal, Depends(require("operate"))],
+    db: DbDep,
+    engine: EngineDep,
 ) -> JSONResponse:
     """A queued job is cancelled at once; a running one becomes ``cancelling`` until the solver stops.
 
     Cancelling a job that has ended is a 409 conflict.
     """
-    with request.app.state.db.session() as s:
+    with db.session() as s:
         current = _load(s, job_id)
-        if current.status in ("succeeded", "failed", "cancelled"):
+        if current.status in FINAL_STATUSES:
             raise ProblemError("job-finished", 409, f"job {job_id} has already ended ({current.status})")
 
     def create(s: Session) -> Created:
-        job = _engine(request).cancel(job_id)
+        job = engine.cancel(job_id)
         assert job is not None
         out = job_out(job)
         return Created(202, out, out["href"])
 
-    return run_once(request, principal, body_digest(job_id.encode()), create)
+    return run_once(request, db, principal, body_digest(job_id.encode()), create)

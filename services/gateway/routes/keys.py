@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 from services.gateway.api_models import ApiKeyCreate, ApiKeyList, ApiKeyOut
 from services.gateway.auth import Principal, key_digest, new_key, require
 from services.gateway.db import ApiKey
-from services.gateway.deps import API
+from services.gateway.deps import API, DbDep, KeysDep
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
 
@@ -36,7 +36,10 @@ def key_out(row: ApiKey) -> dict[str, Any]:
     responses=problem_responses(400, 401, 403, 422),
 )
 def create_key(
-    body: ApiKeyCreate, request: Request, principal: Annotated[Principal, Depends(require("admin"))]
+    body: ApiKeyCreate,
+    request: Request,
+    db: DbDep,
+    principal: Annotated[Principal, Depends(require("admin"))],
 ) -> JSONResponse:
     """A new key with ``scopes``; the secret is in the ``X-Api-Key-Secret`` header of this answer
     only, and stored only hashed. A replay with the same Idempotency-Key returns the same key id
@@ -52,7 +55,7 @@ def create_key(
         s.flush()
         return Created(201, key_out(row), f"{API}/api-keys/{key_id}", {"X-Api-Key-Secret": secret})
 
-    return run_once(request, principal, body_digest(body.model_dump_json().encode()), create)
+    return run_once(request, db, principal, body_digest(body.model_dump_json().encode()), create)
 
 
 @router.get(
@@ -62,9 +65,9 @@ def create_key(
     summary="List API keys",
     responses=problem_responses(401, 403),
 )
-def list_keys(request: Request, _: Annotated[Principal, Depends(require("admin"))]) -> dict[str, Any]:
+def list_keys(db: DbDep, _: Annotated[Principal, Depends(require("admin"))]) -> dict[str, Any]:
     """Every key (never the secrets)."""
-    with request.app.state.db.session() as s:
+    with db.session() as s:
         return {"items": [key_out(r) for r in s.scalars(select(ApiKey).order_by(ApiKey.created_at))]}
 
 
@@ -76,7 +79,11 @@ def list_keys(request: Request, _: Annotated[Principal, Depends(require("admin")
     responses=problem_responses(401, 403, 404, 422),
 )
 def revoke_key(
-    key_id: str, request: Request, principal: Annotated[Principal, Depends(require("admin"))]
+    key_id: str,
+    request: Request,
+    db: DbDep,
+    keys: KeysDep,
+    principal: Annotated[Principal, Depends(require("admin"))],
 ) -> JSONResponse:
     """The key stops working at once (401 from then on)."""
 
@@ -85,7 +92,7 @@ def revoke_key(
         if row is None:
             raise ProblemError("not-found", 404, f"no API key {key_id!r}")
         row.revoked = True
-        request.app.state.keys.clear()
+        keys.clear()
         return Created(200, key_out(row))
 
-    return run_once(request, principal, body_digest(key_id.encode()), create)
+    return run_once(request, db, principal, body_digest(key_id.encode()), create)

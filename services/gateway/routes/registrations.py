@@ -14,6 +14,11 @@ from services.gateway.auth import Principal, require
 from services.gateway.db import Artifact, Registration
 from services.gateway.deps import (
     API,
+    BlobsDep,
+    DbDep,
+    RegistrationsDep,
+    SettingsDep,
+    StoreDep,
     calibration_ref,
     decode_cursor,
     encode_cursor,
@@ -21,11 +26,10 @@ from services.gateway.deps import (
     iso_or_none,
     parse_calibration_id,
     read_by_id,
-    settings_of,
 )
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
-from services.gateway.registrations import OUTPUTS, RegistrationEngine, new_registration_id
+from services.gateway.registrations import OUTPUTS, new_registration_id
 from services.logs import current_context
 from services.store import CalibrationStore
 
@@ -62,10 +66,8 @@ def registration_out(reg: Registration) -> dict[str, Any]:
     }
 
 
-def _calibration(request: Request, wanted: str | None) -> tuple[str, int]:
-    """The (cell, version) a registration uses: the named calibration, or the cell's active one."""
-    store: CalibrationStore = request.app.state.store
-    cell = settings_of(request).cell_id
+def _calibration(store: CalibrationStore, cell: str, wanted: str | None) -> tuple[str, int]:
+    """The (cell, version) a registration uses: the named calibration, or ``cell``'s active one."""
     if wanted is None:
         activation = store.active(cell)
         if activation is None:
@@ -112,10 +114,13 @@ def create_registration(
     body: BladeRegistrationCreate,
     request: Request,
     principal: Annotated[Principal, Depends(require("operate"))],
+    settings: SettingsDep,
+    store: StoreDep,
+    db: DbDep,
+    engine: RegistrationsDep,
 ) -> JSONResponse:
     """Queue the registration; the cell runs it when no calibration job holds the robot."""
-    settings = settings_of(request)
-    cell, version = _calibration(request, body.calibration)
+    cell, version = _calibration(store, settings.cell_id, body.calibration)
 
     def create(s: Session) -> Created:
         _check_uploads(s, body)
@@ -138,8 +143,7 @@ def create_registration(
         out = registration_out(reg)
         return Created(202, out, out["href"], {"Retry-After": str(settings.gateway_retry_after_s)})
 
-    response = run_once(request, principal, body_digest(body.model_dump_json().encode()), create)
-    engine: RegistrationEngine = request.app.state.registrations
+    response = run_once(request, db, principal, body_digest(body.model_dump_json().encode()), create)
     engine.kick()
     return response
 
@@ -159,11 +163,11 @@ def _load(s: Session, reg_id: str) -> Registration:
     responses=problem_responses(401, 403, 404),
 )
 async def get_registration(
-    registration_id: str, request: Request, _: Annotated[Principal, Depends(require("read"))]
+    registration_id: str, db: DbDep, _: Annotated[Principal, Depends(require("read"))]
 ) -> JSONResponse:
     """Status, figures, links to the robot targets, error."""
     # Polled by the MES like a job: one Core read, no ORM (see read_by_id).
-    row = await read_by_id(request, Registration.__table__, registration_id, "blade registration")
+    row = await read_by_id(db, Registration.__table__, registration_id, "blade registration")
     return JSONResponse(registration_out(cast(Registration, row)))
 
 
@@ -175,7 +179,7 @@ async def get_registration(
     responses=problem_responses(400, 401, 403, 422),
 )
 def list_registrations(
-    request: Request,
+    db: DbDep,
     _: Annotated[Principal, Depends(require("read"))],
     blade_serial: Annotated[str | None, Query(max_length=128)] = None,
     job_order: Annotated[str | None, Query(max_length=128)] = None,
@@ -190,7 +194,7 @@ def list_registrations(
         query = query.where(Registration.job_order == job_order)
     if cursor is not None:
         query = query.where(Registration.seq < decode_cursor(cursor))
-    with request.app.state.db.session() as s:
+    with db.session() as s:
         rows = list(s.scalars(query))
     page = rows[:limit]
     return {
@@ -210,7 +214,8 @@ def list_registrations(
 )
 def targets(
     registration_id: str,
-    request: Request,
+    db: DbDep,
+    blobs: BlobsDep,
     _: Annotated[Principal, Depends(require("read"))],
     format: Annotated[
         str,
@@ -221,7 +226,7 @@ def targets(
     ] = "rapid",
 ) -> Response:
     """The targets of a transformed registration (409 while it has none)."""
-    with request.app.state.db.session() as s:
+    with db.session() as s:
         reg = _load(s, registration_id)
         if not reg.outputs:
             raise ProblemError(
@@ -236,7 +241,7 @@ def targets(
         sha = reg.outputs[format]
     media_type, suffix = OUTPUTS[format]
     return Response(
-        request.app.state.blobs.get(sha),
+        blobs.get(sha),
         media_type=media_type,
         headers={"Content-Disposition": f'attachment; filename="{registration_id}.{suffix}"'},
     )
