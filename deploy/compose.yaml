@@ -77,6 +77,9 @@ services:
     command: ["grindcell-gateway"]
     environment:
       GRINDCELL_USERNAME: gateway
+      # HTTPS with the certificate of ./make-secrets.sh (the gateway refuses plain HTTP off loopback).
+      GRINDCELL_GATEWAY_TLS_CERTIFICATE: /run/secrets/gateway-tls.crt
+      GRINDCELL_GATEWAY_TLS_PRIVATE_KEY: /run/secrets/gateway-tls.key
     ports:
       - "${GRINDCELL_HTTP_PORT:-8080}:8080"
     depends_on:
@@ -89,6 +92,10 @@ services:
         target: grindcell_password
       - source: gateway_bootstrap_key
         target: grindcell_gateway_bootstrap_key
+      - source: gateway_tls_certificate
+        target: gateway-tls.crt
+      - source: gateway_tls_private_key
+        target: gateway-tls.key
 
 volumes:
   grindcell-data:
@@ -113,3 +120,7 @@ secrets:
     file: ./secrets/gateway.password
   gateway_bootstrap_key:
     file: ./secrets/gateway_bootstrap_key
+  gateway_tls_certificate:
+    file: ./secrets/gateway-tls.crt
+  gateway_tls_private_key:
+    file: ./secrets/gateway-tls.key

@@ -9,6 +9,7 @@ through the router with the service's own settings (and so its own identity). Wi
 from __future__ import annotations
 
 import argparse
+import ssl
 import sys
 import urllib.request
 from pathlib import Path
@@ -34,10 +35,16 @@ def service_of_command(cmdline: bytes) -> str:
     raise ValueError(f"no grindcell service in the command line {cmdline!r}")
 
 
-def gateway_healthy(port: int) -> bool:
-    """``GET /healthz`` on the loopback answers 200."""
+def gateway_healthy(port: int, tls: bool = False) -> bool:
+    """``GET /healthz`` on the loopback answers 200 (over HTTPS if ``tls``: the process's own
+    certificate on the loopback, so it is not verified)."""
+    scheme, context = "http", None
+    if tls:
+        scheme, context = "https", ssl.create_default_context()
+        context.check_hostname, context.verify_mode = False, ssl.CERT_NONE
     try:
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=TIMEOUT_S) as reply:
+        url = f"{scheme}://127.0.0.1:{port}/healthz"
+        with urllib.request.urlopen(url, timeout=TIMEOUT_S, context=context) as reply:
             return int(reply.status) == 200
     except OSError:
         return False
@@ -61,7 +68,8 @@ def main(argv: list[str] | None = None) -> None:
     service = parser.parse_args(argv).service or service_of_command(Path("/proc/1/cmdline").read_bytes())
     try:
         if service == "gateway":
-            healthy = gateway_healthy(load(GatewaySettings).gateway_port)
+            gateway = load(GatewaySettings)
+            healthy = gateway_healthy(gateway.gateway_port, gateway.tls)
         else:
             healthy = token_present(service)
     except (ConfigError, zenoh.ZError) as exc:

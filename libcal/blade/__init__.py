@@ -14,11 +14,20 @@ from libcal.blade._generator import (
     nuclear_blade,
 )
 from libcal.blade._mesh import LARGEST_PLAUSIBLE_MM, SMALLEST_PLAUSIBLE_MM, Mesh, sample_surface
-from libcal.blade._path import PRESSURE, SUCTION, GrindingPath, contact_frames, raster_path
+from libcal.blade._path import (
+    MAX_RASTER_WAYPOINTS,
+    PRESSURE,
+    SUCTION,
+    GrindingPath,
+    contact_frames,
+    raster_path,
+    raster_waypoint_count,
+)
 
 __all__ = [
     "AVIATION_SPEC",
     "LARGEST_PLAUSIBLE_MM",
+    "MAX_RASTER_WAYPOINTS",
     "NUCLEAR_SPEC",
     "PRESSURE",
     "SMALLEST_PLAUSIBLE_MM",
@@ -36,6 +45,7 @@ __all__ = [
     "make_blade",
     "nuclear_blade",
     "raster_path",
+    "raster_waypoint_count",
     "sample_surface",
     "section_points",
 ]

@@ -18,6 +18,28 @@ from libcal.blade._generator import BladeSpec, blade_surface_frames
 
 #: Side codes in :attr:`GrindingPath.side`.
 SUCTION, PRESSURE = 1, -1
+#: The most waypoints :func:`raster_path` builds: every waypoint becomes a robot target with its
+#: inverse kinematics, so a request's spacing must not size the work without bound (0.001 mm on
+#: the 900 mm blade would be ~11 M waypoints, 1e-300 mm beyond any memory).
+MAX_RASTER_WAYPOINTS = 100_000
+#: The spanwise range of the raster strips (fractions of the span) by default.
+RASTER_S_RANGE = (0.04, 0.96)
+
+
+def raster_waypoint_count(
+    spec: BladeSpec,
+    *,
+    strips_per_side: int = 8,
+    s_range: tuple[float, float] = RASTER_S_RANGE,
+    spacing: float = 2.0,
+) -> int:
+    """How many waypoints :func:`raster_path` makes for these arguments, without building any
+    (``spacing`` mm > 0; ``strips_per_side`` ≥ 1)."""
+    return 2 * strips_per_side * _points_per_strip(spec, s_range, spacing)
+
+
+def _points_per_strip(spec: BladeSpec, s_range: tuple[float, float], spacing: float) -> int:
+    return max(2, int(np.ceil((s_range[1] - s_range[0]) * spec.span / spacing)) + 1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,7 +130,7 @@ def raster_path(
     *,
     strips_per_side: int = 8,
     u_range: tuple[float, float] = (0.15, 0.85),
-    s_range: tuple[float, float] = (0.04, 0.96),
+    s_range: tuple[float, float] = RASTER_S_RANGE,
     spacing: float = 2.0,
     feed: float = 20.0,
 ) -> GrindingPath:
@@ -125,12 +147,24 @@ def raster_path(
     strips_per_side : strips on each side (≥ 1).
     spacing : waypoint spacing along the span, mm.
     feed : feed speed, mm/s, the same at every waypoint.
+
+    Raises
+    ------
+    ValueError
+        A count or speed out of range, or more than :data:`MAX_RASTER_WAYPOINTS` waypoints
+        (:func:`raster_waypoint_count`), refused before any is built.
     """
     if strips_per_side < 1 or spacing <= 0 or feed <= 0:
         raise ValueError(
             f"strips_per_side, spacing, feed: need ≥ 1, > 0, > 0; got {strips_per_side}, {spacing}, {feed}"
         )
-    n_pts = max(2, int(np.ceil((s_range[1] - s_range[0]) * spec.span / spacing)) + 1)
+    n = raster_waypoint_count(spec, strips_per_side=strips_per_side, s_range=s_range, spacing=spacing)
+    if n > MAX_RASTER_WAYPOINTS:
+        raise ValueError(
+            f"spacing: {spacing} mm over {2 * strips_per_side} strips of the {spec.span:g} mm span "
+            f"makes {n} waypoints; at most {MAX_RASTER_WAYPOINTS}"
+        )
+    n_pts = _points_per_strip(spec, s_range, spacing)
     s_line = np.linspace(*s_range, n_pts)
     frames, strips, sides = [], [], []
     k = 0

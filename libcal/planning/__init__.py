@@ -2,7 +2,14 @@
 
 from libcal.planning._collision import Box, in_collision, seed_cell_obstacles, skeleton_points
 from libcal.planning._design import Criterion, criterion_value, select_design, travel_order
-from libcal.planning._planner import PosePlan, plan_poses, predicted_holdout_rms
+from libcal.planning._planner import (
+    MIN_POSES_6R,
+    POSE_MARGIN,
+    PosePlan,
+    min_poses,
+    plan_poses,
+    predicted_holdout_rms,
+)
 from libcal.planning._setup import (
     BUILTIN_SETUPS,
     GENERIC_C_E,
@@ -17,6 +24,8 @@ from libcal.planning._setup import (
 __all__ = [
     "BUILTIN_SETUPS",
     "GENERIC_C_E",
+    "MIN_POSES_6R",
+    "POSE_MARGIN",
     "Box",
     "CellSetup",
     "Criterion",
@@ -25,6 +34,7 @@ __all__ = [
     "default_setup",
     "generic_setup",
     "in_collision",
+    "min_poses",
     "plan_poses",
     "predicted_holdout_rms",
     "scanner_looking_at",

@@ -81,6 +81,22 @@ def predicted_holdout_rms(
     return float(np.sqrt(np.mean(np.einsum("nij,jk,nik->n", Jk, info_inv, Jk))) * sigma)
 
 
+#: Equations a plan must give beyond its parameters (each pose gives 3: a sphere centre).
+POSE_MARGIN = 10
+#: The parameters identified for a 6R robot at most (kinematic errors, T_S_B, c_E).
+PARAMETERS_6R = 26
+
+
+def min_poses(n_parameters: int) -> int:
+    """The fewest poses :func:`plan_poses` plans for ``n_parameters`` identifiable parameters:
+    ``3 · n ≥ n_parameters + POSE_MARGIN``."""
+    return -(-(n_parameters + POSE_MARGIN) // 3)
+
+
+#: The fewest poses a plan for a 6R robot takes (12): what a request for one must ask at least.
+MIN_POSES_6R = min_poses(PARAMETERS_6R)
+
+
 def plan_poses(
     nominal: CellModel,
     volume: MeasurementVolume,
@@ -137,10 +153,10 @@ def plan_poses(
         J.reshape(-1, J.shape[2]), names, parameter_groups(nominal), preference=preference_order(nominal)
     )
     cols = ident.identified
-    if 3 * n_poses < len(cols) + 10:
+    if n_poses < min_poses(len(cols)):
         raise ValueError(
             f"n_poses: {n_poses} poses cannot identify {len(cols)} parameters with margin; "
-            f"plan at least {-(-(len(cols) + 10) // 3)}"
+            f"plan at least {min_poses(len(cols))}"
         )
     if len(q_all) < 2 * n_poses:
         raise ValueError(

@@ -2,13 +2,25 @@
 
 from __future__ import annotations
 
+import math
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator, model_validator
 
+from libcal.blade import MAX_RASTER_WAYPOINTS, raster_waypoint_count
+from libcal.planning import MIN_POSES_6R
 from schemas.path_transform import MAX_CHECK_VIEWS_PER_STRIP
+from services.cell.blades import BLADE_SPECS
 from services.gateway.db.models import JobStatus
+
+#: The largest joint target a request may name, rad: a full turn each way holds the joint range of
+#: every built-in robot (a test checks), and the robot adapter refuses what its robot cannot reach.
+MAX_JOINT_TARGET_RAD = 2 * math.pi
+#: A joint target (rad): finite and within ±:data:`MAX_JOINT_TARGET_RAD`.
+JointTarget = Annotated[FiniteFloat, Field(ge=-MAX_JOINT_TARGET_RAD, le=MAX_JOINT_TARGET_RAD)]
+#: One pose's joint targets (6 joints), rad.
+JointTargets = Annotated[list[JointTarget], Field(min_length=6, max_length=6)]
 
 MesId = Annotated[
     str, Field(min_length=1, max_length=128, pattern=r"^[\x21-\x7e]([\x20-\x7e]*[\x21-\x7e])?$")
@@ -23,10 +35,16 @@ _JOB_EXAMPLE: dict[str, Any] = {
 }
 
 
-class RequestBody(BaseModel):
-    """A REST request body: unknown fields are refused."""
+#: The configuration of every REST request body: unknown fields refused, and strict types — a
+#: JSON number for a number (``"12"`` is refused) and ``true``/``false`` for a flag (``"yes"`` is
+#: refused); a JSON integer still reads as a float.
+REQUEST_CONFIG = ConfigDict(extra="forbid", frozen=True, strict=True)
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+
+class RequestBody(BaseModel):
+    """A REST request body: unknown fields are refused, types are strict (:data:`REQUEST_CONFIG`)."""
+
+    model_config = REQUEST_CONFIG
 
 
 class MesIdentifiers(RequestBody):
@@ -40,12 +58,20 @@ class MesIdentifiers(RequestBody):
 class CalibrationJobCreate(MesIdentifiers):
     """Start a calibration of the cell: at given joint targets, or at ``plan`` planned poses."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, json_schema_extra={"examples": [_JOB_EXAMPLE]})
+    model_config = ConfigDict(**REQUEST_CONFIG, json_schema_extra={"examples": [_JOB_EXAMPLE]})
 
-    poses: list[Annotated[list[FiniteFloat], Field(min_length=6, max_length=6)]] | None = Field(
-        default=None, min_length=10, max_length=500, description="Joint targets (N, 6), rad."
+    poses: list[JointTargets] | None = Field(
+        default=None,
+        min_length=10,
+        max_length=500,
+        description=f"Joint targets (N, 6), rad, each within ±{MAX_JOINT_TARGET_RAD:.4f}.",
     )
-    plan: int | None = Field(default=None, ge=10, le=500, description="Plan this many poses instead.")
+    plan: int | None = Field(
+        default=None,
+        ge=MIN_POSES_6R,
+        le=500,
+        description=f"Plan this many poses instead (at least {MIN_POSES_6R}: what the planner needs).",
+    )
     seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Seeds the planner and the sphere fits.")
     settle_s: float = Field(default=0.0, ge=0.0, le=10.0, description="Wait after each move, s.")
 
@@ -255,8 +281,7 @@ class BladeRegistrationCreate(MesIdentifiers):
     """
 
     model_config = ConfigDict(
-        extra="forbid",
-        frozen=True,
+        **REQUEST_CONFIG,
         json_schema_extra={
             "examples": [
                 {
@@ -270,14 +295,19 @@ class BladeRegistrationCreate(MesIdentifiers):
         },
     )
 
-    blade: str | None = Field(default=None, min_length=1, max_length=64, description="A built-in blade.")
+    blade: str | None = Field(
+        default=None,
+        min_length=1,
+        max_length=64,
+        description=f"A built-in blade: {', '.join(sorted(BLADE_SPECS))}.",
+    )
     blade_model_id: str | None = Field(default=None, max_length=64, description="An uploaded blade model.")
     path_id: str | None = Field(default=None, max_length=64, description="An uploaded path.")
     raster: RasterSpec | None = Field(default=None, description="Raster over the built-in blade.")
     calibration: str | None = Field(
         default=None, max_length=100, description="A calibration id (e.g. cell1:v3); default the active one."
     )
-    scan_poses: list[Annotated[list[FiniteFloat], Field(min_length=6, max_length=6)]] | None = Field(
+    scan_poses: list[JointTargets] | None = Field(
         default=None, min_length=1, max_length=50, description="Joint targets of the scan views, rad."
     )
     views_per_side: int = Field(default=2, ge=1, le=10, description="Planned views per side (built-in).")
@@ -316,8 +346,25 @@ class BladeRegistrationCreate(MesIdentifiers):
         ),
     )
 
+    @field_validator("blade")
+    @classmethod
+    def _builtin(cls, blade: str | None) -> str | None:
+        if blade is not None and blade not in BLADE_SPECS:
+            raise ValueError(f"not a built-in blade; built-in blades are {', '.join(sorted(BLADE_SPECS))}")
+        return blade
+
     @model_validator(mode="after")
     def _sources(self) -> BladeRegistrationCreate:
+        if self.blade is not None and self.raster is not None:
+            r = self.raster
+            n = raster_waypoint_count(
+                BLADE_SPECS[self.blade], strips_per_side=r.strips_per_side, spacing=r.spacing
+            )
+            if n > MAX_RASTER_WAYPOINTS:
+                raise ValueError(
+                    f"raster: spacing {r.spacing} mm over {2 * r.strips_per_side} strips of {self.blade} "
+                    f"makes {n} waypoints; at most {MAX_RASTER_WAYPOINTS}"
+                )
         if (self.blade is None) == (self.blade_model_id is None):
             raise ValueError("give either blade (built-in) or blade_model_id (uploaded), not both or neither")
         if self.path_id is not None and self.raster is not None:

@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
+import ipaddress
 from pathlib import Path
 
-from pydantic import Field, PositiveFloat, PositiveInt
+from pydantic import Field, FilePath, PositiveFloat, PositiveInt, model_validator
 
 from services.bus import BusSettings
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or ``localhost``) is reachable only from this machine."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
 
 
 class GatewaySettings(BusSettings):
@@ -20,8 +31,24 @@ class GatewaySettings(BusSettings):
         default=None,
         description="SQLAlchemy URL (e.g. postgresql+psycopg://…); default SQLite in the data directory.",
     )
-    gateway_host: str = Field(default="127.0.0.1", description="Address uvicorn binds.")
+    gateway_host: str = Field(
+        default="127.0.0.1",
+        description="Address uvicorn binds; other than loopback only with TLS (or the plain-HTTP flag).",
+    )
     gateway_port: PositiveInt = Field(default=8080, description="Port uvicorn binds.")
+    gateway_tls_certificate: FilePath | None = Field(
+        default=None, description="PEM certificate (chain) of HTTPS; with gateway_tls_private_key."
+    )
+    gateway_tls_private_key: FilePath | None = Field(
+        default=None, description="PEM private key of gateway_tls_certificate."
+    )
+    gateway_allow_plain_http: bool = Field(
+        default=False,
+        description=(
+            "Serve plain HTTP on a non-loopback address: API keys and results then cross the "
+            "network in clear (a trusted network or a TLS proxy in front only)."
+        ),
+    )
     gateway_bootstrap_key: str | None = Field(
         default=None, description="An admin API key registered (hashed) at start if not yet known."
     )
@@ -43,6 +70,23 @@ class GatewaySettings(BusSettings):
     )
     gateway_kfold: PositiveInt = Field(default=5, description="Folds of the verification of a new result.")
     gateway_retry_after_s: PositiveInt = Field(default=2, description="Retry-After of an accepted job, s.")
+
+    @property
+    def tls(self) -> bool:
+        """Whether the gateway serves HTTPS."""
+        return self.gateway_tls_certificate is not None
+
+    @model_validator(mode="after")
+    def _transport(self) -> GatewaySettings:
+        if (self.gateway_tls_certificate is None) != (self.gateway_tls_private_key is None):
+            raise ValueError("gateway_tls_certificate, gateway_tls_private_key: give both or neither")
+        if not self.tls and not self.gateway_allow_plain_http and not is_loopback(self.gateway_host):
+            raise ValueError(
+                f"gateway_host: {self.gateway_host} is not loopback, and plain HTTP would carry the "
+                "API keys in clear; give gateway_tls_certificate and gateway_tls_private_key "
+                "(deploy/make-secrets.sh makes them), or set gateway_allow_plain_http"
+            )
+        return self
 
     @property
     def database_url(self) -> str:

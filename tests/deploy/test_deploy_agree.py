@@ -6,8 +6,10 @@ per-cell identities."""
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
+import ssl
 import subprocess
 from importlib.metadata import version
 from pathlib import Path
@@ -160,3 +162,31 @@ def test_make_secrets_for_a_cell_makes_its_identities_for_the_shared_router(tmp_
         assert line == f"line3.{role}:{password}"
     refused = subprocess.run(["bash", str(tmp_path / "make-secrets.sh"), "line/3"], capture_output=True)
     assert refused.returncode == 2
+
+
+def test_make_secrets_makes_the_gateways_https_certificate_and_compose_mounts_it(tmp_path: Path) -> None:
+    shutil.copy(DEPLOY / "make-secrets.sh", tmp_path)
+    env = {**os.environ, "GATEWAY_TLS_SAN": "DNS:cell3.plant.example"}
+    subprocess.run(["bash", str(tmp_path / "make-secrets.sh")], check=True, capture_output=True, env=env)
+    cert, key = tmp_path / "secrets" / "gateway-tls.crt", tmp_path / "secrets" / "gateway-tls.key"
+    ssl.create_default_context(ssl.Purpose.CLIENT_AUTH).load_cert_chain(cert, key)  # a matching pair
+    text = subprocess.run(
+        ["openssl", "x509", "-in", str(cert), "-noout", "-ext", "subjectAltName"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    for name in ("DNS:localhost", "DNS:gateway", "IP Address:127.0.0.1", "DNS:cell3.plant.example"):
+        assert name in text
+    assert oct(key.stat().st_mode & 0o777) == "0o600"
+    before = cert.read_bytes()
+    subprocess.run(["bash", str(tmp_path / "make-secrets.sh")], check=True, capture_output=True)
+    assert cert.read_bytes() == before, "an existing certificate is kept"
+    gateway = yaml.safe_load((DEPLOY / "compose.yaml").read_text(encoding="utf-8"))["services"]["gateway"]
+    mounted = {s["target"] for s in gateway["secrets"]}
+    env_paths = {gateway["environment"][f"GRINDCELL_GATEWAY_TLS_{k}"] for k in ("CERTIFICATE", "PRIVATE_KEY")}
+    assert (
+        env_paths
+        == {f"/run/secrets/{t}" for t in ("gateway-tls.crt", "gateway-tls.key")}
+        <= {f"/run/secrets/{t}" for t in mounted}
+    )

@@ -54,6 +54,7 @@ def test_main_serves_the_app_with_uvicorns_loggers_on_the_json_handler(
     served: dict[str, Any] = {}
     monkeypatch.setattr(gateway_main.uvicorn, "run", lambda app, **kw: served.update(app=app, **kw))
     monkeypatch.setenv("GRINDCELL_GATEWAY_HOST", "0.0.0.0")
+    monkeypatch.setenv("GRINDCELL_GATEWAY_ALLOW_PLAIN_HTTP", "true")  # off loopback: TLS or this flag
     monkeypatch.setenv("GRINDCELL_GATEWAY_PORT", "8181")
     monkeypatch.setenv("GRINDCELL_GATEWAY_DATA_DIR", str(tmp_path))
     monkeypatch.setenv("GRINDCELL_LOG_FORMAT", "json")
