@@ -158,11 +158,11 @@ def raster_path(
         raise ValueError(
             f"strips_per_side, spacing, feed: need ≥ 1, > 0, > 0; got {strips_per_side}, {spacing}, {feed}"
         )
-    n = raster_waypoint_count(spec, strips_per_side=strips_per_side, s_range=s_range, spacing=spacing)
-    if n > MAX_RASTER_WAYPOINTS:
+    count = raster_waypoint_count(spec, strips_per_side=strips_per_side, s_range=s_range, spacing=spacing)
+    if count > MAX_RASTER_WAYPOINTS:
         raise ValueError(
             f"spacing: {spacing} mm over {2 * strips_per_side} strips of the {spec.span:g} mm span "
-            f"makes {n} waypoints; at most {MAX_RASTER_WAYPOINTS}"
+            f"makes {count} waypoints; at most {MAX_RASTER_WAYPOINTS}"
         )
     n_pts = _points_per_strip(spec, s_range, spacing)
     s_line = np.linspace(*s_range, n_pts)
