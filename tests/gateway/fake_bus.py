@@ -29,6 +29,8 @@ from services.robot_adapter.driver import SimulatedRobot
 from services.robot_adapter.handlers import read_state, robot_state
 from services.scanner_adapter.handlers import sphere_scan
 
+#: The built-in blade whose registration the fake refuses.
+REFUSED_BLADE = "aviation-320"
 SERVICES = ["calibration_solver", "path_transformer", "robot_adapter", "scanner_adapter"]
 
 
@@ -105,11 +107,12 @@ class FakeBus:
     def transform(
         self, message: PathTransformRequest, arrays: Mapping[str, np.ndarray]
     ) -> PathTransformReply:
-        """A canned reply: refused for blade 'refuse-me', else transformed with small outputs (and
+        """A canned reply: refused for :data:`REFUSED_BLADE` (a built-in one: the gateway takes no
+        others), else transformed with small outputs (and
         check-view figures, all accepted, when the scan asks for check views)."""
         self.transforms.append((message, dict(arrays)))
         self.dispatched.append(("transform", current_context()))
-        refused = message.blade == "refuse-me"
+        refused = message.blade == REFUSED_BLADE
         figures = RegistrationFigures(
             T_E_W=np.eye(4).tolist(),  # type: ignore[arg-type]
             accepted=not refused,

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from fake_bus import FakeBus
+from fake_bus import REFUSED_BLADE, FakeBus
 from gateway_helpers import Gateway, open_gateway
 from test_calibrations import poses
 
@@ -94,7 +94,7 @@ def test_refused_registration_keeps_figures_and_has_no_targets(calibrated: Gatew
     gw = calibrated
     r = gw.client.post(
         "/v1/blade-registrations",
-        json={**REG, "blade": "refuse-me", "calibration": "cell1:v1"},
+        json={**REG, "blade": REFUSED_BLADE, "calibration": "cell1:v1"},
         headers=gw.headers(),
     )
     reg = _wait(gw, r.json()["href"])
