@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
@@ -22,6 +24,7 @@ from services.gateway.problems import Problem
 from services.gateway.registrations import RegistrationEngine
 from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys, registrations
 from services.gateway.settings import GatewaySettings
+from services.gateway.uploads import prepare_readers
 from services.gateway.writer import Writer
 from services.logs import CorrelationMiddleware
 from services.store import CalibrationStore
@@ -64,7 +67,8 @@ def create_app(
         app.state.db, app.state.bus, app.state.store, app.state.engine = db, bus, store, engine
         app.state.blobs, app.state.registrations = blobs, regs
         app.state.computed = ComputedOnce(data / "computed")
-        app.state.offload = Offload(settings.gateway_cpu_workers)
+        offload = app.state.offload = Offload(settings.gateway_cpu_workers)
+        warming = asyncio.get_running_loop().create_task(offload.warm(prepare_readers))
         writer = Writer(db)
         app.state.writer = writer
         writer.start()
@@ -73,6 +77,9 @@ def create_app(
         try:
             yield
         finally:
+            warming.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await warming
             writer.stop()
             regs.stop()
             engine.stop()

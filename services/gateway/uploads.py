@@ -108,6 +108,12 @@ def parse_upload(data: bytes, suffix: str, reader: Callable[[Path], T], kind: st
             ) from None
         except (ValueError, RuntimeError) as exc:
             raise ProblemError(f"invalid-{kind}", 422, f"not a valid {suffix[1:]} {kind}: {exc}") from None
+        except MemoryError:
+            raise ProblemError(
+                f"invalid-{kind}",
+                413,
+                f"not a readable {suffix[1:]} {kind}: it needs more memory than there is",
+            ) from None
 
 
 def mesh_summary(mesh: Mesh) -> dict[str, Any]:
@@ -198,6 +204,47 @@ def load_path(data: bytes, media: str) -> GrindingPath:
     from services.io.blade_files import read_path
 
     return parse_upload(data, PATH_MEDIA_TYPES[media], read_path, "path")
+
+
+#: What :func:`summarize_upload` returns: ``("ok", (content, summary))`` or ``("refused",
+#: (kind, status, detail, extra))`` of the :class:`ProblemError` (which does not pickle).
+Summarized = tuple[str, tuple[Any, ...]]
+
+
+def summarize_upload(kind: str, data: bytes, media: str, limit: int, options: dict[str, Any]) -> Summarized:
+    """Read an upload of ``kind`` and summarise it, in a worker process (module level: pickled by
+    name): the bytes to store (the upload, or a dataset's document) and the summary, or why it
+    is refused. ``options`` are a dataset's robot, units and sphere diameter."""
+    try:
+        if kind == "blade-model":
+            return "ok", (data, mesh_summary(load_mesh(data, media)))
+        if kind == "path":
+            return "ok", (data, path_summary(load_path(data, media)))
+        if kind == "blade-scan":
+            return "ok", (data, scan_summary(load_scan(data, media, NPZ_EXPANSION * limit)))
+        from services.io import document_data, format_json
+
+        doc, summary = load_measurements(data, media, **options)
+        return "ok", ((format_json(document_data(doc)) + "\n").encode(), summary)
+    except ProblemError as exc:
+        return "refused", (exc.kind, exc.status, exc.detail, exc.extra)
+    except MemoryError:
+        return "refused", (f"invalid-{kind}", 413, f"the {kind} needs more memory to read than there is", {})
+
+
+def prepare_readers() -> None:
+    """Import the readers :func:`summarize_upload` uses (in a worker process, ahead of uploads)."""
+    import services.io.blade_files  # noqa: F401
+
+
+def accepted(outcome: Summarized) -> tuple[bytes, dict[str, Any]]:
+    """The content and summary of :func:`summarize_upload`'s outcome, or its refusal raised."""
+    status, value = outcome
+    if status != "ok":
+        kind, code, detail, extra = value
+        raise ProblemError(kind, code, detail, **extra)
+    content, summary = value
+    return content, summary
 
 
 def load_measurements(

@@ -24,20 +24,14 @@ from services.gateway.problems import ProblemError, problem_responses
 from services.gateway.uploads import (
     DATASET_MEDIA_TYPES,
     MESH_MEDIA_TYPES,
-    NPZ_EXPANSION,
     PATH_MEDIA_TYPES,
     SCAN_MEDIA_TYPES,
-    load_measurements,
-    load_mesh,
-    load_path,
-    load_scan,
-    mesh_summary,
-    path_summary,
+    accepted,
     read_limited,
     require_media,
-    scan_summary,
+    summarize_upload,
 )
-from services.io import AngleUnit, LengthUnit, document_data, format_json
+from services.io import AngleUnit, LengthUnit
 
 router = APIRouter(prefix=API, tags=["blade models and paths"])
 
@@ -101,15 +95,20 @@ async def _upload(
     kind: str,
     name: str,
     media_types: dict[str, str],
-    summarize: Callable[[bytes, str, int], dict[str, Any]],
+    **options: Any,
 ) -> JSONResponse:
-    """Check an upload's type (415) and size (413), read it, then summarise it (``summarize(data,
-    media, limit)`` refuses what it cannot read, 422) and store it in a worker turn, off the event
-    loop; nothing is stored when refused."""
+    """Check an upload's type (415) and size (413), read it, then read and summarise its content
+    in a worker process (:func:`~services.gateway.uploads.summarize_upload`: what it cannot read
+    is refused, 422) and store it in a worker thread, off the event loop; nothing is stored when
+    refused. ``options``: a dataset's robot, units and sphere diameter."""
     media = require_media(to.request, media_types)
     limit = settings.gateway_max_upload_bytes
     data = await read_limited(to.request, limit)
-    return await offload.run(lambda: _store(to, kind, name, data, media, summarize(data, media, limit)))
+    content, summary = accepted(
+        await offload.run_process(summarize_upload, kind, data, media, limit, options)
+    )
+    stored_media = "application/json" if kind == "dataset" else media
+    return await offload.run(lambda: _store(to, kind, name, content, stored_media, summary))
 
 
 def _store(
@@ -168,15 +167,7 @@ async def upload_blade_model(
 ) -> JSONResponse:
     """The body is the file; its Content-Type names the format. Oversized (413), wrong type (415)
     or unreadable (422) uploads are refused and nothing is stored."""
-    return await _upload(
-        to,
-        settings,
-        offload,
-        "blade-model",
-        name,
-        MESH_MEDIA_TYPES,
-        lambda d, m, _: mesh_summary(load_mesh(d, m)),
-    )
+    return await _upload(to, settings, offload, "blade-model", name, MESH_MEDIA_TYPES)
 
 
 @router.post(
@@ -192,9 +183,7 @@ async def upload_path(
 ) -> JSONResponse:
     """Waypoints (contact point, outward normal, strip axis, feed mm/s, strip, side), each a proper
     contact frame; refused like a blade model otherwise."""
-    return await _upload(
-        to, settings, offload, "path", name, PATH_MEDIA_TYPES, lambda d, m, _: path_summary(load_path(d, m))
-    )
+    return await _upload(to, settings, offload, "path", name, PATH_MEDIA_TYPES)
 
 
 @router.post(
@@ -213,10 +202,7 @@ async def upload_blade_scan(
     A registration with ``scan_source: upload`` registers it instead of scanning. Checked like the
     other uploads (finite values, pose indices within the readings, arrays no larger than
     4 × the upload limit unpacked)."""
-    return await _upload(
-        to, settings, offload, "blade-scan", name, SCAN_MEDIA_TYPES,
-        lambda d, m, limit: scan_summary(load_scan(d, m, NPZ_EXPANSION * limit)),
-    )  # fmt: skip
+    return await _upload(to, settings, offload, "blade-scan", name, SCAN_MEDIA_TYPES)
 
 
 @router.post(
@@ -248,17 +234,8 @@ async def upload_calibration_dataset(
     document that command writes. A line or column that cannot be read, readings outside the
     joint limits, degrees given as radians or metres given as mm are refused (422, naming the
     line, column or observation and the fix); nothing is stored then."""
-    media = require_media(to.request, DATASET_MEDIA_TYPES)
-    data = await read_limited(to.request, settings.gateway_max_upload_bytes)
-
-    def store() -> JSONResponse:
-        doc, summary = load_measurements(
-            data, media, robot, angle_unit=angle_unit, length_unit=length_unit, sphere_diameter=diameter
-        )
-        content = (format_json(document_data(doc)) + "\n").encode()
-        return _store(to, "dataset", name, content, "application/json", summary)
-
-    return await offload.run(store)
+    units = {"angle_unit": angle_unit, "length_unit": length_unit, "sphere_diameter": diameter}
+    return await _upload(to, settings, offload, "dataset", name, DATASET_MEDIA_TYPES, robot=robot, **units)
 
 
 def _lister(kind: str) -> Callable[..., dict[str, Any]]:
