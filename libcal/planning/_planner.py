@@ -83,8 +83,10 @@ def predicted_holdout_rms(
 
 #: Equations a plan must give beyond its parameters (each pose gives 3: a sphere centre).
 POSE_MARGIN = 10
-#: The parameters identified for a 6R robot at most (kinematic errors, T_S_B, c_E).
-PARAMETERS_6R = 26
+#: The parameters identifiable for a 6R robot from sphere-centre positions at most: 4 per
+#: revolute joint and 6 of the base, less the 3 a point measurement cannot see (4R + 6 − 3, the
+#: position-only count of Everett & Hollerbach); the paper cell identifies all 27 (a test checks).
+PARAMETERS_6R = 27
 
 
 def min_poses(n_parameters: int) -> int:
@@ -93,7 +95,7 @@ def min_poses(n_parameters: int) -> int:
     return -(-(n_parameters + POSE_MARGIN) // 3)
 
 
-#: The fewest poses a plan for a 6R robot takes (12): what a request for one must ask at least.
+#: The fewest poses a plan for a 6R robot takes (13): what a request for one must ask at least.
 MIN_POSES_6R = min_poses(PARAMETERS_6R)
 
 
@@ -127,7 +129,7 @@ def plan_poses(
     ----------
     nominal : CellModel with the robot controller's model and the best known ``T_S_B``, ``c_E``.
     volume : the scanner's measurement volume in {S}.
-    n_poses : poses to plan (≥ 12 for the 26 parameters of a 6R robot).
+    n_poses : poses to plan (≥ :data:`MIN_POSES_6R` = 13 for the 27 parameters of a 6R robot).
     rng : draws the candidates.
     sigma : per-axis noise of a centre (scanner and robot together), mm, for ``predicted_rms``.
     q_workspace : (K, n) rad, the poses where accuracy matters (e.g. a grinding path's joint

@@ -57,7 +57,7 @@ JSON_CASES: list[tuple[str, str, str, object, int, str]] = [
         "settle as a string",
         "POST",
         "/v1/calibration-jobs",
-        {**JOB, "plan": 12, "settle_s": "1"},
+        {**JOB, "plan": 13, "settle_s": "1"},
         422,
         "settle_s",
     ),
@@ -80,7 +80,7 @@ JSON_CASES: list[tuple[str, str, str, object, int, str]] = [
         422,
         "waypoints",
     ),
-    ("an unknown field", "POST", "/v1/calibration-jobs", {**JOB, "plan": 12, "robot": "x"}, 422, "robot"),
+    ("an unknown field", "POST", "/v1/calibration-jobs", {**JOB, "plan": 13, "robot": "x"}, 422, "robot"),
     ("a bare number", "POST", "/v1/calibration-jobs", 12, 422, "body"),
 ]
 

@@ -25,7 +25,7 @@ from services.io.blade_files import PATH_COLUMNS
 
 #: The longest /healthz answer allowed while an upload is parsed, ms.
 STALL_MS = 50.0
-JOB = {"job_order": "WO-LOAD", "equipment": "CELL-03", "plan": 12}
+JOB = {"job_order": "WO-LOAD", "equipment": "CELL-03", "plan": 13}
 
 
 @pytest.fixture(scope="module")
