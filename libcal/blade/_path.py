@@ -39,7 +39,9 @@ def raster_waypoint_count(
 
 
 def _points_per_strip(spec: BladeSpec, s_range: tuple[float, float], spacing: float) -> int:
-    return max(2, int(np.ceil((s_range[1] - s_range[0]) * spec.span / spacing)) + 1)
+    # A spacing of 5e-324 mm makes the quotient infinite: counted as more than any budget.
+    gaps = min((s_range[1] - s_range[0]) * spec.span / spacing, float(2**62))
+    return max(2, int(np.ceil(gaps)) + 1)
 
 
 @dataclass(frozen=True, eq=False)

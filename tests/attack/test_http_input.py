@@ -73,6 +73,14 @@ JSON_CASES: list[tuple[str, str, str, object, int, str]] = [
         "waypoints",
     ),
     (
+        "raster spacing 5e-324",
+        "POST",
+        "/v1/blade-registrations",
+        {**REG, "blade": "nuclear-900", "raster": {"spacing": 5e-324}},
+        422,
+        "waypoints",
+    ),
+    (
         "raster spacing 0.001",
         "POST",
         "/v1/blade-registrations",

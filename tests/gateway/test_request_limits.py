@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from libcal.blade import AVIATION_SPEC, MAX_RASTER_WAYPOINTS, raster_path, raster_waypoint_count
 from libcal.planning import MIN_POSES_6R, plan_poses
 from libcal.robots import available_robots
 from libcal.simulation import paper_cell
@@ -38,3 +39,12 @@ def test_joint_targets_past_the_bound_are_refused() -> None:
         CalibrationJobCreate.model_validate({**JOB, "poses": [[1e6, 0, 0, 0, 0, 0]] * 12})
     ok = CalibrationJobCreate.model_validate({**JOB, "poses": [[MAX_JOINT_TARGET_RAD, 0, 0, 0, 0, 0]] * 12})
     assert ok.poses is not None and ok.poses[0][0] == MAX_JOINT_TARGET_RAD
+
+
+def test_the_raster_budget_is_the_path_transformers_and_counts_what_is_built() -> None:
+    spec = AVIATION_SPEC
+    built = raster_path(spec, strips_per_side=2, spacing=5.0)
+    assert raster_waypoint_count(spec, strips_per_side=2, spacing=5.0) == len(built.T_W_P)
+    for spacing in (1e-300, 5e-324, 0.001):
+        with pytest.raises(ValueError, match=rf"at most {MAX_RASTER_WAYPOINTS}"):
+            raster_path(spec, spacing=spacing)
