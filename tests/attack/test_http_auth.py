@@ -83,7 +83,13 @@ def _declared_body(served: Served, headers: str, size: int) -> tuple[float, byte
         start = time.perf_counter()
         sock.sendall(head.encode() + b"[" + b"0," * 1000)  # a start of the body, never the rest
         answer = sock.recv(4096)
-        return time.perf_counter() - start, answer
+        elapsed = time.perf_counter() - start
+        while b"\r\n\r\n" not in answer or not answer.rstrip().endswith(b"}"):
+            more = sock.recv(4096)  # the problem document may follow the head in its own packet
+            if not more:
+                break
+            answer += more
+        return elapsed, answer
 
 
 def test_an_anonymous_50_mb_body_is_refused_before_it_is_read(
