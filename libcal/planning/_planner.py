@@ -81,6 +81,24 @@ def predicted_holdout_rms(
     return float(np.sqrt(np.mean(np.einsum("nij,jk,nik->n", Jk, info_inv, Jk))) * sigma)
 
 
+#: Equations a plan must give beyond its parameters (each pose gives 3: a sphere centre).
+POSE_MARGIN = 10
+#: The parameters identifiable for a 6R robot from sphere-centre positions at most: 4 per
+#: revolute joint and 6 of the base, less the 3 a point measurement cannot see (4R + 6 − 3, the
+#: position-only count of Everett & Hollerbach); the paper cell identifies all 27 (a test checks).
+PARAMETERS_6R = 27
+
+
+def min_poses(n_parameters: int) -> int:
+    """The fewest poses :func:`plan_poses` plans for ``n_parameters`` identifiable parameters:
+    ``3 · n ≥ n_parameters + POSE_MARGIN``."""
+    return -(-(n_parameters + POSE_MARGIN) // 3)
+
+
+#: The fewest poses a plan for a 6R robot takes (13): what a request for one must ask at least.
+MIN_POSES_6R = min_poses(PARAMETERS_6R)
+
+
 def plan_poses(
     nominal: CellModel,
     volume: MeasurementVolume,
@@ -111,7 +129,7 @@ def plan_poses(
     ----------
     nominal : CellModel with the robot controller's model and the best known ``T_S_B``, ``c_E``.
     volume : the scanner's measurement volume in {S}.
-    n_poses : poses to plan (≥ 12 for the 26 parameters of a 6R robot).
+    n_poses : poses to plan (≥ :data:`MIN_POSES_6R` = 13 for the 27 parameters of a 6R robot).
     rng : draws the candidates.
     sigma : per-axis noise of a centre (scanner and robot together), mm, for ``predicted_rms``.
     q_workspace : (K, n) rad, the poses where accuracy matters (e.g. a grinding path's joint
@@ -137,10 +155,10 @@ def plan_poses(
         J.reshape(-1, J.shape[2]), names, parameter_groups(nominal), preference=preference_order(nominal)
     )
     cols = ident.identified
-    if 3 * n_poses < len(cols) + 10:
+    if n_poses < min_poses(len(cols)):
         raise ValueError(
             f"n_poses: {n_poses} poses cannot identify {len(cols)} parameters with margin; "
-            f"plan at least {-(-(len(cols) + 10) // 3)}"
+            f"plan at least {min_poses(len(cols))}"
         )
     if len(q_all) < 2 * n_poses:
         raise ValueError(

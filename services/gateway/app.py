@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
@@ -14,13 +16,16 @@ from services.gateway.blobs import BlobStore
 from services.gateway.cellbus import CellBus, ZenohCellBus
 from services.gateway.cellowner import CellOwner
 from services.gateway.computed import ComputedOnce
+from services.gateway.guards import ApiKeyFirst, BodyLimit, ErrorGuard
 from services.gateway.jobs import JobEngine
 from services.gateway.metrics import Metrics
+from services.gateway.offload import Offload
 from services.gateway.problems import Problem
 from services.gateway.registrations import RegistrationEngine
 from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys, registrations
 from services.gateway.settings import GatewaySettings
 from services.gateway.startup import open_database
+from services.gateway.uploads import prepare_readers
 from services.gateway.writer import Writer
 from services.logs import CorrelationMiddleware
 from services.store import CalibrationStore
@@ -70,6 +75,8 @@ def create_app(
         app.state.db, app.state.bus, app.state.store, app.state.engine = db, bus, store, engine
         app.state.blobs, app.state.registrations, app.state.cell = blobs, regs, cell
         app.state.computed = ComputedOnce(data / "computed")
+        offload = app.state.offload = Offload(settings.gateway_cpu_workers)
+        warming = asyncio.get_running_loop().create_task(offload.warm(prepare_readers))
         writer = Writer(db)
         app.state.writer = writer
         writer.start()
@@ -78,6 +85,9 @@ def create_app(
         try:
             yield
         finally:
+            warming.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await warming
             writer.stop()
             regs.stop()
             engine.stop()
@@ -99,20 +109,24 @@ def create_app(
     for module in (jobs, calibrations, registrations, artifacts, cell, keys, health):
         app.include_router(module.router)
     _register_problem_schema(app)
-    _outermost_correlation(app)
+    _outermost_guards(app, settings)
     return app
 
 
-def _outermost_correlation(app: FastAPI) -> None:
-    """Run every request in its correlation id's log context, outside even Starlette's error handler.
+def _outermost_guards(app: FastAPI, settings: GatewaySettings) -> None:
+    """Run every request in its correlation id's log context, then through the guards of
+    :mod:`services.gateway.guards` (errors, API key, body size), outside even Starlette's error
+    handler.
 
     ``add_middleware`` would put :class:`CorrelationMiddleware` inside ``ServerErrorMiddleware``,
-    so a 500 would leave without the ``X-Correlation-ID`` header and its log line without the id.
+    so a 500 would leave without the ``X-Correlation-ID`` header and its log line without the id;
+    and the guards must run before routing reads a body.
     """
     build = app.build_middleware_stack
 
     def stack() -> ASGIApp:
-        return CorrelationMiddleware(build())
+        guarded = ApiKeyFirst(BodyLimit(build(), settings), app.state.keys, lambda: app.state.db)
+        return CorrelationMiddleware(ErrorGuard(guarded))
 
     app.build_middleware_stack = stack  # type: ignore[method-assign]
 
