@@ -66,7 +66,9 @@ def profiles_cell(tmp_path: Path) -> Iterator[tuple[Cell, int, np.ndarray, np.nd
         "GRINDCELL_SCANNER_PROFILER_CLOCK_OFFSET_S": str(SCANNER_CLOCK),
     }
     services = ("robot_adapter", "scanner_adapter")
-    launcher = Launcher(CELL, base, services, extra_env=env, max_restarts=0, log_dir=tmp_path / "logs")
+    launcher = Launcher(
+        CELL, base, services, extra_env=env, max_restarts=0, log_dir=tmp_path / "logs", secure=False
+    )
     launcher.start()
     settings = BusSettings(cell_id=CELL, connect=tuple(endpoints(base, services)), lease_ms=1000)
     try:

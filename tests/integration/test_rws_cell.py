@@ -4,7 +4,6 @@ poses, same seeds) to 1e-9, and the controller's faults each a clear job error w
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -13,13 +12,14 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_gateway import ADMIN, _poses, _ready
+from cell_processes import ADMIN, wait_ready_http
+from test_gateway import _poses
 from tests_integration_support import BLADE_MESH, CELL, MODEL_SPACING, free_base_port
 
 from schemas.topics import Topics
-from services.bus import BusSettings, bus_session, live_services
+from services.bus import bus_session, live_services
 from services.cell.gateway_process import GatewayProcess
-from services.cell.launcher import DEFAULT_SERVICES, Launcher, endpoints
+from services.cell.launcher import DEFAULT_SERVICES, Launcher
 from services.cell.mes_client import MesClient
 from services.cell.readiness import startup_budget_s, wait_ready
 from services.cell.rws_emulator import RwsEmulator
@@ -51,22 +51,31 @@ def _cell(tmp: Path, robot: str) -> Iterator[tuple[MesClient, RwsEmulator | None
     emulator = None if robot == "simulated" else RwsEmulator(robot, ROBOT, log=tmp / "emulator.log").start()
     base = free_base_port()
     env = _env(tmp) | ({} if emulator is None else emulator.robot_env())
-    launcher = Launcher(CELL, base, extra_env=env, max_restarts=0, log_dir=tmp / "logs")
+    launcher = Launcher(
+        CELL, base, extra_env=env, max_restarts=0, log_dir=tmp / "logs", credentials=tmp / "bus"
+    )
     gateway = None
     try:
         launcher.start()
-        settings = BusSettings(cell_id=CELL, connect=tuple(endpoints(base)), lease_ms=1000)
-        with bus_session(settings) as session:
+        with bus_session(launcher.client_settings("operator", lease_ms=1000)) as session:
             topics = Topics(CELL)
             budget = startup_budget_s(len(DEFAULT_SERVICES))
             wait_ready(launcher.children(), lambda: live_services(session, topics, 0.5), budget, "alive")
-        listen = [e for m in launcher.managed for e in json.loads(m.env["GRINDCELL_LISTEN"])]
         gateway = GatewayProcess(
-            CELL, free_base_port(1), tmp / "gw", listen, ADMIN, {"GRINDCELL_LEASE_MS": "1000"}
+            CELL,
+            free_base_port(1),
+            tmp / "gw",
+            [],
+            ADMIN,
+            {
+                **launcher.client_env("gateway"),
+                "GRINDCELL_LEASE_MS": "1000",
+                "GRINDCELL_SOLVER_ARCHIVE_DIR": env["GRINDCELL_SOLVER_ARCHIVE_DIR"],
+            },
         )
         gateway.start()
         mes = MesClient(gateway.url, ADMIN)
-        _ready(mes)
+        wait_ready_http(mes)
         try:
             yield mes, emulator
         finally:
