@@ -2,9 +2,11 @@
 variables of ``GcServer`` and a task that executes the module's protocol on the simulated robot.
 
 The task does what ``services/robot_adapter/rapid/GcServer.mod`` does: on a new ``gc_request``
-it checks ``gc_target`` against the joint bounds, moves (``SimulatedRobot.move``: the same true
-kinematics, repeatability scatter and seed as the simulated adapter) and sets ``gc_done``, or
-writes the event log and sets ``gc_error``.
+of ``gc_kind`` 0 it checks ``gc_target`` against the joint bounds, moves (``SimulatedRobot.move``:
+the same true kinematics, repeatability scatter and seed as the simulated adapter) and sets
+``gc_done``, or writes the event log and sets ``gc_error``. Of ``gc_kind`` 1 it checks the current
+joints ± ``gc_sweep_dq`` against the bounds and sweeps for ``gc_sweep_s`` in real time
+(``SimulatedRobot.sweep``: a sine, where the module runs three timed ``MoveAbsJ``).
 """
 
 from __future__ import annotations
@@ -17,13 +19,25 @@ from functools import partial
 
 import numpy as np
 
+from services.bus import Refused
 from services.robot_adapter.abb.rws_units import radians_from_text
 from services.robot_adapter.driver import SimulatedRobot
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _JOINTTARGET = re.compile(rf"^\[\[({_NUMBER}(?:,{_NUMBER}){{5}})\],\[({_NUMBER}(?:,{_NUMBER}){{5}})\]\]$")
 #: The module's variables and their RAPID types.
-VARIABLES = {"gc_target": "jointtarget", "gc_request": "num", "gc_done": "num", "gc_error": "num"}
+VARIABLES = {
+    "gc_target": "jointtarget",
+    "gc_request": "num",
+    "gc_done": "num",
+    "gc_error": "num",
+    "gc_kind": "num",
+    "gc_sweep_dq": "jointtarget",
+    "gc_sweep_s": "num",
+}
+#: The module's request kinds (``gc_kind``).
+KIND_MOVE, KIND_SWEEP = 0, 1
+_ZERO_JOINTS = "[[0,0,0,0,0,0],[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]]"
 
 
 class RapidError(ValueError):
@@ -54,13 +68,17 @@ class Controller:
         #: None, a session token (a client of ours), or "local" (the FlexPendant).
         self.master: str | None = None
         self.variables: dict[str, str] = {
-            "gc_target": "[[0,0,0,0,0,0],[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]]",
+            "gc_target": _ZERO_JOINTS,
             "gc_request": "0",
             "gc_done": "0",
             "gc_error": "0",
+            "gc_kind": "0",
+            "gc_sweep_dq": _ZERO_JOINTS,
+            "gc_sweep_s": "1",
         }
         self.events: list[Event] = []
         self.moves = 0
+        self.sweeps = 0
         #: Drop every connection once this many moves are done (None: never).
         self.drop_after_moves: int | None = None
         self.dropping = False
@@ -188,26 +206,34 @@ class Controller:
                 if self._stop:
                     return
                 seen = int(float(self.variables["gc_request"]))
-                target = self.variables["gc_target"]
-            self._move(seen, target)
+                kind = round(float(self.variables["gc_kind"]))
+                target, dq, seconds = (self.variables[k] for k in ("gc_target", "gc_sweep_dq", "gc_sweep_s"))
+            if kind == KIND_SWEEP:
+                self._sweep(seen, dq, float(seconds))
+            else:
+                self._move(seen, target)
 
-    def _move(self, request: int, target: str) -> None:
-        match = _JOINTTARGET.match(target)
-        assert match is not None  # writes are checked
-        axes = match.group(1).split(",")
-        deg = np.array([float(v) for v in axes])
+    def _outside(self, request: int, deg: np.ndarray, title: str) -> bool:
+        """Whether ``deg`` (6,) leaves the joint bounds; if so, the event log says so and
+        ``gc_error`` is set (call holding the lock)."""
         limits = np.rad2deg(self.robot.joint_limits)
         outside = np.flatnonzero((deg < limits[:, 0]) | (deg > limits[:, 1]))
+        if len(outside):
+            i = int(outside[0])
+            self._log(
+                80002,
+                title,
+                f"request {request}: axis {i + 1} at {deg[i]:.4f} deg; "
+                f"bounds {limits[i, 0]:.4f} .. {limits[i, 1]:.4f} deg",
+            )
+            self.variables["gc_error"] = str(request)
+        return bool(len(outside))
+
+    def _move(self, request: int, target: str) -> None:
+        axes = _robax(target)
+        deg = np.array([float(v) for v in axes])
         with self._cond:
-            if len(outside):
-                i = int(outside[0])
-                self._log(
-                    80002,
-                    "grindcell target outside joint bounds",
-                    f"request {request}: axis {i + 1} at {deg[i]:.4f} deg; "
-                    f"bounds {limits[i, 0]:.4f} .. {limits[i, 1]:.4f} deg",
-                )
-                self.variables["gc_error"] = str(request)
+            if self._outside(request, deg, "grindcell target outside joint bounds"):
                 return
         self.robot.move(np.array([radians_from_text(v) for v in axes]), None)
         with self._cond:
@@ -215,3 +241,33 @@ class Controller:
             self.moves += 1
             if self.drop_after_moves is not None and self.moves >= self.drop_after_moves:
                 self.dropping = True
+
+    def _sweep(self, request: int, dq_text: str, seconds: float) -> None:
+        dq = np.array([radians_from_text(v) for v in _robax(dq_text)])
+        q_ref = self.robot.read().q
+        with self._cond:
+            if not seconds > 0:
+                why = f"request {request}: {seconds:.4f} s"
+                self._log(80003, "grindcell sweep duration not positive", why)
+                self.variables["gc_error"] = str(request)
+                return
+            for end in (q_ref + dq, q_ref - dq):
+                if self._outside(request, np.rad2deg(end), "grindcell sweep outside joint bounds"):
+                    return
+        try:
+            self.robot.sweep(dq, seconds)
+        except Refused as exc:
+            with self._cond:
+                self._log(80004, "grindcell sweep failed", f"request {request}: {exc}")
+                self.variables["gc_error"] = str(request)
+            return
+        with self._cond:
+            self.variables["gc_done"] = str(request)
+            self.sweeps += 1
+
+
+def _robax(jointtarget: str) -> list[str]:
+    """The robot axes' texts (degrees) of a jointtarget literal (writes are checked)."""
+    match = _JOINTTARGET.match(jointtarget)
+    assert match is not None
+    return match.group(1).split(",")

@@ -25,8 +25,10 @@ class RwsEmulator:
     """One emulated controller: ``version`` ``rws1`` (HTTP, digest) or ``rws2`` (HTTPS, basic).
 
     ``env`` is added to this process's environment: the ``GRINDCELL_ROBOT_*`` variables of the
-    simulated robot it runs (the same the simulated robot adapter reads). After :meth:`start`,
-    :attr:`url` is ``abb-rws1://127.0.0.1:PORT`` and :attr:`ca` the certificate of RWS 2.0.
+    simulated robot it runs (the same the simulated robot adapter reads). ``egm`` ``HOST:PORT``:
+    the controller streams its motion there as EGM, its clock ``egm_clock_offset`` s ahead of
+    this host's. After :meth:`start`, :attr:`url` is ``abb-rws1://127.0.0.1:PORT`` and :attr:`ca`
+    the certificate of RWS 2.0.
     """
 
     def __init__(
@@ -37,11 +39,14 @@ class RwsEmulator:
         user: str = "Default User",
         password: str = "robotics",
         log: Path | None = None,
+        egm: str | None = None,
+        egm_clock_offset: float = 0.0,
     ) -> None:
         self.version = version
         self.env = {**os.environ, **(env or {})}
         self.user, self.password = user, password
         self.log = log
+        self.egm, self.egm_clock_offset = egm, egm_clock_offset
         self.url = ""
         self.ca: Path | None = None
         self._process: subprocess.Popen[str] | None = None
@@ -62,6 +67,8 @@ class RwsEmulator:
         """Start and wait for the readiness line (deadline grows with the machine's load)."""
         command = [sys.executable, "-m", "emulators.abb_rws", "--version", self.version]
         command += ["--user", self.user, "--password", self.password]
+        if self.egm is not None:
+            command += ["--egm", self.egm, "--egm-clock-offset", repr(self.egm_clock_offset)]
         if self.log is not None:
             self.log.parent.mkdir(parents=True, exist_ok=True)
         with open(os.devnull if self.log is None else self.log, "ab") as stderr:

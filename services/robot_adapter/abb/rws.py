@@ -1,4 +1,4 @@
-"""An ABB controller over Robot Web Services as a :class:`RobotDriver`: readings from the motion
+r"""An ABB controller over Robot Web Services as a :class:`RobotDriver`: readings from the motion
 system, moves through the RAPID server module ``GcServer`` (``services/robot_adapter/rapid``).
 
 The move protocol, one request at a time (the module's header says the same from its side):
@@ -12,6 +12,12 @@ The move protocol, one request at a time (the module's header says the same from
    ``gc_error := gc_request`` and writes the reason to the event log (``ErrWrite``);
 4. the adapter polls ``gc_done`` / ``gc_error`` (and the execution state) until its deadline, and
    on a failure reports the newest event-log message.
+
+A sweep about the current pose (:meth:`RwsRobot.sweep`, profiles-mode calibration) is the same
+request with ``gc_kind = 1`` (a move writes ``gc_kind = 0``), the amplitude in ``gc_sweep_dq`` (a
+jointtarget, degrees) and the duration in ``gc_sweep_s``: the module runs ``MoveAbsJ … \T`` to
+``q_ref + dq`` (¼ of the time), ``q_ref − dq`` (½), ``q_ref`` (¼), all ``fine`` — the sine's
+extremes and zero crossings, not its shape; the controller's EGM stream reports the motion.
 
 Units change here and nowhere else: RWS gives degrees and mm; the driver gives rad and mm
 (degrees losslessly: :mod:`services.robot_adapter.abb.rws_units`).
@@ -30,6 +36,7 @@ import numpy as np
 from libcal._validation import FloatArray
 from libcal.frames import make_transform
 from libcal.orientations import abb_quaternion_to_matrix
+from services.bus import Refused
 from services.robot_adapter.abb.rws_client import ControllerError, RwsClient
 from services.robot_adapter.abb.rws_units import degrees_text, radians_from_text
 from services.robot_adapter.driver import Reading, check_targets
@@ -98,7 +105,8 @@ class RwsRobot:
     client : the controller's RWS session.
     joint_limits : (n, 2) rad, the model's joint limits (targets beyond them are refused here,
         before the controller sees them).
-    move_timeout_s : the longest a move may take from request to in-position, s.
+    move_timeout_s : the longest a move may take from request to in-position, s (a sweep: its
+        duration plus this).
     poll_s : the interval of polling the module's done/error flags, s.
     simulation_truth : also read the simulated true flange pose from an emulator (simulation
         only: a real controller has no such resource, and reading it then fails).
@@ -237,6 +245,47 @@ class RwsRobot:
             self._move_lock.release()
 
     def _move(self, target: FloatArray) -> float:
+        writes = [("gc_target", jointtarget_value(target)), ("gc_kind", "0")]
+        return self._run("move", writes, self._timeout)[1]
+
+    def sweep(self, dq: FloatArray, duration: float) -> float:
+        """Sweep ``dq`` (n,) rad about the current joints for ``duration`` s through the RAPID
+        module (see the module docstring for the trajectory: ``q_ref ± dq`` at the sine's
+        extremes, not a sine in between) and wait until back at ``q_ref``.
+
+        Returns the wall-clock time (``time.time()``, this host) of sending the request: the
+        controller starts within its poll period (40 ms in ``GcServer``) later; the EGM stream
+        carries the actual motion, and a profiles scan's latency estimate absorbs a constant lag.
+
+        Raises
+        ------
+        Refused
+            A non-positive duration, amplitudes that do not match the joints, ``q_ref ± dq``
+            outside the joint limits (before anything is sent), or the robot already moving;
+            :class:`ControllerError` as for :meth:`move`, the deadline being ``duration`` plus
+            ``move_timeout_s``.
+        """
+        dq = np.asarray(dq, dtype=np.float64)
+        if not np.isfinite(duration) or duration <= 0:
+            raise Refused(f"duration_s: a sweep takes a positive time, got {duration}")
+        if dq.shape != (len(self._limits),):
+            raise Refused(f"dq: the robot has {len(self._limits)} joints, got {dq.size} amplitudes")
+        if not self._move_lock.acquire(blocking=False):
+            raise Refused("the robot is already moving")
+        try:
+            q_ref = self._joints()
+            for end in (q_ref + dq, q_ref - dq):
+                check_targets(end, self._limits)
+            self._moving = True
+            writes = [("gc_sweep_dq", jointtarget_value(dq)), ("gc_sweep_s", repr(float(duration)))]
+            return self._run("sweep", [*writes, ("gc_kind", "1")], duration + self._timeout)[0]
+        finally:
+            self._moving = False
+            self._move_lock.release()
+
+    def _run(self, what: str, writes: list[tuple[str, str]], timeout: float) -> tuple[float, float]:
+        """Write ``writes`` (variable, RAPID value), then the next ``gc_request``, and wait for the
+        module's done; (wall-clock time of the request, seconds from request to done)."""
         self._refuse_unless_ready()
         seq = self._last_event()
         request = self._counter("gc_request") + 1
@@ -244,24 +293,27 @@ class RwsRobot:
         request_path, request_query = self._client.dialect.mastership_action("request")
         self._client.post(request_path, request_query)
         try:
-            self._write("gc_target", jointtarget_value(target))
+            for name, value in writes:
+                self._write(name, value)
+            sent = time.time()
             self._write("gc_request", str(request))
         finally:
             release_path, release_query = self._client.dialect.mastership_action("release")
             self._client.post(release_path, release_query)
-        deadline = start + self._timeout
+        deadline = start + timeout
         while True:
             if self._counter("gc_done") == request:
-                return time.monotonic() - start
+                return sent, time.monotonic() - start
             if self._counter("gc_error") == request:
-                raise ControllerError(f"the controller did not make move {request}: {self._event_since(seq)}")
+                why = self._event_since(seq)
+                raise ControllerError(f"the controller did not make {what} {request}: {why}")
             problems = self.status().problems()
             if problems:
                 why = "; ".join(problems)
-                raise ControllerError(f"move {request} interrupted: {why}; {self._event_since(seq)}")
+                raise ControllerError(f"{what} {request} interrupted: {why}; {self._event_since(seq)}")
             if time.monotonic() > deadline:
                 raise ControllerError(
-                    f"move {request}: not in position within {self._timeout:g} s; {self._event_since(seq)}"
+                    f"{what} {request}: not in position within {timeout:g} s; {self._event_since(seq)}"
                 )
             time.sleep(self._poll)
 
