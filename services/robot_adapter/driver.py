@@ -3,7 +3,8 @@
 :class:`RobotDriver` is what a controller adapter implements: :class:`SimulatedRobot` here, the
 ABB controller over Robot Web Services in :mod:`services.robot_adapter.abb.rws`. A driver that can
 also sweep about its pose while a line profiler records (:class:`SweepingDriver`) serves
-``robot/sweep``; today that is the simulated robot only.
+``robot/sweep``: the simulated robot (a sine) and the RWS driver (``GcServer``'s sweep request: three
+timed joint moves through ``q_ref ± dq``, see :mod:`services.robot_adapter.abb.rws`).
 """
 
 from __future__ import annotations

@@ -52,8 +52,10 @@ def sweep(driver: RobotDriver, request: SweepRequest) -> SweepReply:
     Raises
     ------
     Refused
-        A driver that cannot sweep (the RWS driver: its RAPID module has no sweep), amplitudes
-        that leave the joint limits or do not match the joints, or a move under way.
+        A driver that cannot sweep (one without ``sweep``), amplitudes that leave the joint
+        limits or do not match the joints, or a move under way; the RWS driver's
+        :class:`~services.robot_adapter.abb.rws_client.ControllerError` when the controller is
+        not ready or its module refuses.
     """
     sweep_fn = getattr(driver, "sweep", None)
     if sweep_fn is None:
