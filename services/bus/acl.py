@@ -5,7 +5,8 @@ verb on a key expression of :mod:`schemas.topics` with the cell id wildcarded (`
 A verb is the set of Zenoh messages, per direction at the router, that one side of a
 request/reply, a publication or a liveliness token needs; everything else is denied
 (``default_permission: "deny"``). The robot's command key ``robot/move`` is callable only by the
-calibration solver and the path transformer.
+calibration solver and the path transformer; ``robot/sweep`` (a sweep about the current pose, for
+a line profiler) only by the scanner adapter.
 
 ``python -m services.bus.acl`` writes the router configurations of ``deploy/`` from this table:
 ``zenoh-router.json5`` (TCP, username/password), ``zenoh-router.tls.json5`` (TLS,
@@ -78,9 +79,13 @@ _CLIENT: Final = (
 )
 #: Grants by identity (a username, or a certificate's common name).
 POLICY: Final[Mapping[str, tuple[Grant, ...]]] = {
-    "robot_adapter": _service("robot_adapter", _grants("serve", _T.robot_state, _T.robot_move)),
+    "robot_adapter": _service(
+        "robot_adapter", _grants("serve", _T.robot_state, _T.robot_move, _T.robot_sweep)
+    ),
     "scanner_adapter": _service(
-        "scanner_adapter", _grants("serve", _T.scanner_scan), _grants("call", _T.robot_state)
+        "scanner_adapter",
+        _grants("serve", _T.scanner_scan),
+        _grants("call", _T.robot_state, _T.robot_sweep),
     ),
     "calibration_solver": _service(
         "calibration_solver",
