@@ -147,3 +147,10 @@ def wait_ready_http(client: MesClient) -> None:
     while client.http.get("/readyz").status_code != 200:
         assert time.monotonic() < deadline, client.http.get("/readyz").text
         time.sleep(0.1)
+
+
+def stored_nothing(job_folder: Path) -> bool:
+    """True if the solver stored nothing of a failed job in ``job_folder`` but its kept result
+    (``result.json``/``result.mac``, the durability record the gateway re-reads): no dataset, no scans."""
+    kept = {"result.json", "result.mac"}
+    return not job_folder.exists() or {p.name for p in job_folder.iterdir()} <= kept

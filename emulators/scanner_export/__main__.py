@@ -54,4 +54,5 @@ def main() -> None:
         time.sleep(0.01)
 
 
-main()
+if __name__ == "__main__":  # not when a worker process (anyio, multiprocessing) re-imports the main module
+    main()

@@ -1,3 +1,4 @@
 from services.robot_adapter.main import main
 
-main()
+if __name__ == "__main__":  # not when a worker process (anyio, multiprocessing) re-imports the main module
+    main()

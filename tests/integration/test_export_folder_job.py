@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from cell_processes import stored_nothing
 from conftest import Cell
 from tests_integration_support import CELL, free_base_port, joint_targets
 
@@ -81,7 +82,7 @@ def test_missed_trigger_fails_the_job_and_the_next_job_works(export_cell: tuple[
     assert result.state == "failed"
     assert "no scan file 000003" in (result.error or "") and str(folder) in (result.error or "")
     assert time.monotonic() - last_progress[0] < 1.0 + 2.0  # the 1 s timeout, then the error within 2 s
-    assert not (cell.archive / "x1").exists()  # nothing stored
+    assert stored_nothing(cell.archive / "x1")
     submit(cell.session, cell.topics, StartCalibration(job_id="x2", poses=joint_targets(14, 4)))
     ok = follower.wait("x2", timeout_s=120.0)
     follower.close()

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cell_processes import stored_nothing
 from conftest import Cell
 from tests_integration_support import CELL, free_base_port, joint_targets
 
@@ -197,7 +198,7 @@ def _failing_job(cell: Cell, relay: Relay, mode: str, job_id: str, message: str)
     # After the last progress (the move to the pose): the sweep, its margins, the stream's delay;
     # then the error within 2 s.
     assert time.monotonic() - last[0] < SWEEP_S + 2 * MARGIN_S + MAX_DELAY_S + 2.0
-    assert not (cell.archive / job_id).exists()  # nothing stored
+    assert stored_nothing(cell.archive / job_id)
     time.sleep(relay.late_by + MAX_DELAY_S)  # packets the fault held back are through: it is over
 
 
