@@ -9,6 +9,7 @@ to make the gateway answer 500. Its log (JSON lines) goes to ``DATA_DIR/gateway.
 
 from __future__ import annotations
 
+import contextlib
 import http.client
 import json
 import os
@@ -96,11 +97,9 @@ def serve(tmp: Path, port: int, tls: tuple[Path, Path] | None = None) -> Iterato
     try:
         deadline = time.monotonic() + 60.0
         while True:
-            try:
+            with contextlib.suppress(OSError):  # not listening yet
                 if request(served.connection(2.0), "GET", "/healthz")[0] == 200:
                     break
-            except OSError:
-                pass
             if child.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"the gateway did not start: {log.read_text(errors='replace')[-2000:]}")
             time.sleep(0.1)

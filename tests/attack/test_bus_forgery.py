@@ -126,8 +126,9 @@ def test_nobody_but_the_solver_and_the_transformer_moves_the_robot(cell: Cell, a
 
     before = q_now()
     target = MoveRequest(request_id="atk", q=tuple(x + 0.2 if i == 0 else x for i, x in enumerate(before)))
-    with pytest.raises(zenoh.ZError), cell.open_as(None):
-        pass
+    # An anonymous session is refused by the secure router before it can try the move.
+    with pytest.raises(zenoh.ZError), cell.open_as(None) as anonymous:
+        request(anonymous, cell.topics.robot_move, target, (MoveReply,), 5.0)
     for who in ("operator", "gateway", "scanner_adapter"):
         with cell.open_as(who) as session, pytest.raises(ServiceUnavailable):
             request(session, cell.topics.robot_move, target, (MoveReply,), 2.0)

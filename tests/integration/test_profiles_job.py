@@ -17,7 +17,7 @@ import json
 import socket
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -26,12 +26,12 @@ from cell_processes import stored_nothing
 from conftest import Cell
 from tests_integration_support import CELL, free_base_port, joint_targets
 
-from libcal import CellModel, forward_kinematics
+from libcal import CellModel, FloatArray, forward_kinematics
 from libcal.fitting import SphereAcceptance
 from libcal.identification import calibrate_from_scans
 from libcal.noise import repeatability_sigma
 from libcal.simulation import paper_cell, scan_area
-from schemas.jobs import ProgressEvent, StartCalibration
+from schemas.jobs import ProgressEvent, ResultEvent, StartCalibration
 from schemas.motion import MoveReply, MoveRequest
 from schemas.scan import ScanReply, ScanRequest
 from schemas.topics import Topics
@@ -202,6 +202,29 @@ def _failing_job(cell: Cell, relay: Relay, mode: str, job_id: str, message: str)
     time.sleep(relay.late_by + MAX_DELAY_S)  # packets the fault held back are through: it is over
 
 
+def compare_with_the_area_scanner(
+    result: ResultEvent, poses: Sequence[Sequence[float]], label: str
+) -> FloatArray:
+    """Re-solve the job's archived dataset (it must reproduce the solver's residual to 1e-9) and
+    assert its held-out centre error is within 1.5× + 0.02 mm of an area-scanner calibration at the
+    same poses; returns the archived joint readings, (N, 6) rad."""
+    assert result.result is not None
+    dataset = json.loads(Path(result.dataset or "").read_text())
+    folder = Path(result.dataset or "").parent
+    q = np.array([o["q"] for o in dataset["observations"]])
+    clouds = [np.load(folder / o["cloud"]) for o in dataset["observations"]]
+    _, nominal = paper_cell()
+    acceptance = SphereAcceptance(diameter_tolerance=DIAMETER_TOLERANCE_MM)
+    local = calibrate_from_scans(q, clouds, nominal, np.random.default_rng(5), acceptance=acceptance).result
+    assert abs(result.result.residual_rms - local.rms) < 1e-9  # the archive is what was solved
+    profiles_err = _holdout(local.model)
+    area_err = _area_reference(np.array(poses), 5)
+    print(f"{label}, held-out centre RMS: profiles {profiles_err:.4f} mm, area scanner {area_err:.4f} mm")
+    print(f"residual RMS: profiles {result.result.residual_rms:.4f} mm")
+    assert profiles_err < 1.5 * area_err + 0.02
+    return q
+
+
 def test_profiles_job_calibrates_like_the_area_scanner_and_egm_faults_fail_the_job(
     profiles_cell: tuple[Cell, Relay],
 ) -> None:
@@ -217,19 +240,7 @@ def test_profiles_job_calibrates_like_the_area_scanner_and_egm_faults_fail_the_j
     assert result.state == "succeeded", result.error
     assert result.result is not None
 
-    dataset = json.loads(Path(result.dataset or "").read_text())
-    folder = Path(result.dataset or "").parent
-    q = np.array([o["q"] for o in dataset["observations"]])
-    clouds = [np.load(folder / o["cloud"]) for o in dataset["observations"]]
-    _, nominal = paper_cell()
-    acceptance = SphereAcceptance(diameter_tolerance=DIAMETER_TOLERANCE_MM)
-    local = calibrate_from_scans(q, clouds, nominal, np.random.default_rng(5), acceptance=acceptance).result
-    assert abs(result.result.residual_rms - local.rms) < 1e-9  # the archive is what was solved
-    profiles_err = _holdout(local.model)
-    area_err = _area_reference(np.array(poses), 5)
-    print(f"held-out centre RMS: profiles {profiles_err:.4f} mm, area scanner {area_err:.4f} mm")
-    print(f"residual RMS: profiles {result.result.residual_rms:.4f} mm")
-    assert profiles_err < 1.5 * area_err + 0.02
+    compare_with_the_area_scanner(result, poses, "simulated robot")
 
     # One more sweep: the latency the scanner estimated from it is the clocks' 12.1 ms.
     request(cell.session, cell.topics.robot_move, MoveRequest(request_id="m", q=poses[0]), (MoveReply,), 30.0)

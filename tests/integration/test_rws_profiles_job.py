@@ -7,7 +7,6 @@ it. The job calibrates as the one against the simulated robot does
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,15 +21,11 @@ from test_profiles_job import (
     ROBOT_CLOCK,
     SCANNER_CLOCK,
     SWEEP_S,
-    _area_reference,
-    _holdout,
     _on_the_plane,
+    compare_with_the_area_scanner,
 )
 from tests_integration_support import CELL, free_base_port
 
-from libcal.fitting import SphereAcceptance
-from libcal.identification import calibrate_from_scans
-from libcal.simulation import paper_cell
 from schemas.jobs import StartCalibration
 from schemas.motion import MoveReply, MoveRequest
 from schemas.scan import ScanReply, ScanRequest
@@ -100,20 +95,8 @@ def test_profiles_job_against_the_emulated_rws1_controller(rws_profiles_cell: Ce
     assert result.state == "succeeded", result.error
     assert result.result is not None
 
-    dataset = json.loads(Path(result.dataset or "").read_text())
-    folder = Path(result.dataset or "").parent
-    q = np.array([o["q"] for o in dataset["observations"]])
+    q = compare_with_the_area_scanner(result, poses, "RWS 1.0 emulator")
     np.testing.assert_allclose(q, np.array(poses), rtol=0, atol=1e-12)  # RWS: degrees losslessly
-    clouds = [np.load(folder / o["cloud"]) for o in dataset["observations"]]
-    _, nominal = paper_cell()
-    acceptance = SphereAcceptance(diameter_tolerance=DIAMETER_TOLERANCE_MM)
-    local = calibrate_from_scans(q, clouds, nominal, np.random.default_rng(5), acceptance=acceptance).result
-    assert abs(result.result.residual_rms - local.rms) < 1e-9  # the archive is what was solved
-    profiles_err = _holdout(local.model)
-    area_err = _area_reference(np.array(poses), 5)
-    print(f"RWS 1.0 emulator, held-out centre RMS: profiles {profiles_err:.4f} mm, area {area_err:.4f} mm")
-    print(f"residual RMS: profiles {result.result.residual_rms:.4f} mm")
-    assert profiles_err < 1.5 * area_err + 0.02
 
     # One more sweep: the latency the scanner estimates from the controller's stream is the
     # clocks' 12.1 ms (the request-to-start lag of the RWS sweep is inside it: a few ms at most).

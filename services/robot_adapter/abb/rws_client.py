@@ -10,6 +10,7 @@ rounded to 4 decimals of a degree (1.7e-6 rad: micrometres at the flange) and ra
 
 from __future__ import annotations
 
+import contextlib
 import ssl
 import threading
 from pathlib import Path
@@ -68,11 +69,8 @@ class RwsClient:
 
     def close(self) -> None:
         """End the session (``logout``) and close the connections; errors on the way are ignored."""
-        try:
-            with self._lock:
-                self._http.get("logout", params=dict(self.dialect.query))
-        except httpx.HTTPError:
-            pass
+        with contextlib.suppress(httpx.HTTPError), self._lock:  # a gone controller ends the session anyway
+            self._http.get("logout", params=dict(self.dialect.query))
         self._http.close()
 
     def _send(self, method: str, path: str, params: dict[str, str], data: dict[str, str] | None) -> Any:
