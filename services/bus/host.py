@@ -43,6 +43,10 @@ class ServiceHost:
         self._entities: list[Any] = []
 
     def __enter__(self) -> ServiceHost:
+        # Handlers first: the launcher counts the service ready once the token is seen, and may
+        # SIGTERM it before the service has reached wait() (it then died by signal, code -15).
+        signal.signal(signal.SIGTERM, self._on_signal)
+        signal.signal(signal.SIGINT, self._on_signal)
         self._entities.append(self.session.liveliness().declare_token(self.topics.alive(self.service)))
         return self
 
@@ -71,16 +75,13 @@ class ServiceHost:
 
     def wait(self) -> None:
         """Block until SIGTERM or SIGINT (or :meth:`stop`)."""
-
-        def stop(signum: int, frame: FrameType | None) -> None:
-            log.info("%s: %s received, stopping", self.service, signal.Signals(signum).name)
-            self.stopping.set()
-
-        signal.signal(signal.SIGTERM, stop)
-        signal.signal(signal.SIGINT, stop)
         log.info("%s: serving cell %s", self.service, self.topics.cell_id)
         while not self.stopping.wait(0.5):  # bounded, so the main thread gets to run the handlers
             pass
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        log.info("%s: %s received, stopping", self.service, signal.Signals(signum).name)
+        self.stopping.set()
 
     def stop(self) -> None:
         """Make :meth:`wait` return."""
