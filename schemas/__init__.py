@@ -19,7 +19,7 @@ from schemas.planning import BoxSpec, PlannedPose, PosePlan, VolumeSpec
 from schemas.robot import DHRow, RobotSpec
 from schemas.setup import CellSetupDocument
 from schemas.store import Activation
-from schemas.truth import GroundTruth, NoiseSettings
+from schemas.truth import BladeClampingTruth, GroundTruth, NoiseSettings
 from schemas.verification import (
     AcceptanceCheck,
     AcceptanceRecord,
@@ -39,6 +39,7 @@ __all__ = [
     "AcceptanceThresholds",
     "AcceptanceThresholdsFile",
     "Activation",
+    "BladeClampingTruth",
     "BladeRegistrationDocument",
     "BoxSpec",
     "CalibrationDataset",

@@ -30,13 +30,14 @@ from schemas.robot import RobotSpec
 from schemas.scan import ScanReply, ScanRequest
 from schemas.setup import CellSetupDocument
 from schemas.store import Activation
-from schemas.truth import GroundTruth
+from schemas.truth import BladeClampingTruth, GroundTruth
 from schemas.verification import AcceptanceThresholdsFile, ComparisonReport, RecheckReport
 
 #: File stem → model, for every document with a committed JSON Schema.
 DOCUMENTS: dict[str, type[BaseModel]] = {
     "acceptance-thresholds": AcceptanceThresholdsFile,
     "activation": Activation,
+    "blade-clamping-truth": BladeClampingTruth,
     "blade-registration": BladeRegistrationDocument,
     "calibration-comparison": ComparisonReport,
     "calibration-dataset": CalibrationDataset,

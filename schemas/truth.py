@@ -1,4 +1,5 @@
-"""The ground truth of a simulated calibration run, kept apart from the dataset it generated."""
+"""The ground truth of a simulation, kept apart from the files it generated: of a calibration run
+(beside its dataset), and of a simulated blade scan's clamping (beside the scan)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,10 @@ from pydantic import Field, NonNegativeFloat, NonNegativeInt
 
 from schemas._base import Document, StrictModel
 from schemas.cell import CellSpec
+from schemas.geometry import Transform
 
 TRUTH_SCHEMA_ID: Final = "grindcell.ground-truth/1"
+BLADE_CLAMPING_TRUTH_SCHEMA_ID: Final = "grindcell.blade-clamping-truth/1"
 
 PoseSet = Literal["physical", "uniform", "paper-pairs", "planned"]
 
@@ -34,3 +37,26 @@ class GroundTruth(Document):
     pose_set: PoseSet = Field(description="How the poses were generated.")
     noise: NoiseSettings
     seed: NonNegativeInt = Field(description="Seed of the numpy Generator that drew everything.")
+
+
+class BladeClampingTruth(Document):
+    """The true clamping behind a simulated blade scan (``<stem>.clamping.json``), for checks only.
+
+    Both transforms are {W} (the blade's CAD frame) in the *true* cell's flange frame {E}, mm: a
+    calibration from sphere centres fixes {E} only up to its gauge, so compare with a registration
+    made on that true cell.
+    """
+
+    schema_id: Literal["grindcell.blade-clamping-truth/1"] = BLADE_CLAMPING_TRUTH_SCHEMA_ID
+    blade: str = Field(description="Name of the blade scanned (its spec's name).")
+    seed: NonNegativeInt = Field(description="Seed of the clamping error and the scanner noise.")
+    T_E_W_true: Transform = Field(description="The clamping scanned: {W} in the true {E}, mm.")
+    T_E_W_nominal: Transform = Field(description="The nominal clamping it is off from, mm.")
+    check_views: str | None = Field(
+        default=None,
+        description="The check-views file whose joint targets were scanned, as given; null: the main views.",
+    )
+    note: str = Field(
+        default="simulation truth in the true cell's {E}; compare with a registration on that cell",
+        description="For a reader of the file: what the truth is relative to.",
+    )

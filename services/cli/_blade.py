@@ -18,6 +18,7 @@ import typer
 
 from libcal.blade import raster_path
 from libcal.simulation import clamping_error
+from schemas.truth import BladeClampingTruth
 from services.cli._blade_options import (
     KindOpt,
     MeshFormat,
@@ -30,13 +31,15 @@ from services.cli._blade_render import (
 from services.cli._failures import exit_on_bad_input
 from services.cli._options import JsonOpt
 from services.cli._report import Steps
-from services.io import about_file, write_json
+from services.io import about_file
 from services.io.blade_files import (
     check_views_of,
+    clamping_truth_path,
     read_check_views,
+    read_clamping_truth,
     read_mesh,
-    read_transform,
     write_blade_scan,
+    write_clamping_truth,
     write_mesh,
     write_path,
 )
@@ -98,11 +101,6 @@ def blade_command(
     emit(as_json, data, lines)
 
 
-def _clamping_path(scan: Path) -> Path:
-    """``scan.npz`` → ``scan.clamping.json`` beside it."""
-    return scan.with_name(f"{scan.stem}.clamping.json")
-
-
 def scan_blade_command(
     output: Annotated[Path, typer.Argument(help="Blade scan file to write (.npz).")],
     kind: KindOpt = "nuclear",
@@ -143,7 +141,7 @@ def scan_blade_command(
         Path | None,
         typer.Option(
             "--clamping",
-            help="True clamping to scan: JSON with T_E_W_true (4×4 mm), e.g. the <stem>.clamping.json "
+            help="True clamping to scan: the <stem>.clamping.json (grindcell.blade-clamping-truth/1) "
             "of the main scan [default: drawn from --seed].",
         ),
     ] = None,
@@ -175,7 +173,7 @@ def scan_blade_command(
         settings = BladeScanSettings(
             views_per_side, seed, max_offset, max_angle, rays_x, rays_y, sigma_z, fixture, repeatability
         )
-        T_true = None if clamping is None else read_transform(clamping, "T_E_W_true")
+        T_true = None if clamping is None else np.asarray(read_clamping_truth(clamping).T_E_W_true)
         with_belt = at is not None if belt is None else belt
         if at is None:
             steps(f"scanning the {spec.name} blade at {2 * views_per_side} poses, seed {seed}")
@@ -190,20 +188,19 @@ def scan_blade_command(
                     spec, mesh, check_views_of(record).q, settings, T_true,
                     T_T_S=np.asarray(record.T_T_S), belt=with_belt,
                 )  # fmt: skip
-        scan, truth = simulated.scan, _clamping_path(output)
+        scan, truth = simulated.scan, clamping_truth_path(output)
         steps(f"writing {output}")
         write_blade_scan(output, scan.points_S, scan.pose_index, scan.q)
         offset, angle = clamping_error(simulated.T_E_W_nominal, simulated.T_E_W)
-        write_json(
+        write_clamping_truth(
             truth,
-            {
-                "blade": spec.name,
-                "seed": seed,
-                "T_E_W_true": simulated.T_E_W.tolist(),
-                "T_E_W_nominal": simulated.T_E_W_nominal.tolist(),
-                "check_views": None if at is None else str(at),
-                "note": "simulation truth in the true cell's {E}; compare with a registration on that cell",
-            },
+            BladeClampingTruth(
+                blade=spec.name,
+                seed=seed,
+                T_E_W_true=simulated.T_E_W.tolist(),
+                T_E_W_nominal=simulated.T_E_W_nominal.tolist(),
+                check_views=None if at is None else str(at),
+            ),
         )
     belt_points = int(np.count_nonzero(scan.source == 3))
     data = {

@@ -1,5 +1,6 @@
 """Blade files: CAD meshes (STL, PLY, OBJ via Open3D), grinding paths (CSV, JSON), blade scans
-(NPZ), registrations and check views (``schemas.blade`` documents), transforms (JSON), path outputs.
+(NPZ), registrations and check views (``schemas.blade`` documents), a simulated scan's clamping truth
+(:class:`schemas.BladeClampingTruth`), transforms (JSON), path outputs.
 
 Meshes are in mm in the blade's CAD frame {W}; a file in metres (or ×1000 off) is refused with
 that said (:class:`libcal.blade.Mesh` checks). A path file holds, per waypoint, the contact point
@@ -38,6 +39,7 @@ from libcal.path import (
 )
 from schemas.blade import BladeRegistrationDocument, CheckViewRow, CheckViewsDocument
 from schemas.geometry import Transform
+from schemas.truth import BladeClampingTruth
 from services.io._cloud_open3d import check_ply_counts
 from services.io._documents import D, document_data
 from services.io._errors import DocumentError, describe_validation_error
@@ -426,6 +428,22 @@ def read_check_views(path: Path) -> CheckViewsDocument:
     ``schema_id``); :class:`DocumentError` naming the field. Every view has as many joints as the
     first, the waypoints are in path order and within the path's ``waypoints``."""
     return _blade_document(path, CheckViewsDocument, "views")
+
+
+def clamping_truth_path(scan: Path) -> Path:
+    """Where a simulated scan's clamping truth is written: ``scan.npz`` → ``scan.clamping.json``."""
+    return scan.with_name(f"{scan.stem}.clamping.json")
+
+
+def write_clamping_truth(path: Path, document: BladeClampingTruth) -> None:
+    """Write a simulated scan's clamping truth (:class:`schemas.BladeClampingTruth`) as JSON, atomically."""
+    write_text(path, format_json(document_data(document)) + "\n")
+
+
+def read_clamping_truth(path: Path) -> BladeClampingTruth:
+    """Load a clamping-truth file (``grindcell.blade-clamping-truth/1``, or the same fields without a
+    ``schema_id`` as ``grindcell scan-blade`` wrote them before); :class:`DocumentError` naming the field."""
+    return _blade_document(path, BladeClampingTruth, "T_E_W_true")
 
 
 def check_views_document(

@@ -120,3 +120,52 @@ def test_registration_files_carry_a_schema_id_and_old_ones_still_read(tmp_path: 
         bad.write_text(json.dumps(content), encoding="utf-8")
         with pytest.raises(DocumentError, match=re.escape(problem)):
             read_registration(bad)
+
+
+def _truth_fields() -> dict[str, object]:
+    """A clamping truth as ``grindcell scan-blade`` wrote it before the schema had an id."""
+    c, s = np.cos(0.03), np.sin(0.03)
+    true = [[c, -s, 0.0, 1.5], [s, c, 0.0, -2.0], [0.0, 0.0, 1.0, 62.0], [0.0, 0.0, 0.0, 1.0]]
+    nominal = np.eye(4)
+    nominal[2, 3] = 60.0
+    return {
+        "blade": "nuclear-900", "seed": 3, "T_E_W_true": true, "T_E_W_nominal": nominal.tolist(),
+        "check_views": None, "note": "simulation truth in the true cell's {E}",
+    }  # fmt: skip
+
+
+def test_clamping_truth_carries_a_schema_id_and_old_files_still_read(tmp_path: Path) -> None:
+    import json
+    import re
+
+    from schemas import BladeClampingTruth
+    from services.io.blade_files import clamping_truth_path, read_clamping_truth, write_clamping_truth
+
+    assert clamping_truth_path(tmp_path / "scan.npz") == tmp_path / "scan.clamping.json"
+    legacy = tmp_path / "legacy.clamping.json"
+    legacy.write_text(json.dumps(_truth_fields()), encoding="utf-8")
+    doc = read_clamping_truth(legacy)
+    assert (doc.blade, doc.seed, doc.check_views) == ("nuclear-900", 3, None)
+    assert doc.T_E_W_true[1][3] == -2.0 and doc.T_E_W_nominal[2][3] == 60.0
+    again = tmp_path / "again.clamping.json"
+    write_clamping_truth(again, doc)
+    data = json.loads(again.read_text(encoding="utf-8"))
+    assert data["schema_id"] == "grindcell.blade-clamping-truth/1" == BladeClampingTruth.schema_id_value()
+    assert read_clamping_truth(again) == doc
+
+    sheared = _truth_fields()
+    sheared["T_E_W_true"] = [[1.0, 0.2, 0.0, 0.0], *np.eye(4)[1:].tolist()]
+    renamed = {**_truth_fields(), "T_E_W_truth": np.eye(4).tolist()}
+    other = {**_truth_fields(), "schema_id": "grindcell.check-views/1"}
+    cases = [
+        (other, "schema_id: this is a 'grindcell.check-views/1'"),
+        ({"blade": "x"}, "schema_id: missing; expected 'grindcell.blade-clamping-truth/1'"),
+        (sheared, "T_E_W_true: rotation block (rows 0–2, columns 0–2) is not a proper rotation matrix"),
+        ({**_truth_fields(), "seed": -1}, "seed: Input should be greater than or equal to 0"),
+        (renamed, "T_E_W_truth: Extra inputs are not permitted"),
+    ]  # fmt: skip
+    for i, (content, problem) in enumerate(cases):
+        bad = tmp_path / f"bad{i}.json"
+        bad.write_text(json.dumps(content), encoding="utf-8")
+        with pytest.raises(DocumentError, match=re.escape(problem)):
+            read_clamping_truth(bad)
