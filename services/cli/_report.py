@@ -6,6 +6,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import asdict
+from typing import Any
 
 import typer
 
@@ -68,6 +69,32 @@ def _converged(result: CalibrationResult) -> str:
     if not result.iterated:
         return result.message
     return f"{'yes' if result.converged else 'no'}: {result.message}"
+
+
+def _finite(x: float) -> float | None:
+    """``x``, or None for NaN/inf (not JSON)."""
+    return x if math.isfinite(x) else None
+
+
+def calibration_json(result: CalibrationResult) -> dict[str, Any]:
+    """What :func:`calibration_summary` says, as ``--json`` data (mm): method, parameters, fit,
+    convergence, the parameters held and why, the poses left out as gross errors."""
+    return {
+        "method": result.method,
+        "identified": list(result.identified),
+        "parameters": len(result.parameter_names),
+        "rank": result.rank,
+        "condition_number": _finite(result.condition_number),
+        "fit_rms": result.rms,
+        "poses": len(result.residuals) - len(result.outliers),
+        "expected_holdout_rms": _finite(result.expected_holdout_rms),
+        "iterated": result.iterated,
+        "converged": result.converged,
+        "iterations": result.iterations,
+        "message": result.message,
+        "fixed": [{"name": f.name, "reason": f.reason} for f in result.fixed],
+        "outliers": [{"index": o.index, "reason": o.reason} for o in result.outliers],
+    }
 
 
 def calibration_summary(result: CalibrationResult) -> str:

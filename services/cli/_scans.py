@@ -188,6 +188,12 @@ def calibrate_scan_file(
     return ScanFileRun(run, check)
 
 
+def scans_json(run: ScanCalibrationRun) -> dict[str, Any]:
+    """The scans record (:class:`schemas.calibration.ScanRecord`) and how many were used, as
+    ``--json`` data."""
+    return {**run.record.model_dump(mode="json"), "used": len(run.ids)}
+
+
 def scans_summary(run: ScanCalibrationRun) -> str:
     """The approach, how many scans were used, and one line per rejected scan."""
     r = run.record

@@ -52,6 +52,7 @@ from services.cli._precision import warning_lines
 from services.cli._report import (
     FIGURE_HEADERS,
     Steps,
+    calibration_json,
     calibration_summary,
     figure_cells,
     figures_json,
@@ -73,6 +74,7 @@ from services.cli._scans import (
     parse_scanner_noise,
     references_clouds,
     save_scan_run,
+    scans_json,
     scans_summary,
 )
 from services.cli.entry import app, main  # the root: every other command is imported lazily there
@@ -93,6 +95,7 @@ from services.workflows import (
     Evaluation,
     PaperRow,
     RobotCell,
+    ScanCalibrationRun,
     ScanSettings,
     SigmaLimits,
     SimulatedRun,
@@ -287,6 +290,7 @@ def calibrate_command(
         ),
     ] = True,
     scanner_noise: ScannerNoiseOpt = None,
+    as_json: JsonOpt = False,
 ) -> None:
     """Calibrate a dataset and write the result file.
 
@@ -304,9 +308,12 @@ def calibrate_command(
     (--no-outlier-rejection: kept, and then the χ² test above is what catches them).
     --scanner-noise declares the scanner's noise model (σ along the view ray and across it):
     each raw scan's sphere fit is then weighted by it (without it: unweighted).
+    --json prints the summary as data (mm): the fit, its fit_check record, the scans record of raw
+    scans, the σ warnings and the file written (null after a NO-GO, exit 3).
     """
     limits = SigmaLimits(max_length_sigma, max_angle_sigma)
-    gate = GateOptions(centre_sigma, repeatability, accept_warnings, limits)
+    gate = GateOptions(centre_sigma, repeatability, accept_warnings, limits, as_json)
+    scans: ScanCalibrationRun | None = None
     with exit_on_bad_input():
         steps = Steps(1)
         noise = parse_scanner_noise(scanner_noise)
@@ -317,7 +324,7 @@ def calibrate_command(
             run = calibrate_scan_file(
                 dataset, output, approach, repeatability, fix or [], gate, outlier_rejection, noise
             )
-            result, check, scans = run.result, run.check, scans_summary(run.run)
+            result, check, scans = run.result, run.check, run.run
         else:
             if noise is not None:
                 raise ValueError("--scanner-noise: weights sphere fits, so it applies to raw scans only")
@@ -325,13 +332,24 @@ def calibrate_command(
             done = _calibrate_file(
                 dataset, output, method, robust, fix or [], gate, outlier_rejection, max_iterations
             )
-            result, check, scans = done.result, done.check, ""
+            result, check = done.result, done.check
+    warnings = warning_lines(result_warnings(result, limits), "the fit")
+    for line in warnings:
+        note(line)
+    if as_json:
+        data = {
+            **calibration_json(result),
+            "fit_check": check.model_dump(mode="json"),
+            "scans": None if scans is None else scans_json(scans),
+            "warnings": warnings,
+            "output": str(output),
+        }
+        typer.echo(json.dumps(data, indent=2))
+        return
     typer.echo(calibration_summary(result))
     typer.echo(fit_check_line(check))
-    if scans:
-        typer.echo(scans)
-    for line in warning_lines(result_warnings(result, limits), "the fit"):
-        note(line)
+    if scans is not None:
+        typer.echo(scans_summary(scans))
     typer.echo(f"wrote {output}")
 
 

@@ -35,7 +35,13 @@ from services.io import (
     result_with,
     save_document,
 )
-from services.io.blade_files import read_mesh, read_path, read_registration
+from services.io.blade_files import (
+    clamping_truth_path,
+    read_clamping_truth,
+    read_mesh,
+    read_path,
+    read_registration,
+)
 from services.workflows import SimulatedRun
 
 MESH = ("--n-span", "60", "--n-chord", "40")
@@ -71,10 +77,11 @@ def files(
     save_document(out.calibration, result_with(doc, calibrated=cell_to_spec(small_run.true)))
     code, stdout, stderr = run_cli(
         "register", out.scan, "--model", out.mesh, "--calibration", out.calibration,
-        "--out", out.registration, *SAMPLING,
+        "--out", out.registration, *SAMPLING, "--json",
     )  # fmt: skip
     assert code == 0, stderr
-    assert stdout.startswith("registration accepted: registered: fitness")
+    figures = json.loads(stdout)["registration"]
+    assert figures["accepted"] and figures["message"].startswith("registered: fitness")
     return out
 
 
@@ -97,8 +104,7 @@ def test_blade_writes_a_mesh_and_a_path_that_read_back(files: BladeFiles, tmp_pa
 
 
 def test_scan_register_path_round_trip(files: BladeFiles, small_run: SimulatedRun, tmp_path: Path) -> None:
-    truth = json.loads(files.scan.with_name("scan.clamping.json").read_text(encoding="utf-8"))
-    T_true = np.array(truth["T_E_W_true"])
+    T_true = np.array(read_clamping_truth(clamping_truth_path(files.scan)).T_E_W_true)
     record = read_registration(files.registration)
     assert record.registration.accepted and record.registration.covariance is not None
     assert record.scan == str(files.scan) and record.T_E_W_prior is None
@@ -108,9 +114,12 @@ def test_scan_register_path_round_trip(files: BladeFiles, small_run: SimulatedRu
     code, stdout, stderr = run_cli(
         "path", files.blade_dir / "path.json", "--registration", files.registration,
         "--calibration", files.calibration, "--out-dir", tmp_path, "--rapid", "--rapid-mode", "joints",
+        "--json",
     )  # fmt: skip
     assert code == 0, stderr
-    assert "arm branch" in stdout and "feasible" in stdout
+    planned = json.loads(stdout)
+    assert planned["feasible"] and planned["problems"] == [] and planned["branch"] is not None
+    assert planned["executable"] == planned["waypoints"] and planned["max_position_error_mm"] < 1e-3
     joints = json.loads((tmp_path / "joints.json").read_text(encoding="utf-8"))
     assert joints["feasible"] and all(w["ok"] for w in joints["waypoints"])
     rows = list(csv.DictReader((tmp_path / "joints.csv").open(encoding="utf-8")))
@@ -163,13 +172,13 @@ def test_calibration_to_rapid_and_krl_programs_of_the_same_path(
     prior = load_result(files.calibration)[0].prior
     np.testing.assert_allclose(forward_kinematics(prior.robot, krl.q), krl.T_B_E, atol=1e-6)
     # On the (here: true) calibrated robot the contact targets touch the belt, the others are above it.
-    truth = json.loads(files.scan.with_name("scan.clamping.json").read_text(encoding="utf-8"))
+    truth = read_clamping_truth(clamping_truth_path(files.scan))
     path = read_path(files.blade_dir / "path.json")
     waypoint = np.array([int(w) for w in read_csv_column(text["csv"], "waypoint")])
     true = small_run.true
     T_T_P = (
         default_belt_frame() @ true.T_S_B @ forward_kinematics(true.robot, krl.q)
-        @ np.array(truth["T_E_W_true"]) @ path.T_W_P[waypoint]
+        @ np.array(truth.T_E_W_true) @ path.T_W_P[waypoint]
     )  # fmt: skip
     contact = np.array([k == "contact" for k in krl.kind])
     assert np.linalg.norm(T_T_P[contact, :3, 3], axis=1).max() < 0.05
@@ -229,9 +238,10 @@ def test_unreachable_waypoints_are_reported_not_clipped(files: BladeFiles, tmp_p
     code, stdout, stderr = run_cli(
         "path", files.blade_dir / "path.json", "--registration", files.registration,
         "--calibration", files.calibration, "--belt", belt, "--out-dir", tmp_path, "--rapid",
-        "--program", "krl",
+        "--program", "krl", "--json",
     )  # fmt: skip
-    assert code == 1 and "unreachable" in stdout
+    planned = json.loads(stdout)
+    assert code == 1 and not planned["feasible"] and planned["problems"][0]["kind"] == "unreachable"
     assert "waypoint 0 (strip 0): unreachable: no solution" in stderr
     assert "no robot program written" in stderr and "GrindPath.src" in stderr
     assert not any((tmp_path / f"GrindPath.{s}").exists() for s in ("mod", "src", "dat"))
@@ -366,11 +376,11 @@ def _check_args(files: BladeFiles, check: CheckFiles, scan: Path | None = None) 
 
 def _contact_errors(small_run: SimulatedRun, files: BladeFiles, joints: Path) -> np.ndarray:
     """(N,) mm: how far each waypoint's contact point lands from the belt's, run on the true robot."""
-    truth = json.loads(files.scan.with_name("scan.clamping.json").read_text(encoding="utf-8"))
+    truth = read_clamping_truth(clamping_truth_path(files.scan))
     path = read_path(files.blade_dir / "path.json")
     q = np.array([w["q_rad"] for w in json.loads(joints.read_text(encoding="utf-8"))["waypoints"]])
     true = small_run.true
-    T_E_W = np.array(truth["T_E_W_true"])
+    T_E_W = np.array(truth.T_E_W_true)
     T_T_P = default_belt_frame() @ true.T_S_B @ forward_kinematics(true.robot, q) @ T_E_W @ path.T_W_P
     return np.linalg.norm(T_T_P[:, :3, 3], axis=1)
 
@@ -390,9 +400,10 @@ def test_check_views_are_planned_per_strip_and_scanned_next_to_the_belt(
         q, pose_index = npz["q"], npz["pose_index"]
     np.testing.assert_array_equal(q, [r["q_rad"] for r in rows])  # scanned at the views' targets
     assert np.bincount(pose_index, minlength=8).min() > 1000  # every view sees the blade
-    main_truth = json.loads(files.scan.with_name("scan.clamping.json").read_text(encoding="utf-8"))
-    truth = json.loads(check.scan.with_name("check.clamping.json").read_text(encoding="utf-8"))
-    assert truth["T_E_W_true"] == main_truth["T_E_W_true"] and truth["check_views"] == str(check.views)
+    main_truth = read_clamping_truth(clamping_truth_path(files.scan))
+    truth = read_clamping_truth(clamping_truth_path(check.scan))
+    assert truth.T_E_W_true == main_truth.T_E_W_true and truth.check_views == str(check.views)
+    assert (truth.blade, truth.seed, main_truth.check_views) == (main_truth.blade, 5, None)
 
     code, stdout, stderr = run_cli(
         "scan-blade", tmp_path / "nobelt.npz", "--model", files.mesh, *RAYS, "--at", check.views,
@@ -413,9 +424,9 @@ def test_check_views_make_the_path_follow_the_calibration_error(
     files: BladeFiles, check: CheckFiles, small_run: SimulatedRun, tmp_path: Path
 ) -> None:
     plain, checked = tmp_path / "plain", tmp_path / "checked"
-    code, stdout, stderr = run_cli(*_path_args(files, check, plain))
+    code, stdout, stderr = run_cli(*_path_args(files, check, plain), "--json")
     assert code == 0, stderr
-    assert "check views" not in stdout  # without the options, as before
+    assert "check_views" not in json.loads(stdout)  # without the options, as before
     code, stdout, stderr = run_cli(*_path_args(files, check, checked), *_check_args(files, check), "--json")
     assert code == 0, stderr
     figures = json.loads(stdout)["check_views"]

@@ -82,9 +82,14 @@ def test_calibrate_with_options(simulated: Path, tmp_path: Path) -> None:
     code, _, stderr = _run("calibrate", simulated, "-o", out, "--method", "paper")
     assert code == 3 and "NO-GO chi2-inconsistent" in stderr and not out.exists()
     assert "NO-GO not-converged" not in stderr  # one step is "not iterated", not a failed iteration
-    code, stdout, stderr = _run("calibrate", simulated, "-o", out, "--method", "paper", "--accept-warnings")
+    code, stdout, stderr = _run(
+        "calibrate", simulated, "-o", out, "--method", "paper", "--accept-warnings", "--json"
+    )
     assert code == 0, stderr
-    assert "converged    not iterated: one linearised step" in stdout
+    summary = json.loads(stdout)
+    assert (summary["method"], summary["iterated"], summary["iterations"]) == ("paper", False, 1)
+    assert summary["fit_check"]["verdict"] == "no-go" and summary["fit_check"]["accepted_warnings"]
+    assert summary["expected_holdout_rms"] is None and summary["output"] == str(out)
     doc = load_document(out, CalibrationResultDocument)
     assert doc.method == "paper" and doc.fit_check is not None and doc.fit_check.verdict == "no-go"
     assert not doc.iterated and doc.expected_holdout_rms is None
@@ -103,8 +108,12 @@ def test_calibrate_leaves_a_blunder_out_and_says_so(simulated: Path, tmp_path: P
     out = tmp_path / "r.json"
     code, stdout, stderr = _run("calibrate", blundered, "-o", out)
     assert code == 0, stderr
-    assert "1 of 30 poses rejected as gross errors" in stdout
-    assert "outlier      pose 3: gross error: residual " in stdout
+    assert "outlier      pose 3: gross error: residual " in stdout  # the line a person reads
+    code, stdout, stderr = _run("calibrate", blundered, "-o", out, "--json")
+    summary = json.loads(stdout)
+    assert code == 0 and summary["poses"] == 29 and summary["fit_check"]["verdict"] == "go"
+    assert [o["index"] for o in summary["outliers"]] == [3]
+    assert summary["outliers"][0]["reason"].startswith("gross error: residual ")
     doc = load_document(out, CalibrationResultDocument)
     assert [o.id for o in doc.outliers] == [blunder["id"]] and doc.outliers[0].residual_mm > 2.5
     assert doc.residual_rms < 0.1 and len(doc.residuals) == 30
@@ -112,11 +121,17 @@ def test_calibrate_leaves_a_blunder_out_and_says_so(simulated: Path, tmp_path: P
     out.unlink()
     code, stdout, stderr = _run("calibrate", blundered, "-o", out, "--no-outlier-rejection")
     assert code == 3 and "NO-GO chi2-inconsistent" in stderr and not out.exists()
+    code, stdout, stderr = _run("calibrate", blundered, "-o", out, "--no-outlier-rejection", "--json")
+    refused = json.loads(stdout)
+    assert code == 3 and refused["output"] is None and refused["outliers"] == [] and not out.exists()
+    assert [r["name"] for r in refused["fit_check"]["reasons"]] == ["chi2-inconsistent"]
+    assert refused["fit_check"]["p_value"] < refused["fit_check"]["alpha"]
     code, stdout, stderr = _run(
-        "calibrate", blundered, "-o", out, "--no-outlier-rejection", "--accept-warnings"
+        "calibrate", blundered, "-o", out, "--no-outlier-rejection", "--accept-warnings", "--json"
     )
     assert code == 0, stderr
-    assert "outlier rejection off" in stdout
+    summary = json.loads(stdout)
+    assert summary["outliers"] == [] and summary["poses"] == 30 and summary["fit_check"]["accepted_warnings"]
     doc = load_document(out, CalibrationResultDocument)
     assert doc.outliers == () and doc.residual_rms > 0.3
     code, _, stderr = _run("calibrate", blundered, "-o", out, "--method", "paper", "--no-outlier-rejection")

@@ -35,18 +35,18 @@ def _import(csv: Path, out: Path, *extra: str) -> tuple[int, str, str]:
 
 def test_kuka_abc_in_degrees_imports_and_calibrates_go(measured: Measured, tmp_path: Path) -> None:
     csv = write_csv(tmp_path / "m.csv", measured, joint="a", angle="deg", suffix=True, kuka=True)
-    code, out, err = _import(csv, tmp_path / "d.json")
+    code, out, err = _import(csv, tmp_path / "d.json", "--json")
     assert code == 0, err
     assert f"poses        {POSES} on {ROBOT}" in err and "kuka-abc" in err
-    assert "joint reading q1   deg" in err and "wrote" in out
+    assert "joint reading q1   deg" in err and json.loads(out)["output"] == str(tmp_path / "d.json")
     data, _ = load_dataset(tmp_path / "d.json")
     np.testing.assert_allclose(data.observations.q, measured.q, atol=1e-12)
     np.testing.assert_allclose(data.observations.centres_S, measured.centres_S, atol=1e-12)
     assert data.T_B_E is not None
     np.testing.assert_allclose(data.T_B_E, measured.T_B_E, atol=1e-9)
-    code, out, err = run_cli("calibrate", tmp_path / "d.json", "-o", tmp_path / "r.json")
+    code, out, err = run_cli("calibrate", tmp_path / "d.json", "-o", tmp_path / "r.json", "--json")
     assert code == 0, err
-    assert "fit check    GO" in out and "controller" not in err
+    assert json.loads(out)["fit_check"]["verdict"] == "go" and "controller" not in err
     doc = load_document(tmp_path / "r.json", CalibrationResultDocument)
     assert doc.fit_check is not None and doc.fit_check.verdict == "go"
     assert doc.fit_check.p_value is not None and doc.fit_check.p_value > 1e-3
@@ -197,9 +197,10 @@ def test_five_row_model_of_a_six_axis_robot_is_no_go(measured: Measured, tmp_pat
     )
     assert code == 0, err
     before = tree(tmp_path)
-    code, out, err = run_cli("calibrate", tmp_path / "d.json", "-o", tmp_path / "r.json")
-    assert code == 3
-    assert "converged    yes" in out
+    code, out, err = run_cli("calibrate", tmp_path / "d.json", "-o", tmp_path / "r.json", "--json")
+    refused = json.loads(out)
+    assert code == 3 and refused["converged"] and refused["output"] is None
+    assert [r["name"] for r in refused["fit_check"]["reasons"]] == ["chi2-inconsistent"]
     assert "NO-GO chi2-inconsistent" in err and "larger than the noise allows" in err
     assert "nothing written" in err and tree(tmp_path) == before
     # Written on request, the verdict goes with it; the store will not activate it unforced.
@@ -240,11 +241,12 @@ def test_noise_ten_times_the_expected_is_no_go(tmp_path: Path) -> None:
     csv = write_csv(tmp_path / "m.csv", measure(POSES, seed=12, noise_scale=10.0))
     assert _import(csv, tmp_path / "d.json")[0] == 0
     before = tree(tmp_path)
-    code, _, err = run_cli("calibrate", tmp_path / "d.json", "-o", tmp_path / "r.json")
+    code, out, err = run_cli("calibrate", tmp_path / "d.json", "-o", tmp_path / "r.json", "--json")
     assert code == 3
     assert "NO-GO chi2-inconsistent" in err and "against σ 0.03393 mm per axis expected" in err
-    ratio = float(err.split("RMS ")[1].split("×")[0])
-    assert 8 < ratio < 12
+    check = json.loads(out)["fit_check"]
+    assert 8 < math.sqrt(check["chi2"] / check["dof"]) < 12  # the residuals' RMS × the noise
+    assert check["noise"].startswith("σ 0.03393 mm per axis expected")
     assert tree(tmp_path) == before
     # Declared with the right σ (the expected noise, ×10), the same data is consistent.
     code, out, err = run_cli(
@@ -256,8 +258,9 @@ def test_noise_ten_times_the_expected_is_no_go(tmp_path: Path) -> None:
         "0.15",
         "--repeatability",
         "1.1",
+        "--json",
     )
-    assert code == 0 and "fit check    GO" in out, err
+    assert code == 0 and json.loads(out)["fit_check"]["verdict"] == "go", err
 
 
 def test_declared_sigma_ten_times_too_small_is_no_go(tmp_path: Path) -> None:
