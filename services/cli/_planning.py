@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -66,6 +66,27 @@ def plan_summary(planned: PlannedCell, limits: SigmaLimits) -> str:
     )
 
 
+def plan_json(planned: PlannedCell, limits: SigmaLimits, output: Path) -> dict[str, Any]:
+    """What :func:`plan_summary` says, as ``--json`` data (mm, rad), and the file written."""
+    p = planned.plan
+    return {
+        "poses": len(p.q),
+        "candidates": p.n_candidates,
+        "criterion": p.criterion,
+        "criterion_value": p.criterion_value,
+        "identified": list(p.identified),
+        "parameters": len(planned.nominal.parameter_names()),
+        "predicted_rms": p.predicted_rms,
+        "sigma": p.sigma,
+        "travel_rad": p.travel,
+        "obstacles": [b.name for b in planned.obstacles],
+        "limits": {"length_mm": limits.length, "angle_rad": limits.angle},
+        "predicted_std": sigma_json(p.identified, p.predicted_std),
+        "over": [w.name for w in limits.warnings(p.identified, p.predicted_std)],
+        "output": str(output),
+    }
+
+
 def plan_command(
     output: Annotated[Path, typer.Option("-o", "--output", help="Pose-plan file to write.")],
     robot: RobotOpt = DEFAULT_ROBOT,
@@ -82,6 +103,7 @@ def plan_command(
     sigma: SigmaOpt = DEFAULT_PLAN_SIGMA,
     max_length_sigma: MaxLengthOpt = MAX_LENGTH_SIGMA,
     max_angle_sigma: MaxAngleOpt = MAX_ANGLE_SIGMA,
+    as_json: JsonOpt = False,
 ) -> None:
     """Plan calibration poses: observable, visible, collision-free, in a short tour.
 
@@ -89,7 +111,7 @@ def plan_command(
     T_S_B, c_E, obstacles: scanner housing, floor, belt grinder), ur10 its cell without
     obstacles, any other robot the generic set-up — or --setup FILE. Prints the accuracy and each
     parameter's σ predicted before moving, and warns of σ over --max-length-sigma /
-    --max-angle-sigma.
+    --max-angle-sigma. --json prints the same as data (mm, rad).
     """
     with exit_on_bad_input():
         steps = Steps(2)
@@ -106,10 +128,13 @@ def plan_command(
             link_radius=planned.link_radius,
         )
         save_document(output, doc)
-    typer.echo(plan_summary(planned, limits))
     p = planned.plan
     for line in warning_lines(limits.warnings(p.identified, p.predicted_std), "the plan"):
         note(line)
+    if as_json:
+        typer.echo(json.dumps(plan_json(planned, limits, output), indent=2))
+        return
+    typer.echo(plan_summary(planned, limits))
     typer.echo(f"wrote {output}")
 
 

@@ -151,11 +151,12 @@ def verify_command(
     if as_json:
         out = {"result": str(result), "dataset": str(dataset), "accepted": v.verdict.accepted}
         out |= {k_: document_data(verified)[k_] for k_ in ("acceptance", "holdout")}
+        out["output"] = None if output is None else str(output)
         typer.echo(json.dumps(out, indent=2))
     else:
         typer.echo(verification_text(v))
-    if output is not None:
-        typer.echo(f"wrote {output}")
+        if output is not None:
+            typer.echo(f"wrote {output}")
     if not v.verdict.accepted:
         raise typer.Exit(EXIT_NEGATIVE)
 
@@ -205,7 +206,7 @@ def recheck_command(
                 ]
             )
         )
-    if output is not None:
-        typer.echo(f"wrote {output}")
+        if output is not None:
+            typer.echo(f"wrote {output}")
     if check.drift_detected:
         raise typer.Exit(EXIT_NEGATIVE)

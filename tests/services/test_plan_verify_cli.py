@@ -25,10 +25,20 @@ from services.workflows import SimulatedRun
 @pytest.fixture(scope="module")
 def plan_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("plan") / "plan.json"
-    code, stdout, stderr = run_cli("plan", "--poses", 20, "--candidates", 300, "--seed", 4, "-o", out)
+    code, stdout, stderr = run_cli(
+        "plan", "--poses", 20, "--candidates", 300, "--seed", 4, "-o", out, "--json"
+    )
     assert code == 0, stderr
     assert "[1/2] planning 20 poses on abb-irb6650s" in stderr
-    assert "predicted    held-out centre RMS" in stdout and f"wrote {out}" in stdout
+    planned = json.loads(stdout)
+    assert (planned["poses"], planned["criterion"], planned["output"]) == (20, "i", str(out))
+    doc = load_document(out, PosePlan)  # what the command said is what the file holds
+    assert planned["predicted_rms"] == doc.predicted_rms and tuple(planned["identified"]) == doc.identified
+    assert [p["sigma"] for p in planned["predicted_std"]] == pytest.approx(doc.predicted_std, rel=1e-12)
+    assert set(planned["obstacles"]) == {b.name for b in doc.obstacles}
+    limit = {"mm": planned["limits"]["length_mm"], "rad": planned["limits"]["angle_rad"]}
+    over = [p["name"] for p in planned["predicted_std"] if p["sigma"] > limit[p["unit"]]]
+    assert planned["over"] == over and all(f"warning: {name}: σ " in stderr for name in over)
     return out
 
 
@@ -132,8 +142,12 @@ def test_verify_rejects_against_strict_thresholds_with_exit_1(run_files: RunFile
         0.001,
         "-o",
         out,
+        "--json",
     )
-    assert code == 1 and "NO-GO: failed holdout_rms" in stdout
+    verdict = json.loads(stdout)
+    assert code == 1 and not verdict["accepted"]
+    failed = [c["name"] for c in verdict["acceptance"]["checks"] if not c["passed"]]
+    assert failed == ["holdout_rms"]
     acc = load_document(out, CalibrationResultDocument).acceptance
     assert acc is not None and not acc.accepted
     assert acc.thresholds.holdout_rms_max == 0.001 and acc.thresholds.holdout_max_max is None

@@ -7,6 +7,7 @@ import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -31,7 +32,7 @@ class ScanRun:
     holdout: Path
     truth: Path
     result: Path
-    stdout: str
+    summary: dict[str, Any]
 
 
 @pytest.fixture(scope="module")
@@ -43,9 +44,10 @@ def scan_run(tmp_path_factory: pytest.TempPathFactory) -> ScanRun:
         "--clouds", "--pitch-scale", 5, "--bad-scans", 4,
     )  # fmt: skip
     assert code == 0, err
-    code, out, err = run_cli("calibrate", dataset, "-o", d / "result.json")
+    code, out, err = run_cli("calibrate", dataset, "-o", d / "result.json", "--json")
     assert code == 0, err
-    return ScanRun(dataset, d / "run.holdout.json", d / "run.truth.json", d / "result.json", out)
+    summary = json.loads(out)
+    return ScanRun(dataset, d / "run.holdout.json", d / "run.truth.json", d / "result.json", summary)
 
 
 def test_simulate_writes_one_cloud_per_pose_beside_the_dataset(scan_run: ScanRun) -> None:
@@ -69,10 +71,12 @@ def test_bad_scans_are_rejected_with_reasons_and_the_rest_calibrates(scan_run: S
     assert set(rejected) == set(bad)
     for name, kind in bad.items():
         assert REASONS[kind] in rejected[name]["reason"], rejected[name]
-        assert f"rejected     {name} (run.clouds/{name}.ply): " in scan_run.stdout
     assert len(result["residuals"]) == 26 and not {r["id"] for r in result["residuals"]} & set(bad)
     assert result["method"] == "identified" and result["converged"]
-    assert "scans        26 of 30 used (two-stage), 4 rejected" in scan_run.stdout
+    shown = scan_run.summary["scans"]  # what the command said is what the result records
+    assert (shown["used"], shown["scans"], shown["approach"]) == (26, 30, "two-stage")
+    assert shown["rejected"] == record["rejected"] and scan_run.summary["poses"] == 26
+    assert {r["cloud"] for r in shown["rejected"]} == {f"run.clouds/{name}.ply" for name in bad}
 
 
 def test_inf_and_too_small_clouds_and_the_direct_approach(scan_run: ScanRun, tmp_path: Path) -> None:
@@ -91,16 +95,26 @@ def test_inf_and_too_small_clouds_and_the_direct_approach(scan_run: ScanRun, tmp
     assert reasons["p000"].startswith("point 3: [inf, ") and "not finite" in reasons["p000"]
     assert reasons["p001"].startswith("too few points on the sphere: ") and " < 500" in reasons["p001"]
     assert record["approach"] == "direct" and len(reasons) == 6
-    assert "24 of 30 used (direct), 6 rejected" in out
+    assert "scans        24 of 30 used (direct), 6 rejected" in out  # the scans line a person reads
+    assert "rejected     p000 (run.clouds/p000.ply): point 3: [inf, " in out
 
 
 def test_evaluate_shows_the_papers_figures_before_and_after(scan_run: ScanRun) -> None:
     code, out, err = run_cli("evaluate", scan_run.result, scan_run.holdout, "--truth", scan_run.truth)
     assert code == 0, err
     assert "vs true centres" in out and "Section IV-A, mm" in out and "after: calibrated" in out
-    assert "0.1493" in out and "0.0466" in out and "0.0789" in out and "0.0254" in out
+    code, out, err = run_cli(
+        "evaluate", scan_run.result, scan_run.holdout, "--truth", scan_run.truth, "--json"
+    )
+    assert code == 0, err
+    held = json.loads(out)
+    assert held["reference"] == "true" and held["calibrated"]["n"] == 6
+    paper = {r["label"]: (r["paper_e"], r["paper_std"]) for r in held["paper_iv_a"]}
+    assert paper["before: the result's prior"] == (0.1493, 0.0789)
+    assert paper["after: calibrated"] == (0.0466, 0.0254)
     # Six held-out scans are too few to fit T_S_B and c_E alone: that row is left out, with a note.
-    assert "hand-eye only" not in out and "too few scans to fit T_S_B and c_E alone" in err
+    assert not any(label.startswith("hand-eye only") for label in paper)
+    assert "too few scans to fit T_S_B and c_E alone" in err
     code, out, err = run_cli("evaluate", scan_run.result, scan_run.dataset, "--json")
     assert code == 0, err
     rows = {r["label"]: r for r in json.loads(out)["paper_iv_a"]}
@@ -198,10 +212,10 @@ def test_a_declared_scanner_noise_weights_the_fits_and_bad_declarations_are_refu
     unweighted one; malformed or impossible models, and centre datasets, refused by name."""
     out = tmp_path / "weighted.json"
     code, stdout, err = run_cli(
-        "calibrate", scan_run.dataset, "-o", out, "--scanner-noise", "0.007,0.040,0.0202,0.0433"
+        "calibrate", scan_run.dataset, "-o", out, "--scanner-noise", "0.007,0.040,0.0202,0.0433", "--json"
     )
     assert code == 0, err
-    assert "scans        26 of 30 used (two-stage), 4 rejected" in stdout
+    assert json.loads(stdout)["scans"]["used"] == 26
     weighted, plain = read_json(out), read_json(scan_run.result)
     assert {r["id"] for r in weighted["scans"]["rejected"]} == {r["id"] for r in plain["scans"]["rejected"]}
     w = {p["name"]: p for p in weighted["parameters"]}
