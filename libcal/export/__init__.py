@@ -3,7 +3,7 @@ a vendor support package's URDF, and corrected robot targets."""
 
 from libcal.export._dh_table import dh_delta_max, dh_table_csv
 from libcal.export._overlay import UrdfJoint, calibration_overlay, overlay_xacro, overlay_yaml
-from libcal.export._targets import CorrectedTargets, correct_targets
+from libcal.export._targets import CONFIGURATION_OUTCOMES, CorrectedTargets, correct_targets
 from libcal.export._urdf import (
     DEFAULT_JOINT_EFFORT,
     DEFAULT_JOINT_VELOCITY,
@@ -14,6 +14,7 @@ from libcal.export._urdf import (
 )
 
 __all__ = [
+    "CONFIGURATION_OUTCOMES",
     "DEFAULT_JOINT_EFFORT",
     "DEFAULT_JOINT_VELOCITY",
     "CorrectedTargets",

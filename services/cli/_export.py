@@ -3,14 +3,16 @@ the robot and tools."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 import typer
 
+from libcal.export import CONFIGURATION_OUTCOMES
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
-from services.cli._options import ResultArg
+from services.cli._options import JsonOpt, ResultArg
 from services.cli._report import Steps, mm, note
 from services.io import about_file, load_result, read_targets, write_corrected, write_text
 from services.io._urdf_robot import read_urdf_chain
@@ -88,6 +90,7 @@ def correct_command(
             "another one instead of refusing it; the change is listed.",
         ),
     ] = False,
+    as_json: JsonOpt = False,
 ) -> None:
     """Corrected targets: joints that reach desired flange poses on the calibrated robot.
 
@@ -95,7 +98,8 @@ def correct_command(
     model. The taught arm configuration is kept: a target that would need another branch or
     another turn of a joint is refused by name (unless --allow-configuration-change). Unreachable
     and refused rows are listed and left empty in the output, never clipped. Exit code 0: every
-    row reachable as taught; 1: some unreachable or refused; 2: unusable input.
+    row reachable as taught; 1: some unreachable or refused; 2: unusable input. --json prints the
+    counts, the largest residual (mm) and each row's outcome as data.
     """
     with exit_on_bad_input():
         lib, _ = load_result(result)
@@ -106,13 +110,35 @@ def correct_command(
         write_corrected(output, poses.ids, corrected, corrected_confdata(lib, corrected))
     ok = corrected.reachable
     outcome = np.array(corrected.configuration)
-    typer.echo(f"reachable    {int(ok.sum())} of {len(ok)} targets")
-    counts = ", ".join(f"{int(np.sum(outcome == o))} {o}" for o in ("kept", "changed", "refused", "free"))
-    typer.echo(f"configuration {counts}")
-    if ok.any():
-        worst = float(np.max(corrected.position_error[ok]))
-        typer.echo(f"residual     {mm(worst)} mm at most on the calibrated model")
-    typer.echo(f"wrote {output}")
+    counted = {o: int(np.sum(outcome == o)) for o in CONFIGURATION_OUTCOMES}  # (libcal.export)
+    worst = float(np.max(corrected.position_error[ok])) if ok.any() else None
+    if as_json:
+        rows = [
+            {
+                "id": poses.ids[i],
+                "line": poses.lines[i],
+                "reachable": bool(ok[i]),
+                "configuration": str(outcome[i]),
+                "change": corrected.change[i] or None,
+            }
+            for i in range(len(ok))
+        ]
+        data = {
+            "targets": len(ok),
+            "reachable": int(ok.sum()),
+            "configuration": counted,
+            "max_position_error_mm": worst,
+            "rows": rows,
+            "output": str(output),
+        }
+        typer.echo(json.dumps(data, indent=2))
+    else:
+        typer.echo(f"reachable    {int(ok.sum())} of {len(ok)} targets")
+        shown = ", ".join(f"{counted[o]} {o}" for o in ("kept", "changed", "refused", "free"))
+        typer.echo(f"configuration {shown}")
+        if worst is not None:
+            typer.echo(f"residual     {mm(worst)} mm at most on the calibrated model")
+        typer.echo(f"wrote {output}")
 
     def named(kind: str) -> list[str]:
         rows = np.flatnonzero(outcome == kind)

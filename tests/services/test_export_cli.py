@@ -86,7 +86,7 @@ def test_correct_round_trip(small_run: SimulatedRun, run_files: RunFiles, tmp_pa
     _write_targets(targets, desired)
     code, stdout, stderr = run_cli("correct", run_files.verified, targets, "-o", out)
     assert code == 0, stderr
-    assert "reachable    6 of 6 targets" in stdout
+    assert "reachable    6 of 6 targets" in stdout  # the summary a person reads
     rows = list(csv.DictReader(out.open(encoding="utf-8")))
     assert [r["id"] for r in rows] == [f"w{i}" for i in range(6)]
     assert all(r["reachable"] == "true" for r in rows)
@@ -108,8 +108,14 @@ def test_correct_reports_unreachable_rows_and_never_clips(run_files: RunFiles, t
     desired = forward_kinematics(result.prior.robot, result.prior.robot.joint_limits.mean(axis=1)[None])
     targets, out = tmp_path / "targets.csv", tmp_path / "corrected.csv"
     _write_targets(targets, desired, ["", "far,9000,0,0,0,0,0,1"])
-    code, stdout, stderr = run_cli("correct", run_files.verified, targets, "-o", out)
-    assert code == 1 and "reachable    1 of 2 targets" in stdout
+    code, stdout, stderr = run_cli("correct", run_files.verified, targets, "-o", out, "--json")
+    summary = json.loads(stdout)
+    assert code == 1 and (summary["targets"], summary["reachable"]) == (2, 1)
+    assert [(r["id"], r["line"], r["reachable"]) for r in summary["rows"]] == [
+        ("w0", 2, True),
+        ("far", 4, False),
+    ]
+    assert summary["configuration"]["unreachable"] == 1 and summary["max_position_error_mm"] < 1e-6
     assert "unreachable: far (line 4)" in stderr
     far = list(csv.DictReader(out.open(encoding="utf-8")))[1]
     assert far["reachable"] == "false" and far["q1"] == "" and far["x"] == ""
@@ -204,9 +210,10 @@ def test_correct_keeps_the_taught_configuration(run_files: RunFiles, tmp_path: P
     outs = []
     for src in (by_joints, by_conf):
         out = tmp_path / f"out-{src.name}"
-        code, stdout, stderr = run_cli("correct", run_files.verified, src, "-o", out)
+        code, stdout, stderr = run_cli("correct", run_files.verified, src, "-o", out, "--json")
         assert code == 0, stderr
-        assert "configuration 4 kept, 0 changed, 0 refused, 0 free" in stdout
+        counted = json.loads(stdout)["configuration"]
+        assert counted == {"kept": 4, "free": 0, "changed": 0, "refused": 0, "unreachable": 0}
         rows = list(csv.DictReader(out.open(encoding="utf-8")))
         assert [r["configuration"] for r in rows] == ["kept"] * 4
         assert [int(r["branch"]) for r in rows] == [0, 1, 2, 3]
@@ -224,8 +231,9 @@ def test_correct_refuses_a_configuration_change_by_name(run_files: RunFiles, tmp
     desired[0, :3, :3] = desired[0, :3, :3] @ rot_z(np.array(0.01))  # axis 6 would pass +360°
     src, out = tmp_path / "t.csv", tmp_path / "o.csv"
     _write_taught(src, desired, {f"q{j + 1}": taught[:, j] for j in range(6)})
-    code, stdout, stderr = run_cli("correct", run_files.verified, src, "-o", out)
-    assert code == 1 and "configuration 0 kept, 0 changed, 1 refused, 0 free" in stdout
+    code, stdout, stderr = run_cli("correct", run_files.verified, src, "-o", out, "--json")
+    (row,) = json.loads(stdout)["rows"]
+    assert code == 1 and (row["configuration"], row["change"]) == ("refused", "axis 6 turns -360 deg")
     assert "refused, another configuration needed: w0 (line 2): axis 6 turns -360 deg" in stderr
     row = next(csv.DictReader(out.open(encoding="utf-8")))
     assert row["configuration"] == "refused" and row["q1"] == "" and row["change"] == "axis 6 turns -360 deg"
