@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -23,7 +23,7 @@ from services.io import (
     load_document,
     result_from_document,
 )
-from services.store import CalibrationStore, HistoryEntry, data_dir
+from services.store import CalibrationStore, HistoryEntry, StoredCalibration, data_dir
 from services.workflows import compare_results
 
 store_app = typer.Typer(
@@ -39,18 +39,28 @@ def _store(path: Path | None) -> CalibrationStore:
     return CalibrationStore(data_dir(path))
 
 
+def _stored_json(s: StoredCalibration) -> dict[str, Any]:
+    """A stored calibration as ``--json`` data: cell, version, digest, file."""
+    return {"cell_id": s.cell_id, "version": s.version, "sha256": s.sha256, "file": str(s.path)}
+
+
 @store_app.command("add")
-def add_command(result: ResultArg, cell: CellOpt = None, store: StoreOpt = None) -> None:
+def add_command(
+    result: ResultArg, cell: CellOpt = None, store: StoreOpt = None, as_json: JsonOpt = False
+) -> None:
     """Store a result as the cell's next version (validated first; an identical one is kept once)."""
     with exit_on_bad_input():
         doc = load_document(result, CalibrationResultDocument)
         added = _store(store).add(doc, cell)
     s = added.stored
-    if added.created:
+    if not added.created:
+        note(f"{result} is already stored as cell {s.cell_id} version {s.version}; nothing written")
+    if as_json:
+        typer.echo(json.dumps({"result": str(result), **_stored_json(s), "created": added.created}, indent=2))
+    elif added.created:
         typer.echo(f"stored {result} as cell {s.cell_id} version {s.version} ({s.sha256[:12]})")
         typer.echo(f"wrote {s.path}")
     else:
-        note(f"{result} is already stored as cell {s.cell_id} version {s.version}; nothing written")
         typer.echo(f"cell {s.cell_id} version {s.version} ({s.sha256[:12]}) {s.path}")
 
 
@@ -127,8 +137,12 @@ def activate_command(
         bool, typer.Option("--force", help="Activate without an accepted verdict (recorded).")
     ] = False,
     store: StoreOpt = None,
+    as_json: JsonOpt = False,
 ) -> None:
-    """Make a stored version the cell's active calibration (it needs an accepted verdict)."""
+    """Make a stored version the cell's active calibration (it needs an accepted verdict).
+
+    --json prints the activation (grindcell.activation/1) and whether it changed anything.
+    """
     with exit_on_bad_input():
         st = _store(store)
         cell_id = st.resolve_cell(cell)
@@ -138,6 +152,9 @@ def activate_command(
         note(f"cell {cell_id} version {version} is already active; nothing written")
     elif a.forced:
         note(f"warning: version {version} activated by --force without an accepted verdict (recorded)")
+    if as_json:
+        typer.echo(json.dumps({"activation": document_data(a), "changed": done.changed}, indent=2))
+        return
     typer.echo(f"active       cell {cell_id} version {a.version} (previously {a.previous_version or 'none'})")
 
 
@@ -146,8 +163,12 @@ def active_command(
     cell: CellOpt = None,
     store: StoreOpt = None,
     path_only: Annotated[bool, typer.Option("--path", help="Print only the file's path.")] = False,
+    as_json: JsonOpt = False,
 ) -> None:
-    """The cell's active calibration. Exit code 1 if none is active."""
+    """The cell's active calibration. Exit code 1 if none is active.
+
+    --json prints it (cell, version, digest, file) with its activation (grindcell.activation/1).
+    """
     with exit_on_bad_input():
         st = _store(store)
         cell_id = st.resolve_cell(cell)
@@ -158,6 +179,9 @@ def active_command(
         raise typer.Exit(EXIT_NEGATIVE)
     if path_only:
         typer.echo(str(stored.path))
+        return
+    if as_json:
+        typer.echo(json.dumps({**_stored_json(stored), "activation": document_data(activation)}, indent=2))
         return
     forced = ", forced" if activation.forced else ""
     typer.echo(f"cell {cell_id} version {stored.version} ({stored.sha256[:12]}{forced})")

@@ -41,6 +41,15 @@ def test_add_list_activate_active_in_order(run_files: RunFiles, store: Path) -> 
     assert code == 0 and "active       cell cell-7 version 2 (previously none)" in stdout
     code, stdout, _ = run_cli("store", "active", "--store", store, "--path")
     assert code == 0 and stdout.strip() == str(files[1])
+    code, stdout, _ = run_cli("store", "active", "--store", store, "--json")
+    active = json.loads(stdout)
+    assert code == 0 and (active["cell_id"], active["version"], active["file"]) == (
+        "cell-7",
+        2,
+        str(files[1]),
+    )
+    assert active["sha256"] == result_content_sha256(second) == active["activation"]["sha256"]
+    assert (active["activation"]["sequence"], active["activation"]["previous_version"]) == (1, None)
     code, stdout, _ = run_cli("store", "list", "--store", store, "--json")
     listed = json.loads(stdout)
     assert code == 0 and (listed["cell_id"], listed["active"]) == ("cell-7", 2)
@@ -52,9 +61,12 @@ def test_adding_the_same_file_twice_keeps_one_version(run_files: RunFiles, store
     assert run_cli("store", "add", run_files.verified, "--store", store)[0] == 0
     stored = next((store / "cells/default/calibrations").iterdir())
     before = tree(store)
-    code, stdout, stderr = run_cli("store", "add", run_files.verified, "--store", store)
+    code, stdout, stderr = run_cli("store", "add", run_files.verified, "--store", store, "--json")
     assert code == 0 and "already stored as cell default version 1; nothing written" in stderr
-    assert stdout.startswith("cell default version 1 (")
+    added = json.loads(stdout)
+    assert not added["created"] and (added["cell_id"], added["version"], added["file"]) == (
+        "default", 1, str(stored)
+    )  # fmt: skip
     # The stored copy (with cell_id and version set) is the same calibration, too.
     code, _, stderr = run_cli("store", "add", stored, "--store", store)
     assert code == 0 and "already stored" in stderr
@@ -133,14 +145,18 @@ def test_activate_needs_an_accepted_verdict_unless_forced(
     assert code == 1
 
     assert run_cli("store", "activate", 3, "--store", store)[0] == 0
-    code, _, stderr = run_cli("store", "activate", 2, "--store", store, "--force")
+    code, stdout, stderr = run_cli("store", "activate", 2, "--store", store, "--force", "--json")
     assert code == 0 and "activated by --force" in stderr
+    done = json.loads(stdout)
+    assert done["changed"] and (done["activation"]["version"], done["activation"]["forced"]) == (2, True)
     active = load_document(store / "cells/default/active.json", Activation)
     assert (active.version, active.forced, active.accepted, active.previous_version) == (2, True, False, 3)
     records = CalibrationStore(store).activations("default")
     assert [(a.sequence, a.version, a.forced) for a in records] == [(1, 3, False), (2, 2, True)]
-    code, _, stderr = run_cli("store", "activate", 2, "--store", store, "--force")
+    code, stdout, stderr = run_cli("store", "activate", 2, "--store", store, "--force", "--json")
     assert code == 0 and "already active; nothing written" in stderr
+    again = json.loads(stdout)
+    assert not again["changed"] and again["activation"]["sequence"] == 2
     code, _, stderr = run_cli("store", "activate", 9, "--store", store)
     assert code == 2 and "version: cell 'default' has no version 9 (stored: [1, 2, 3])" in stderr
 
