@@ -233,6 +233,7 @@ def show_command(
             "T_B_E_zero": T.tolist(),
             "positive_turn_axes_zero": view.turn_axes.tolist(),
             "axis_points_zero": view.axis_points.tolist(),
+            "zero_within_limits": bool(model.within_limits(np.zeros((1, model.n_joints)))[0]),
             "metadata": dict(model.metadata),
         }
         typer.echo(json.dumps(data, indent=2))

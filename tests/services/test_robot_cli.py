@@ -191,10 +191,18 @@ def test_show_prints_the_table_and_the_zero_flange_in_the_users_units() -> None:
     np.testing.assert_allclose(np.array(view["T_B_E_zero"])[:3, 3], [2.915, 0.0, 0.634], atol=1e-12)
     code, text, _ = run_cli("robot", "show", "kuka-kr210-r2700")
     assert code == 0 and "position  2915 0 634" in text and "outside the joint limits" in text
-    assert "z axis    +1.000000 +0.000000 +0.000000" in text
+    code, stdout, _ = run_cli("robot", "show", "kuka-kr210-r2700", "--json")  # mm, deg
+    view = json.loads(stdout)
+    T, axes, points = (
+        np.array(view[k]) for k in ("T_B_E_zero", "positive_turn_axes_zero", "axis_points_zero")
+    )
+    assert code == 0 and not view["zero_within_limits"] and view["length_unit"] == "mm"
+    np.testing.assert_allclose(T[:3, 3], [2915.0, 0.0, 634.0], atol=1e-9)
+    np.testing.assert_allclose(T[:3, 2], [1.0, 0.0, 0.0], atol=1e-12)
     # KUKA's A1 turns clockwise seen from above; A4 and A6 about −x along the arm.
-    assert "joint 1  +0.0000 +0.0000 -1.0000  through 0 0 675" in text
-    assert "joint 6  -1.0000 +0.0000 +0.0000  through 2915 0 634" in text
+    np.testing.assert_allclose(axes[[0, 3, 5]], [[0, 0, -1], [-1, 0, 0], [-1, 0, 0]], atol=1e-12)
+    np.testing.assert_allclose(points[0], [0.0, 0.0, 675.0], atol=1e-9)
+    np.testing.assert_allclose(points[5], [2915.0, 0.0, 634.0], atol=1e-9)
 
 
 def test_a_robot_file_with_a_bad_direction_is_refused_naming_the_field(tmp_path: Path) -> None:

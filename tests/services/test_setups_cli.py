@@ -44,9 +44,10 @@ def test_simulate_and_calibrate_a_robot_file_in_the_generic_setup(robot_file: Pa
     truth = load_document(run.with_name("run.truth.json"), GroundTruth)
     assert truth.robot_name == "test-kr210-like"
     result = tmp_path / "result.json"
-    code, stdout, stderr = run_cli("calibrate", run, "-o", result)
+    code, stdout, stderr = run_cli("calibrate", run, "-o", result, "--json")
     assert code == 0, stderr
-    assert "converged    yes" in stdout and "warning:" not in stderr
+    summary = json.loads(stdout)
+    assert summary["converged"] and summary["warnings"] == [] and "warning:" not in stderr
     code, stdout, stderr = run_cli(
         "evaluate",
         result,
