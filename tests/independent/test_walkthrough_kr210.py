@@ -71,7 +71,8 @@ def test_walkthrough_from_vendor_table_and_csv_to_a_verified_calibration(
         assert done.returncode == 0, f"grindcell {' '.join(step)}: {done.stderr}{done.stdout}"
     robot = json.loads((folder / "kr210.json").read_text())
     assert [row["direction"] for row in robot["rows"]] == [-1, 1, 1, -1, 1, -1]
-    assert "27 of 34" in grindcell(folder, "robot", "validate", "kr210.json").stdout
+    report = json.loads(grindcell(folder, "robot", "validate", "kr210.json", "--json").stdout)
+    assert len(report["identified"]) == report["rank"] == 27 and len(report["fixed"]) == 34 - 27
 
     # Judged against the independent truth: predicted centres at held-out poses.
     result, _ = load_result(folder / "verified.json")

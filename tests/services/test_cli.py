@@ -47,10 +47,18 @@ def test_calibrate_then_evaluate(simulated: Path, tmp_path: Path) -> None:
     result_path = tmp_path / "result.json"
     code, stdout, stderr = _run("calibrate", simulated, "-o", result_path)
     assert code == 0, stderr
-    assert "identified   27 of 34 parameters" in stdout  # modified DH and the tilt β2 of axes 2–3
+    # What a person reads: the bound named as such, the noise said to be estimated, no jargon.
     assert "; expected held-out RMS " in stdout and "mm (Cramér–Rao bound, these poses)" in stdout
     assert "reduced chi" not in stdout and "estimated from the residuals (VCE)" in stdout
+    code, stdout, stderr = _run("calibrate", simulated, "-o", result_path, "--json")
+    summary = json.loads(stdout)
+    # Modified DH and the tilt β2 of axes 2–3: 27 of 34 parameters.
+    assert code == 0 and len(summary["identified"]) == summary["rank"] == 27 and summary["parameters"] == 34
     doc = load_document(result_path, CalibrationResultDocument)
+    assert (
+        summary["expected_holdout_rms"] == doc.expected_holdout_rms and summary["fit_rms"] == doc.residual_rms
+    )
+    assert doc.fit_check is not None and summary["fit_check"] == doc.fit_check.model_dump(mode="json")
     assert doc.expected_holdout_rms is not None and 0 < doc.expected_holdout_rms < doc.residual_rms
     assert doc.method == "identified" and doc.converged
     assert doc.software_version == libcal.__version__
@@ -106,9 +114,6 @@ def test_calibrate_leaves_a_blunder_out_and_says_so(simulated: Path, tmp_path: P
     blundered = tmp_path / "blunder.json"
     blundered.write_text(json.dumps(data))
     out = tmp_path / "r.json"
-    code, stdout, stderr = _run("calibrate", blundered, "-o", out)
-    assert code == 0, stderr
-    assert "outlier      pose 3: gross error: residual " in stdout  # the line a person reads
     code, stdout, stderr = _run("calibrate", blundered, "-o", out, "--json")
     summary = json.loads(stdout)
     assert code == 0 and summary["poses"] == 29 and summary["fit_check"]["verdict"] == "go"

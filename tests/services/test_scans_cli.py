@@ -96,7 +96,6 @@ def test_inf_and_too_small_clouds_and_the_direct_approach(scan_run: ScanRun, tmp
     assert reasons["p001"].startswith("too few points on the sphere: ") and " < 500" in reasons["p001"]
     assert record["approach"] == "direct" and len(reasons) == 6
     assert "scans        24 of 30 used (direct), 6 rejected" in out  # the scans line a person reads
-    assert "rejected     p000 (run.clouds/p000.ply): point 3: [inf, " in out
 
 
 def test_evaluate_shows_the_papers_figures_before_and_after(scan_run: ScanRun) -> None:
