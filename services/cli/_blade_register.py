@@ -5,7 +5,9 @@ The scan is a ``.npz`` (``points_S``, ``pose_index``, ``q``), or ordinary point-
 per view (PLY, PCD, XYZ/CSV/TXT, E57, read by :func:`services.io.read_cloud` as sphere scans are),
 with the joint readings per view in a sidecar (``--joints``), or clouds already in the flange
 frame (``--frame flange``), or of a part on a fixture (``--frame fixture``: no robot, the pose in
-{S}). The registration is :func:`services.workflows.blade.register_blade`, as on the bus.
+{S}). The reading and registration are :mod:`services.workflows.blade_scan_files`, as in the
+gateway's ``POST /v1/blade-scan-registrations``; the registration
+:func:`services.workflows.blade.register_blade`, as on the bus.
 """
 
 from __future__ import annotations
@@ -16,33 +18,21 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from libcal.path import NOMINAL_STANDOFF, nominal_blade_clamping
-from schemas.blade import BladeRegistrationDocument, ScanFrame
-from services.cli._blade_options import (
-    ModelSpacingOpt,
-)
-from services.cli._blade_render import (
-    emit,
-    registration_lines,
-)
+from libcal.path import NOMINAL_STANDOFF
+from schemas.blade import ScanFrame
+from services.cli._blade_options import ModelSpacingOpt
+from services.cli._blade_render import emit, registration_lines
 from services.cli._failures import EXIT_NEGATIVE, exit_on_bad_input
 from services.cli._options import JsonOpt
 from services.cli._report import Steps, note
-from services.io import about_file, document_data, load_result, result_content_sha256
-from services.io.blade_files import (
-    read_any_blade_scan,
-    read_mesh,
-    read_transform,
-    write_registration,
-)
-from services.workflows.blade import (
-    INLIER_DISTANCE,
-    BladeScanData,
-    register_blade,
-    registration_figures,
-    registration_model,
-    registration_settings,
-    scan_readings,
+from services.io import document_data, load_result, result_content_sha256
+from services.io.blade_files import read_mesh, read_transform, write_registration
+from services.workflows.blade import INLIER_DISTANCE, registration_model, registration_settings
+from services.workflows.blade_scan_files import (
+    MODEL_SPACING,
+    nominal_prior,
+    read_scan_files,
+    registration_document,
 )
 
 
@@ -55,14 +45,12 @@ def _prior(prior: str, standoff: float, rotvec_deg: str | None) -> np.ndarray | 
         rotvec = None
         if rotvec_deg is not None:
             try:
-                rotvec = np.deg2rad([float(v) for v in rotvec_deg.split(",")])
+                rotvec = [float(v) for v in rotvec_deg.split(",")]
             except ValueError as exc:
                 raise ValueError(
                     f"--prior-rotvec-deg: expected three numbers rx,ry,rz (degrees), got {rotvec_deg!r}"
                 ) from exc
-            if rotvec.shape != (3,):
-                raise ValueError(f"--prior-rotvec-deg: expected three numbers rx,ry,rz, got {rotvec_deg!r}")
-        return np.asarray(nominal_blade_clamping(standoff, rotvec))
+        return nominal_prior(standoff, rotvec)
     return read_transform(Path(prior), "T_E_W")
 
 
@@ -122,7 +110,7 @@ def register_command(
     output: Annotated[Path, typer.Option("-o", "--out", help="Registration file to write.")] = Path(
         "registration.json"
     ),
-    model_spacing: ModelSpacingOpt = 0.7,
+    model_spacing: ModelSpacingOpt = MODEL_SPACING,
     inlier_distance: Annotated[
         float,
         typer.Option("--inlier-distance", help="Inlier band around the CAD, mm."),
@@ -140,48 +128,26 @@ def register_command(
     """
     with exit_on_bad_input():
         steps = Steps(3)
-        if frame == "scanner-robot" and calibration is None:
-            raise ValueError("--calibration: a scan in {S} taken by the robot is mapped into {E} with one")
-        if frame != "scanner-robot" and joints is not None:
-            raise ValueError(f"--joints: a {frame} scan needs no joint readings")
-        if frame == "flange" and any(s.suffix.lower() == ".npz" for s in scans):
-            raise ValueError(
-                "--frame flange: a .npz scan holds points_S in {S}; give the {E} clouds as cloud files"
-            )
         loaded = None if calibration is None else load_result(calibration)
-        data = read_any_blade_scan(scans, joints)
-        if frame == "scanner-robot" and data.q.shape[1] == 0:
-            raise ValueError("--joints: cloud files in {S} need the joint readings of each view")
-        names = ", ".join(str(s) for s in scans)
-        scan = BladeScanData(data.points_S, data.pose_index, data.q, "file", names, frame)
         cell = None if loaded is None else loaded[0].model
-        if frame == "scanner-robot":
-            with about_file(joints or scans[0]):
-                scan_readings(scan, cell, f"the robot of {calibration}")
+        scan = read_scan_files(scans, joints, frame, cell, robot=f"the robot of {calibration}")
         mesh, T_prior = read_mesh(model), _prior(prior, prior_standoff, prior_rotvec_deg)
         settings = registration_settings(inlier_distance, threads)
         steps(f"sampling {model} every {model_spacing:g} mm")
         reg_model = registration_model(mesh, model_spacing)
-        steps(f"registering {len(data.points_S)} points at {len(data.q)} views of {names}")
-        with about_file(joints or scans[0]):
-            res = register_blade(
-                reg_model,
-                None if loaded is None else loaded[0].model,
-                scan,
-                T_E_W_prior=T_prior,
-                settings=settings,
-            )
-        figures = registration_figures(res)
-        steps(f"writing {output}")
-        document = BladeRegistrationDocument(
-            scan=names,
-            model=str(model),
-            scan_frame=frame,
-            calibration=None if calibration is None else str(calibration),
-            calibration_sha256=None if loaded is None else result_content_sha256(loaded[1]),
-            T_E_W_prior=None if T_prior is None else T_prior.tolist(),
-            registration=figures,
+        steps(f"registering {len(scan.points_S)} points at {len(scan.q)} views of {scan.archive}")
+        document = registration_document(
+            reg_model,
+            cell,
+            scan,
+            model_name=str(model),
+            calibration=None if loaded is None else (str(calibration), result_content_sha256(loaded[1])),
+            T_E_W_prior=T_prior,
+            settings=settings,
+            about=joints or scans[0],
         )
+        figures = document.registration
+        steps(f"writing {output}")
         write_registration(output, document)
     emit(as_json, document_data(document), [*registration_lines(figures), f"wrote {output}"])
     if not figures.accepted:

@@ -22,7 +22,16 @@ from services.gateway.metrics import Metrics
 from services.gateway.offload import Offload
 from services.gateway.problems import Problem
 from services.gateway.registrations import RegistrationEngine
-from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys, registrations
+from services.gateway.routes import (
+    artifacts,
+    calibrations,
+    cell,
+    health,
+    jobs,
+    keys,
+    registrations,
+    scan_registrations,
+)
 from services.gateway.settings import GatewaySettings
 from services.gateway.startup import open_database
 from services.gateway.uploads import prepare_readers
@@ -106,7 +115,7 @@ def create_app(
     app.state.keys = KeyCache()
     problems.install(app)
     app.state.metrics.install(app)
-    for module in (jobs, calibrations, registrations, artifacts, cell, keys, health):
+    for module in (jobs, calibrations, registrations, scan_registrations, artifacts, cell, keys, health):
         app.include_router(module.router)
     _register_problem_schema(app)
     _outermost_guards(app, settings)

@@ -39,7 +39,8 @@ from services.gateway.settings import GatewaySettings
 API_PREFIX = "/v1/"
 #: The upload routes (``POST``), whose bodies may reach the upload limit.
 UPLOAD_PATHS = frozenset(
-    f"{API_PREFIX}{p}" for p in ("blade-models", "paths", "blade-scans", "calibration-datasets")
+    f"{API_PREFIX}{p}"
+    for p in ("blade-models", "paths", "blade-scans", "blade-scan-registrations", "calibration-datasets")
 )
 
 

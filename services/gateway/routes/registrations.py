@@ -66,7 +66,7 @@ def registration_out(reg: Registration) -> dict[str, Any]:
     }
 
 
-def _calibration(store: CalibrationStore, cell: str, wanted: str | None) -> tuple[str, int]:
+def calibration_of(store: CalibrationStore, cell: str, wanted: str | None) -> tuple[str, int]:
     """The (cell, version) a registration uses: the named calibration, or ``cell``'s active one."""
     if wanted is None:
         activation = store.active(cell)
@@ -120,7 +120,7 @@ def create_registration(
     engine: RegistrationsDep,
 ) -> JSONResponse:
     """Queue the registration; the cell runs it when no calibration job holds the robot."""
-    cell, version = _calibration(store, settings.cell_id, body.calibration)
+    cell, version = calibration_of(store, settings.cell_id, body.calibration)
 
     def create(s: Session) -> Created:
         _check_uploads(s, body)
