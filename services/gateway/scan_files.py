@@ -36,13 +36,14 @@ _KIND = "blade-scan"
 
 @dataclass(frozen=True)
 class ScanFileOptions:
-    """What the query says of an uploaded scan: its frame, the prior and the registration's knobs."""
+    """What the query says of an uploaded scan: its frame, the prior and the registration's knobs
+    (None: ``grindcell register``'s defaults, resolved in the worker process)."""
 
     frame: ScanFrame
     prior_standoff: float | None
     prior_rotvec_deg: tuple[float, float, float] | None
-    inlier_distance: float
-    model_spacing: float
+    inlier_distance: float | None
+    model_spacing: float | None
 
 
 @dataclass(frozen=True)
@@ -128,8 +129,9 @@ def _register(
     body: bytes, content_type: str, stored: StoredInputs, options: ScanFileOptions
 ) -> tuple[dict[str, Any], bool]:
     from services.io import document_data, result_content_sha256, result_from_document
-    from services.workflows.blade import registration_model, registration_settings
+    from services.workflows.blade import INLIER_DISTANCE, registration_model, registration_settings
     from services.workflows.blade_scan_files import (
+        MODEL_SPACING,
         InputNames,
         nominal_prior,
         read_scan_files,
@@ -162,7 +164,7 @@ def _register(
             robot = "the robot of calibration " + (calibration[0] if calibration else "(none)")
             scan = read_scan_files(paths, joints_path, options.frame, cell, robot=robot, names=names)
             scan = dataclasses.replace(scan, archive=", ".join(name for name, _ in clouds))
-            model = registration_model(mesh, options.model_spacing)
+            model = registration_model(mesh, options.model_spacing or MODEL_SPACING)
             document = registration_document(
                 model,
                 cell,
@@ -170,7 +172,7 @@ def _register(
                 model_name=f"blade-model {stored.model_id}",
                 calibration=calibration,
                 T_E_W_prior=prior,
-                settings=registration_settings(options.inlier_distance),
+                settings=registration_settings(options.inlier_distance or INLIER_DISTANCE),
                 about=joints_path or paths[0],
             )
         except DocumentError as exc:

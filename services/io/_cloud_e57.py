@@ -7,6 +7,11 @@ invalid (``cartesianInvalidState`` / ``sphericalInvalidState`` ≠ 0: no measure
 stores one scan in single precision (libE57's default, as pye57 writes it) relative to the
 cloud's centroid, which goes into the scan's pose in double precision: a 60 mm sphere's scan
 keeps its points to ~1e-5 mm wherever it sits. pye57 is imported on first use.
+
+Before a scan is read, the number of points its header declares is checked against the file's
+size (a point takes at least one byte of the file in any scan worth reading): libE57 would
+otherwise allocate the declared count — a 16 KiB file declaring 10⁹ points asked for 7.5 GiB per
+coordinate.
 """
 
 from __future__ import annotations
@@ -42,6 +47,15 @@ def read_e57(path: Path) -> FloatArray:
         try:
             if e57.scan_count == 0:
                 raise DocumentError(path, "empty: the file holds no scan")
+            size = path.stat().st_size
+            for i in range(e57.scan_count):
+                declared = e57.get_header(i).point_count
+                if declared > size:
+                    raise DocumentError(
+                        path,
+                        f"data3D[{i}]: the header declares {declared} points; the file's {size} bytes "
+                        "cannot hold them (truncated or corrupt)",
+                    )
             parts = []
             for i in range(e57.scan_count):
                 scan = e57.read_scan(i, transform=True, ignore_missing_fields=True)

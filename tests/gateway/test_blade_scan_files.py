@@ -107,6 +107,41 @@ def write_cloud(path: Path, points: np.ndarray) -> Path:
     return path
 
 
+_CRC32C = []
+for _i in range(256):
+    _c = _i
+    for _ in range(8):
+        _c = (_c >> 1) ^ 0x82F63B78 if _c & 1 else _c >> 1
+    _CRC32C.append(_c)
+
+
+def _crc32c(data: bytes) -> int:
+    c = 0xFFFFFFFF
+    for x in data:
+        c = _CRC32C[(c ^ x) & 0xFF] ^ (c >> 8)
+    return c ^ 0xFFFFFFFF
+
+
+def e57_declaring(path: Path, points: np.ndarray, count: int) -> Path:
+    """An E57 of ``points`` (pye57) whose header then declares ``count`` points: the record count
+    edited in its XML (the indentation before ``<points>`` makes room), the pages' CRC-32C redone
+    (E57: 1020 bytes of data and a big-endian CRC-32C per 1024-byte page)."""
+    write_cloud(path, points)
+    raw = bytearray(path.read_bytes())
+    logical = bytearray(b"".join(raw[k : k + 1020] for k in range(0, len(raw), 1024)))
+    old, new = f'recordCount="{len(points)}"'.encode(), f'recordCount="{count}"'.encode()
+    at = logical.index(old)
+    pad = logical.rindex(b"\n      <points", 0, at) + 1
+    grow = len(new) - len(old)
+    assert logical[pad : pad + grow] == b" " * grow
+    logical[pad : at + len(old)] = logical[pad + grow : at] + new
+    for k in range(len(raw) // 1024):
+        page = bytes(logical[k * 1020 : (k + 1) * 1020])
+        raw[k * 1024 : k * 1024 + 1024] = page + _crc32c(page).to_bytes(4, "big")
+    path.write_bytes(bytes(raw))
+    return path
+
+
 def write_joints(path: Path, q: np.ndarray) -> Path:
     if path.suffix == ".json":
         path.write_text(json.dumps({"q_rad": q.tolist()}), encoding="utf-8")
@@ -220,6 +255,7 @@ def test_unusable_scans_are_refused_naming_the_file_and_store_nothing(cell: Cell
     short = d / "short.ply"
     short.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
                       b"property float y\nproperty float z\nend_header\n" + bytes(120))  # fmt: skip
+    huge = e57_declaring(d / "huge.e57", views[0][:500], 900_000_000)
     before = _stored(cell)
     n = len(q)
     fixture = {"frame": "fixture"}
@@ -234,6 +270,8 @@ def test_unusable_scans_are_refused_naming_the_file_and_store_nothing(cell: Cell
         (xyz, write_joints(d / "j.csv", q), {"frame": "flange"},
          "joints: a flange scan needs no joint readings"),
         ([short], None, fixture, "cloud short.ply: truncated: the header declares 1000000000 points"),
+        ([huge], None, fixture,
+         "cloud huge.e57: data3D[0]: the header declares 900000000 points; the file's"),
         (xyz, None, {**fixture, "calibration": "cell1:v2"},
          "calibration: a fixture scan is registered without one"),
         (xyz, None, {**fixture, "prior_standoff": "60", "prior_rotvec_deg": "0,90"},

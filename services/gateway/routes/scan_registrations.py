@@ -25,8 +25,6 @@ from services.gateway.scan_files import (
     register_scan_files,
 )
 from services.gateway.uploads import accepted, read_limited, require_media
-from services.workflows.blade import INLIER_DISTANCE
-from services.workflows.blade_scan_files import MODEL_SPACING
 
 PATH = "/blade-scan-registrations"
 router = APIRouter(prefix=API, tags=["blade registrations"])
@@ -143,11 +141,13 @@ async def register_blade_scan_files(
         ),
     ] = None,
     inlier_distance: Annotated[
-        float, Query(gt=0.0, le=50.0, description="Inlier band around the CAD, mm.")
-    ] = INLIER_DISTANCE,
+        float | None,
+        Query(gt=0.0, le=50.0, description="Inlier band around the CAD, mm; default grindcell register's."),
+    ] = None,
     model_spacing: Annotated[
-        float, Query(ge=0.05, le=50.0, description="CAD surface sampling, mm.")
-    ] = MODEL_SPACING,
+        float | None,
+        Query(ge=0.05, le=50.0, description="CAD surface sampling, mm; default grindcell register's."),
+    ] = None,
 ) -> JSONResponse:
     """The body is ``multipart/form-data``: one ``cloud`` file part per view and the ``joints``
     sidecar, read by the readers of ``grindcell register`` in a worker process and registered by
