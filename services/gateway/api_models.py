@@ -345,6 +345,22 @@ class BladeRegistrationCreate(MesIdentifiers):
             "merged scan views' spread, clipped to 0.005-0.3 mm."
         ),
     )
+    prior_standoff: float | None = Field(
+        default=None,
+        gt=0.0,
+        le=2000.0,
+        description=(
+            "A nominal starting clamping for the registration (and the planned scan views), as "
+            "grindcell register --prior nominal: the root's bottom face this far out along z_E, mm; "
+            "null: searched without one (the views planned at the nominal 60 mm)."
+        ),
+    )
+    prior_rotvec_deg: list[FiniteFloat] | None = Field(
+        default=None,
+        min_length=3,
+        max_length=3,
+        description="With prior_standoff: {W} turned in {E} by this rotation vector [rx, ry, rz], degrees.",
+    )
 
     @field_validator("blade")
     @classmethod
@@ -369,6 +385,8 @@ class BladeRegistrationCreate(MesIdentifiers):
             raise ValueError("give either blade (built-in) or blade_model_id (uploaded), not both or neither")
         if self.path_id is not None and self.raster is not None:
             raise ValueError("give either path_id or raster, not both")
+        if self.prior_rotvec_deg is not None and self.prior_standoff is None:
+            raise ValueError("prior_rotvec_deg turns the nominal prior; give prior_standoff too")
         uploaded_scan = self.scan_source == "upload"
         if uploaded_scan != (self.scan_id is not None):
             raise ValueError("scan_id names the uploaded scan of scan_source upload, and only then")

@@ -108,12 +108,18 @@ def transform_request(
             **checks,
         )
     doc = store.load(reg.calibration_cell, reg.calibration_version).document
+    prior = None
+    if body.get("prior_standoff") is not None:  # as grindcell register --prior nominal
+        from services.workflows.blade_scan_files import nominal_prior
+
+        prior = nominal_prior(body["prior_standoff"], body.get("prior_rotvec_deg"))
     message = PathTransformRequest(
         request_id=reg.id,
         blade=body.get("blade"),
         scan=scan,
         path=path,
         calibration=CarriedCalibration(document=doc),
+        T_E_W_prior=None if prior is None else prior.tolist(),
         rapid_mode=body["rapid_mode"],
     )
     return message, arrays

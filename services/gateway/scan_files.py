@@ -12,14 +12,16 @@ so the same scan gives the same verdict and figures on both. A refusal names the
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import email.parser
 import email.policy
 import re
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from schemas.blade import ScanFrame
 from schemas.calibration import CalibrationResultDocument
@@ -27,11 +29,22 @@ from services.gateway.problems import ProblemError
 from services.gateway.uploads import Summarized, load_mesh
 from services.io import DocumentError
 
+if TYPE_CHECKING:
+    from services.workflows.blade_scan_files import InputNames
+
 #: The form's file parts: the clouds (one per view) and the joint readings' sidecar.
 CLOUD_PART, JOINTS_PART = "cloud", "joints"
 #: Most cloud parts (views) of one request.
 MAX_VIEWS = 64
 _KIND = "blade-scan"
+
+
+def _rest_names() -> InputNames:
+    from services.workflows.blade_scan_files import InputNames
+
+    return InputNames(
+        joints=JOINTS_PART, frame="frame", calibration="calibration", prior_rotvec="prior_rotvec_deg"
+    )
 
 
 @dataclass(frozen=True)
@@ -55,6 +68,23 @@ class StoredInputs:
     mesh: bytes
     mesh_media: str
     calibration: tuple[CalibrationResultDocument, str] | None
+
+
+def form_schema(clouds: str, joints: str, required: tuple[str, ...]) -> dict[str, Any]:
+    """The OpenAPI schema of the form: the ``cloud`` parts and the ``joints`` part, described."""
+    return {
+        "type": "object",
+        "required": list(required),
+        "properties": {
+            CLOUD_PART: {
+                "type": "array",
+                "maxItems": MAX_VIEWS,
+                "items": {"type": "string", "format": "binary"},
+                "description": clouds,
+            },
+            JOINTS_PART: {"type": "string", "format": "binary", "description": joints},
+        },
+    }
 
 
 def _refuse(detail: str, field: str | None = None) -> ProblemError:
@@ -107,6 +137,49 @@ def form_files(body: bytes, content_type: str) -> tuple[list[tuple[str, bytes]],
     return clouds, joints
 
 
+@contextlib.contextmanager
+def _saved(
+    clouds: list[tuple[str, bytes]], joints: tuple[str, bytes] | None
+) -> Iterator[tuple[list[Path], Path | None]]:
+    """The parts saved under their file names in a temporary directory, refusals naming them:
+    a :class:`DocumentError` on a part (422 ``cloud <file>: …`` or ``joints <file>: …``) or a
+    ValueError naming a field."""
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "parts"
+        folder.mkdir()
+        paths = [folder / name for name, _ in clouds]
+        for path, (_, data) in zip(paths, clouds, strict=True):
+            path.write_bytes(data)
+        joints_path = None if joints is None else folder / joints[0]
+        if joints is not None and joints_path is not None:
+            joints_path.write_bytes(joints[1])
+        try:
+            yield paths, joints_path
+        except DocumentError as exc:
+            part = JOINTS_PART if exc.path == joints_path else CLOUD_PART
+            raise _refuse(f"{part} {exc.path.name}: {exc.problem}", part) from None
+        except ValueError as exc:
+            raise _refuse(str(exc), str(exc).split(":", 1)[0]) from None
+
+
+def scan_upload(body: bytes, content_type: str) -> tuple[bytes, dict[str, Any]]:
+    """An uploaded scan of cloud files in {S} with their ``joints`` sidecar as the ``.npz`` blade
+    scan (:func:`services.io.blade_files.write_blade_scan`) to store, and its summary; 422 naming
+    the part's file or the field it cannot read (in a worker process)."""
+    from services.gateway.uploads import scan_summary
+    from services.io.blade_files import BladeScanFile, write_blade_scan
+    from services.workflows.blade_scan_files import scan_files
+
+    clouds, joints = form_files(body, content_type)
+    with _saved(clouds, joints) as (paths, joints_path):
+        scan = scan_files(paths, joints_path, "scanner-robot", _rest_names())
+        out = paths[0].parent.parent / "scan.npz"
+        write_blade_scan(out, scan.points_S, scan.pose_index, scan.q)
+        content = out.read_bytes()
+    summary = scan_summary(BladeScanFile(scan.points_S, scan.pose_index, scan.q))
+    return content, {**summary, "files": [name for name, _ in clouds]}
+
+
 def register_scan_files(
     body: bytes, content_type: str, stored: StoredInputs, options: ScanFileOptions
 ) -> Summarized:
@@ -132,52 +205,33 @@ def _register(
     from services.workflows.blade import INLIER_DISTANCE, registration_model, registration_settings
     from services.workflows.blade_scan_files import (
         MODEL_SPACING,
-        InputNames,
         nominal_prior,
         read_scan_files,
         registration_document,
     )
 
-    names = InputNames(
-        joints=JOINTS_PART, frame="frame", calibration="calibration", prior_rotvec="prior_rotvec_deg"
-    )
     clouds, joints = form_files(body, content_type)
     mesh = load_mesh(stored.mesh, stored.mesh_media)
     cell, calibration = None, None
     if stored.calibration is not None:
         doc, label = stored.calibration
         cell, calibration = result_from_document(doc)[0].model, (label, result_content_sha256(doc))
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        paths = []
-        for file_name, data in clouds:
-            paths.append(folder / file_name)
-            paths[-1].write_bytes(data)
-        joints_path = None
-        if joints is not None:
-            joints_path = folder / joints[0]
-            joints_path.write_bytes(joints[1])
-        try:
-            prior = None
-            if options.prior_standoff is not None:
-                prior = nominal_prior(options.prior_standoff, options.prior_rotvec_deg, names)
-            robot = "the robot of calibration " + (calibration[0] if calibration else "(none)")
-            scan = read_scan_files(paths, joints_path, options.frame, cell, robot=robot, names=names)
-            scan = dataclasses.replace(scan, archive=", ".join(name for name, _ in clouds))
-            model = registration_model(mesh, options.model_spacing or MODEL_SPACING)
-            document = registration_document(
-                model,
-                cell,
-                scan,
-                model_name=f"blade-model {stored.model_id}",
-                calibration=calibration,
-                T_E_W_prior=prior,
-                settings=registration_settings(options.inlier_distance or INLIER_DISTANCE),
-                about=joints_path or paths[0],
-            )
-        except DocumentError as exc:
-            part = JOINTS_PART if exc.path == joints_path else CLOUD_PART
-            raise _refuse(f"{part} {exc.path.name}: {exc.problem}", part) from None
-        except ValueError as exc:
-            raise _refuse(str(exc), str(exc).split(":", 1)[0]) from None
+    with _saved(clouds, joints) as (paths, joints_path):
+        prior = None
+        if options.prior_standoff is not None:
+            prior = nominal_prior(options.prior_standoff, options.prior_rotvec_deg, _rest_names())
+        robot = "the robot of calibration " + (calibration[0] if calibration else "(none)")
+        scan = read_scan_files(paths, joints_path, options.frame, cell, robot=robot, names=_rest_names())
+        scan = dataclasses.replace(scan, archive=", ".join(name for name, _ in clouds))
+        model = registration_model(mesh, options.model_spacing or MODEL_SPACING)
+        document = registration_document(
+            model,
+            cell,
+            scan,
+            model_name=f"blade-model {stored.model_id}",
+            calibration=calibration,
+            T_E_W_prior=prior,
+            settings=registration_settings(options.inlier_distance or INLIER_DISTANCE),
+            about=joints_path or paths[0],
+        )
     return document_data(document), document.registration.accepted

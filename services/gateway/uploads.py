@@ -50,6 +50,9 @@ MESH_MEDIA_TYPES = {"model/stl": ".stl", "model/obj": ".obj", "application/vnd.g
 PATH_MEDIA_TYPES = {"text/csv": ".csv", "application/json": ".json"}
 #: Media type → file suffix of the blade-scan reader.
 SCAN_MEDIA_TYPES = {"application/vnd.grindcell.blade-scan+npz": ".npz"}
+#: A blade scan uploaded as cloud files with a joints sidecar (:mod:`services.gateway.scan_files`),
+#: stored as the ``.npz`` of :data:`SCAN_MEDIA_TYPES`.
+SCAN_FORM_MEDIA = "multipart/form-data"
 #: Media type → file suffix of the measurement-CSV reader.
 DATASET_MEDIA_TYPES = {"text/csv": ".csv", "text/tab-separated-values": ".tsv"}
 #: How far an uploaded archive may expand: its arrays' bytes over the upload limit.
@@ -213,13 +216,18 @@ Summarized = tuple[str, tuple[Any, ...]]
 
 def summarize_upload(kind: str, data: bytes, media: str, limit: int, options: dict[str, Any]) -> Summarized:
     """Read an upload of ``kind`` and summarise it, in a worker process (module level: pickled by
-    name): the bytes to store (the upload, or a dataset's document) and the summary, or why it
-    is refused. ``options`` are a dataset's robot, units and sphere diameter."""
+    name): the bytes to store (the upload, a dataset's document, or the ``.npz`` of a scan's cloud
+    files) and the summary, or why it is refused. ``options`` are a dataset's robot, units and
+    sphere diameter, or a multipart scan's ``content_type`` (with its boundary)."""
     try:
         if kind == "blade-model":
             return "ok", (data, mesh_summary(load_mesh(data, media)))
         if kind == "path":
             return "ok", (data, path_summary(load_path(data, media)))
+        if kind == "blade-scan" and media == SCAN_FORM_MEDIA:
+            from services.gateway.scan_files import scan_upload
+
+            return "ok", scan_upload(data, options["content_type"])
         if kind == "blade-scan":
             return "ok", (data, scan_summary(load_scan(data, media, NPZ_EXPANSION * limit)))
         from services.io import document_data, format_json

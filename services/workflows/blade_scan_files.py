@@ -58,31 +58,20 @@ def nominal_prior(
     return np.asarray(nominal_blade_clamping(standoff, rotvec))
 
 
-def read_scan_files(
-    scans: list[Path],
-    joints: Path | None,
-    frame: ScanFrame,
-    cell: CellModel | None,
-    *,
-    robot: str,
-    names: InputNames = CLI_NAMES,
+def scan_files(
+    scans: list[Path], joints: Path | None, frame: ScanFrame, names: InputNames = CLI_NAMES
 ) -> BladeScanData:
     """The scan of ``scans`` (a ``.npz``, or cloud files with the ``joints`` sidecar) as ``frame``
-    says it was taken, checked against the calibrated ``cell`` (its robot named ``robot``) for a
-    robot-held scan in {S}.
+    says it was taken, not yet checked against a robot (:func:`read_scan_files` does).
 
     Raises
     ------
     ValueError
         A joints sidecar for a scan no robot held, a ``.npz`` given as a flange-frame scan, cloud
-        files in {S} without readings, no ``cell`` for a scan in {S}.
+        files in {S} without readings.
     DocumentError
-        As the readers raise, naming the file; readings that do not fit the robot (on the sidecar).
+        As the readers raise, naming the file.
     """
-    if frame == "scanner-robot" and cell is None:
-        raise ValueError(
-            f"{names.calibration}: a scan in {{S}} taken by the robot is mapped into {{E}} with one"
-        )
     if frame != "scanner-robot" and joints is not None:
         raise ValueError(f"{names.joints}: a {frame} scan needs no joint readings")
     if frame == "flange" and any(s.suffix.lower() == ".npz" for s in scans):
@@ -93,7 +82,26 @@ def read_scan_files(
     if frame == "scanner-robot" and data.q.shape[1] == 0:
         raise ValueError(f"{names.joints}: cloud files in {{S}} need the joint readings of each view")
     label = ", ".join(str(s) for s in scans)
-    scan = BladeScanData(data.points_S, data.pose_index, data.q, "file", label, frame)
+    return BladeScanData(data.points_S, data.pose_index, data.q, "file", label, frame)
+
+
+def read_scan_files(
+    scans: list[Path],
+    joints: Path | None,
+    frame: ScanFrame,
+    cell: CellModel | None,
+    *,
+    robot: str,
+    names: InputNames = CLI_NAMES,
+) -> BladeScanData:
+    """:func:`scan_files`, checked against the calibrated ``cell`` (its robot named ``robot``) for
+    a robot-held scan in {S}: one reading of each joint per view (a DocumentError on the sidecar,
+    or the ``.npz``), a ValueError naming ``names.calibration`` without ``cell``."""
+    if frame == "scanner-robot" and cell is None:
+        raise ValueError(
+            f"{names.calibration}: a scan in {{S}} taken by the robot is mapped into {{E}} with one"
+        )
+    scan = scan_files(scans, joints, frame, names)
     if frame == "scanner-robot":
         with about_file(joints or scans[0]):
             scan_readings(scan, cell, robot)

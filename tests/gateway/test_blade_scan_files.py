@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import json
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -304,3 +305,63 @@ def test_unusable_scans_are_refused_naming_the_file_and_store_nothing(cell: Cell
     )
     assert reader.status_code == 403
     assert _stored(cell) == before
+
+
+def test_cloud_files_upload_as_a_blade_scan_that_a_registration_takes_with_a_prior(cell: Cell) -> None:
+    """``POST /v1/blade-scans`` takes the cloud files and sidecar too (stored as the .npz); the
+    registration that plans the path carries them and the nominal prior to the path transformer."""
+    gw = cell.gw
+    clouds = _clouds(cell, "upload", ".ply", cell.scan.views)
+    joints = write_joints(cell.tmp / "upload" / "joints.json", cell.scan.q)
+    files = [("cloud", (p.name, p.read_bytes())) for p in clouds] + [
+        ("joints", (joints.name, joints.read_bytes()))
+    ]
+    r = gw.client.post("/v1/blade-scans", params={"name": "ply-scan"}, files=files, headers=gw.headers())
+    assert r.status_code == 201, r.text
+    scan = r.json()
+    assert scan["media_type"] == "application/vnd.grindcell.blade-scan+npz"
+    assert scan["summary"]["poses"] == len(cell.scan.q) and scan["summary"]["files"] == [
+        p.name for p in clouds
+    ]
+    bad = gw.client.post(
+        "/v1/blade-scans", params={"name": "no-joints"}, files=files[:-1], headers=gw.headers()
+    )
+    assert (
+        bad.status_code == 422
+        and "joints: cloud files in {S} need the joint readings" in bad.json()["detail"]
+    )
+    assert "no-joints" not in {
+        a["name"] for a in gw.client.get("/v1/blade-scans", headers=gw.headers()).json()["items"]
+    }
+
+    waypoints = (cell.scan.mesh.parent / "path.json").read_bytes()
+    path = gw.client.post(
+        "/v1/paths", params={"name": "nuclear-path"}, content=waypoints,
+        headers=gw.headers(**{"Content-Type": "application/json"}),
+    )  # fmt: skip
+    assert path.status_code == 201, path.text
+    body = {
+        "job_order": "WO-7", "equipment": "CELL-03", "blade_serial": "BS-7",
+        "blade_model_id": cell.model_id, "path_id": path.json()["id"], "scan_source": "upload",
+        "scan_id": scan["id"], "calibration": "cell1:v2", "prior_standoff": 65.0,
+        "prior_rotvec_deg": [0.0, 0.0, 90.0],
+    }  # fmt: skip
+    r = gw.client.post("/v1/blade-registrations", json=body, headers=gw.headers())
+    assert r.status_code == 202, r.text
+    for _ in range(400):
+        reg = gw.client.get(r.json()["href"], headers=gw.headers("read")).json()
+        if reg["status"] not in ("queued", "running"):
+            break
+        time.sleep(0.05)
+    assert reg["status"] == "succeeded", reg
+    message, arrays = gw.bus.transforms[-1]
+    np.testing.assert_allclose(arrays["points_S"], np.concatenate(cell.scan.views), atol=1e-4)
+    np.testing.assert_array_equal(np.asarray(message.scan.q), cell.scan.q)
+    prior = np.asarray(message.T_E_W_prior)
+    np.testing.assert_allclose(prior[:3, 3], [0.0, 0.0, 65.0])
+    np.testing.assert_allclose(
+        prior[:3, :3], [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], atol=1e-12
+    )
+    lone = {k: v for k, v in body.items() if k != "prior_standoff"}
+    r = gw.client.post("/v1/blade-registrations", json=lone, headers=gw.headers())
+    assert r.status_code == 422 and "give prior_standoff too" in r.json()["detail"]

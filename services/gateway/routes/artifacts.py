@@ -21,10 +21,12 @@ from services.gateway.db import Database
 from services.gateway.deps import API, BlobsDep, DbDep, OffloadDep, SettingsDep, iso
 from services.gateway.idempotency import Created, body_digest, run_once
 from services.gateway.problems import ProblemError, problem_responses
+from services.gateway.scan_files import CLOUD_PART, JOINTS_PART, form_schema
 from services.gateway.uploads import (
     DATASET_MEDIA_TYPES,
     MESH_MEDIA_TYPES,
     PATH_MEDIA_TYPES,
+    SCAN_FORM_MEDIA,
     SCAN_MEDIA_TYPES,
     accepted,
     read_limited,
@@ -108,6 +110,8 @@ async def _upload(
         await offload.run_process(summarize_upload, kind, data, media, limit, options)
     )
     stored_media = "application/json" if kind == "dataset" else media
+    if media == SCAN_FORM_MEDIA:  # cloud files and a sidecar, stored as the .npz scan
+        stored_media = next(iter(SCAN_MEDIA_TYPES))
     return await offload.run(lambda: _store(to, kind, name, content, stored_media, summary))
 
 
@@ -186,13 +190,24 @@ async def upload_path(
     return await _upload(to, settings, offload, "path", name, PATH_MEDIA_TYPES)
 
 
+_SCAN_DOC = _upload_doc(SCAN_MEDIA_TYPES)
+_SCAN_DOC["requestBody"]["content"][SCAN_FORM_MEDIA] = {
+    "schema": form_schema(
+        "One point-cloud file per view in {S}, mm (PLY, PCD, XYZ/CSV/TXT; E57 in metres), the format "
+        "by the file name's suffix.",
+        "The joint readings per view, rad, in the order of the cloud parts (.csv or .json).",
+        (CLOUD_PART, JOINTS_PART),
+    )
+}
+
+
 @router.post(
     "/blade-scans",
     operation_id="uploadBladeScan",
     status_code=201,
-    summary="Upload a blade scan (.npz: points_S (M, 3) mm in {S}, pose_index (M,), q (K, n) rad)",
+    summary="Upload a blade scan (.npz: points_S (M, 3) mm in {S}, pose_index (M,), q (K, n) rad; clouds)",
     responses=_UPLOAD_RESPONSES,
-    openapi_extra=_upload_doc(SCAN_MEDIA_TYPES),
+    openapi_extra=_SCAN_DOC,
 )
 async def upload_blade_scan(
     to: UploadsDep, name: NameQuery, settings: SettingsDep, offload: OffloadDep
@@ -201,8 +216,13 @@ async def upload_blade_scan(
     of all poses in the scanner frame, the pose of each point and the joint readings at each pose.
     A registration with ``scan_source: upload`` registers it instead of scanning. Checked like the
     other uploads (finite values, pose indices within the readings, arrays no larger than
-    4 × the upload limit unpacked)."""
-    return await _upload(to, settings, offload, "blade-scan", name, SCAN_MEDIA_TYPES)
+    4 × the upload limit unpacked). Or ``multipart/form-data``: one ``cloud`` file part per view
+    in {S} and the ``joints`` sidecar, read as ``grindcell register`` reads them and stored as
+    the ``.npz`` (a 422 names the part's file; clouds in {E} or of a part on a fixture are
+    registered by ``POST /v1/blade-scan-registrations``)."""
+    media_types = {**SCAN_MEDIA_TYPES, SCAN_FORM_MEDIA: ""}
+    options = {"content_type": to.request.headers.get("content-type", "")}
+    return await _upload(to, settings, offload, "blade-scan", name, media_types, **options)
 
 
 @router.post(

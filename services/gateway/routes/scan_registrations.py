@@ -18,10 +18,9 @@ from services.gateway.problems import ProblemError, problem_responses
 from services.gateway.routes.registrations import calibration_of
 from services.gateway.scan_files import (
     CLOUD_PART,
-    JOINTS_PART,
-    MAX_VIEWS,
     ScanFileOptions,
     StoredInputs,
+    form_schema,
     register_scan_files,
 )
 from services.gateway.uploads import accepted, read_limited, require_media
@@ -46,27 +45,7 @@ _ANSWER = (
 _FORM_DOC: dict[str, Any] = {
     "requestBody": {
         "required": True,
-        "content": {
-            "multipart/form-data": {
-                "schema": {
-                    "type": "object",
-                    "required": [CLOUD_PART],
-                    "properties": {
-                        CLOUD_PART: {
-                            "type": "array",
-                            "maxItems": MAX_VIEWS,
-                            "items": {"type": "string", "format": "binary"},
-                            "description": _CLOUDS,
-                        },
-                        JOINTS_PART: {
-                            "type": "string",
-                            "format": "binary",
-                            "description": _JOINTS,
-                        },
-                    },
-                }
-            }
-        },
+        "content": {"multipart/form-data": {"schema": form_schema(_CLOUDS, _JOINTS, (CLOUD_PART,))}},
     }
 }
 
