@@ -42,15 +42,7 @@ def _prior(prior: str, standoff: float, rotvec_deg: str | None) -> np.ndarray | 
     if prior == "none":
         return None
     if prior == "nominal":
-        rotvec = None
-        if rotvec_deg is not None:
-            try:
-                rotvec = [float(v) for v in rotvec_deg.split(",")]
-            except ValueError as exc:
-                raise ValueError(
-                    f"--prior-rotvec-deg: expected three numbers rx,ry,rz (degrees), got {rotvec_deg!r}"
-                ) from exc
-        return nominal_prior(standoff, rotvec)
+        return nominal_prior(standoff, rotvec_deg)
     return read_transform(Path(prior), "T_E_W")
 
 

@@ -54,7 +54,7 @@ class ScanFileOptions:
 
     frame: ScanFrame
     prior_standoff: float | None
-    prior_rotvec_deg: tuple[float, float, float] | None
+    prior_rotvec_deg: str | None
     inlier_distance: float | None
     model_spacing: float | None
 

@@ -43,18 +43,22 @@ MODEL_SPACING = 0.7
 
 
 def nominal_prior(
-    standoff: float, rotvec_deg: Sequence[float] | None, names: InputNames = CLI_NAMES
+    standoff: float, rotvec_deg: Sequence[float] | str | None, names: InputNames = CLI_NAMES
 ) -> FloatArray:
     """The nominal clamping ``T_E_W`` (4, 4) mm (:func:`libcal.path.nominal_blade_clamping`): the
     root's bottom face ``standoff`` mm out along z_E, {W} turned in {E} by the rotation vector
-    ``rotvec_deg`` (3,) degrees (None: aligned). Raises ValueError naming ``names.prior_rotvec``."""
+    ``rotvec_deg`` (3,) degrees, or its text ``"rx,ry,rz"`` (None: aligned). Raises ValueError
+    naming ``names.prior_rotvec``."""
     rotvec = None
     if rotvec_deg is not None:
-        rotvec = np.deg2rad(np.asarray(rotvec_deg, dtype=np.float64))
+        problem = f"{names.prior_rotvec}: expected three numbers rx,ry,rz (degrees), got {rotvec_deg!r}"
+        try:
+            values = [float(v) for v in rotvec_deg.split(",")] if isinstance(rotvec_deg, str) else rotvec_deg
+            rotvec = np.deg2rad(np.asarray(values, dtype=np.float64))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(problem) from exc
         if rotvec.shape != (3,) or not np.isfinite(rotvec).all():
-            raise ValueError(
-                f"{names.prior_rotvec}: expected three numbers rx,ry,rz (degrees), got {rotvec_deg!r}"
-            )
+            raise ValueError(problem)
     return np.asarray(nominal_blade_clamping(standoff, rotvec))
 
 

@@ -50,23 +50,6 @@ _FORM_DOC: dict[str, Any] = {
 }
 
 
-def _parse_rotvec(text: str | None) -> tuple[float, float, float] | None:
-    if text is None:
-        return None
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        values = ()
-    if len(values) != 3:
-        raise ProblemError(
-            "invalid-blade-scan",
-            422,
-            f"prior_rotvec_deg: expected three numbers rx,ry,rz (degrees), got {text!r}",
-            field="prior_rotvec_deg",
-        )
-    return values[0], values[1], values[2]
-
-
 @router.post(
     PATH,
     operation_id="registerBladeScanFiles",
@@ -139,7 +122,6 @@ async def register_blade_scan_files(
         raise ProblemError(
             "invalid-blade-scan", 422, "prior_rotvec_deg: turns the nominal prior; give prior_standoff too"
         )
-    rotvec = _parse_rotvec(prior_rotvec_deg)
     if frame != "scanner-robot" and calibration is not None:
         raise ProblemError(
             "invalid-blade-scan", 422, f"calibration: a {frame} scan is registered without one; give none"
@@ -161,7 +143,7 @@ async def register_blade_scan_files(
         return StoredInputs(blade_model_id, blobs.get(sha), media, cal)
 
     stored = await offload.run(inputs)
-    options = ScanFileOptions(frame, prior_standoff, rotvec, inlier_distance, model_spacing)
+    options = ScanFileOptions(frame, prior_standoff, prior_rotvec_deg, inlier_distance, model_spacing)
     content_type = request.headers.get("content-type", "")
     document, _accepted = accepted(
         await offload.run_process(register_scan_files, data, content_type, stored, options)
