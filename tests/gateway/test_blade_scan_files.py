@@ -198,8 +198,10 @@ def _flange_views(c: Cell) -> list[np.ndarray]:
 
 def test_a_flange_frame_scan_and_a_fixture_scan_register(cell: Cell) -> None:
     views_E = _flange_views(cell)
-    doc = _accepted(post(cell, _clouds(cell, "flange", ".ply", views_E), frame="flange"))
-    assert doc["scan_frame"] == "flange" and doc["calibration"] is None and doc["calibration_sha256"] is None
+    doc = _accepted(
+        post(cell, _clouds(cell, "flange", ".ply", views_E), frame="flange", calibration="cell1:v2")
+    )
+    assert doc["scan_frame"] == "flange" and doc["calibration"] == "cell1:v2"  # recorded, as --calibration
     T_E_W = np.asarray(doc["registration"]["T_E_W"])
     dt, dr = clamping_error(T_E_W, cell.scan.T_E_W_true)
     assert dt < 0.05 and dr < 1e-4, (dt, dr)
@@ -210,7 +212,7 @@ def test_a_flange_frame_scan_and_a_fixture_scan_register(cell: Cell) -> None:
     T_S_X[:3, 3] = [40.0, -120.0, 900.0]
     views_S = [v @ T_S_X[:3, :3].T + T_S_X[:3, 3] for v in views_E]
     doc = _accepted(post(cell, _clouds(cell, "fixture", ".pcd", views_S), frame="fixture"))
-    assert doc["scan_frame"] == "fixture"
+    assert doc["scan_frame"] == "fixture" and doc["calibration"] is None and doc["calibration_sha256"] is None
     dt, dr = clamping_error(np.asarray(doc["registration"]["T_E_W"]), T_S_X @ cell.scan.T_E_W_true)
     assert dt < 0.05 and dr < 1e-4, (dt, dr)
 
@@ -246,6 +248,7 @@ def _stored(c: Cell) -> dict[str, bytes]:
     }
 
 
+@pytest.mark.slow  # ~12 s: a score of refusals, each through a worker process
 def test_unusable_scans_are_refused_naming_the_file_and_store_nothing(cell: Cell) -> None:
     d = cell.tmp / "bad"
     d.mkdir()
@@ -273,8 +276,6 @@ def test_unusable_scans_are_refused_naming_the_file_and_store_nothing(cell: Cell
         ([short], None, fixture, "cloud short.ply: truncated: the header declares 1000000000 points"),
         ([huge], None, fixture,
          "cloud huge.e57: data3D[0]: the header declares 900000000 points; the file's"),
-        (xyz, None, {**fixture, "calibration": "cell1:v2"},
-         "calibration: a fixture scan is registered without one"),
         (xyz, None, {**fixture, "prior_standoff": "60", "prior_rotvec_deg": "0,90"},
          "prior_rotvec_deg: expected three numbers rx,ry,rz"),
         (xyz, None, {"frame": "wrist"}, "frame: Input should be 'scanner-robot', 'flange' or 'fixture'"),

@@ -83,7 +83,8 @@ async def register_blade_scan_files(
         str | None,
         Query(
             max_length=100,
-            description="frame scanner-robot: a calibration id (e.g. cell1:v3); default the active one.",
+            description="A calibration id (e.g. cell1:v3): frame scanner-robot maps the clouds with it "
+            "(default the active one); flange records it (grindcell path needs it), as --calibration does.",
         ),
     ] = None,
     prior_standoff: Annotated[
@@ -115,16 +116,13 @@ async def register_blade_scan_files(
     sidecar, read by the readers of ``grindcell register`` in a worker process and registered by
     the same workflow (same verdict and figures for the same files and calibration). Answers the
     registration document, accepted or refused by the registration. Unusable input — an unknown
-    format, a sidecar missing or of another number of views, readings in degrees, metres for mm —
-    is refused (422) naming the part's file or the field; nothing is stored either way."""
+    format, a sidecar missing or of another number of views, readings in degrees, a header
+    declaring more points than the file holds — is refused (422) naming the part's file or the
+    field; nothing is stored either way."""
     require_media(request, _FORM)
     if prior_rotvec_deg is not None and prior_standoff is None:
         raise ProblemError(
             "invalid-blade-scan", 422, "prior_rotvec_deg: turns the nominal prior; give prior_standoff too"
-        )
-    if frame != "scanner-robot" and calibration is not None:
-        raise ProblemError(
-            "invalid-blade-scan", 422, f"calibration: a {frame} scan is registered without one; give none"
         )
     data = await read_limited(request, settings.gateway_max_upload_bytes)
 
@@ -136,8 +134,8 @@ async def register_blade_scan_files(
             if row is None:
                 raise ProblemError("not-found", 404, f"no blade-model {blade_model_id!r}")
             sha, media = row.sha256, row.media_type
-        cal = None
-        if frame == "scanner-robot":
+        cal = None  # a scan no robot mapped records a calibration only where one is named
+        if frame == "scanner-robot" or calibration is not None:
             cell, version = calibration_of(store, settings.cell_id, calibration)
             cal = store.load(cell, version).document, f"{cell}:v{version}"
         return StoredInputs(blade_model_id, blobs.get(sha), media, cal)
