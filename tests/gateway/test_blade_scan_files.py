@@ -366,3 +366,35 @@ def test_cloud_files_upload_as_a_blade_scan_that_a_registration_takes_with_a_pri
     lone = {k: v for k, v in body.items() if k != "prior_standoff"}
     r = gw.client.post("/v1/blade-registrations", json=lone, headers=gw.headers())
     assert r.status_code == 422 and "give prior_standoff too" in r.json()["detail"]
+
+
+def _form(files: list[tuple[str, tuple[str | None, bytes]]]) -> tuple[bytes, str]:
+    request = httpx.Request("POST", "http://gateway/", files=files)
+    return request.read(), request.headers["content-type"]
+
+
+def test_the_form_is_read_part_by_part_and_bad_forms_are_refused_naming_the_part() -> None:
+    from services.gateway.problems import ProblemError
+    from services.gateway.scan_files import MAX_VIEWS, form_files
+
+    blob = bytes(range(256)) * 40 + b"\r\n--boundary-like\r\n"  # binary, with CR LF and dashes
+    clouds, joints = form_files(
+        *_form([("cloud", ("../../etc/a b.e57", blob)), ("joints", ("q.csv", b"0\n"))])
+    )
+    assert clouds == [("a_b.e57", blob)] and joints == ("q.csv", b"0\n")
+    cases = [
+        ([("cloud", ("v.xyz", b"1 2 3\n")), ("cloud", ("v.xyz", b"4 5 6\n"))],
+         "cloud: the file name 'v.xyz' is given twice"),
+        ([("cloud", (None, b"1 2 3\n"))], "cloud: a file part needs a file name"),
+        ([("joints", ("q.csv", b"0\n"))], "cloud: no cloud files; give one cloud part per view"),
+        ([("cloud", ("v.xyz", b"1\n")), ("joints", ("a.csv", b"0\n")), ("joints", ("b.csv", b"0\n"))],
+         "joints: one sidecar of joint readings, not several"),
+        ([("cloud", (f"v{k}.xyz", b"1 2 3\n")) for k in range(MAX_VIEWS + 1)],
+         f"cloud: {MAX_VIEWS + 1} cloud files; at most {MAX_VIEWS} views"),
+    ]  # fmt: skip
+    for files, detail in cases:
+        with pytest.raises(ProblemError) as err:
+            form_files(*_form(files))  # type: ignore[arg-type]
+        assert err.value.status == 422 and err.value.detail.startswith(detail), err.value.detail
+    with pytest.raises(ProblemError, match="not multipart/form-data with a boundary"):
+        form_files(b"1 2 3\n", "multipart/form-data")
