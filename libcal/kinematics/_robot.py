@@ -145,30 +145,44 @@ class RobotModel:
         """A copy with the DH vector ``params`` ``(4n,)`` (same order as :attr:`dh_params`), β kept."""
         n = self.n_joints
         p = as_array(params, (4 * n,), "params")
-        return self._copy(p, self.beta)
+        return self._copy(p, self.beta, checked=True)
 
-    def _copy(self, p: FloatArray, beta: FloatArray) -> RobotModel:
+    def _copy(self, p: FloatArray, beta: FloatArray, *, checked: bool = False) -> RobotModel:
+        """This robot with the DH vector ``p`` (4n,) and tilts ``beta`` (n,).
+
+        ``checked``: ``p`` and ``beta`` are finite float arrays of those shapes and ``beta`` is
+        zero off the tilt rows, so the new model skips :meth:`__post_init__` (every solver
+        iteration updates the robot: the checks cost more than the kinematics of 80 poses).
+        """
         n = self.n_joints
-        return RobotModel(
-            name=self.name,
-            a=p[:n],
-            alpha=p[n : 2 * n],
-            d=p[2 * n : 3 * n],
-            theta_offset=p[3 * n : 4 * n],
-            joint_limits=self.joint_limits,
-            description=self.description,
-            metadata=self.metadata,
-            direction=self.direction,
-            beta=beta,
-            tilt_rows=self.tilt_rows,
-        )
+        fields = {
+            "name": self.name,
+            "a": p[:n],
+            "alpha": p[n : 2 * n],
+            "d": p[2 * n : 3 * n],
+            "theta_offset": p[3 * n : 4 * n],
+            "joint_limits": self.joint_limits,
+            "description": self.description,
+            "metadata": self.metadata,
+            "direction": self.direction,
+            "beta": beta,
+            "tilt_rows": self.tilt_rows,
+        }
+        if not checked:
+            return RobotModel(**fields)
+        new = object.__new__(RobotModel)
+        for key, value in fields.items():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(new, key, value)
+        return new
 
     def with_kinematic_params(self, params: FloatArray) -> RobotModel:
         """A copy with every geometric parameter ``params`` ``(4n + t,)`` (:attr:`kinematic_params` order)."""
         p = as_array(params, (self.n_kinematic,), "params")
         beta = np.zeros(self.n_joints)
         beta[list(self.tilt_rows or ())] = p[4 * self.n_joints :]
-        return self._copy(p, beta)
+        return self._copy(p, beta, checked=True)
 
     def with_errors(self, delta: FloatArray) -> RobotModel:
         """A copy with DH errors ``delta`` ``(4n,)`` added (mm / rad, :attr:`dh_params` order), β kept."""
