@@ -50,13 +50,13 @@ def centre_and_jacobian(
     X = np.empty((n + 1, 3, N))
     Y = np.empty((n + 1, 3, N))
     Z = np.empty((n + 1, 3, N))
-    O = np.empty((n + 1, 3, N))
-    X[0], Y[0], Z[0], O[0] = R[:, 0:1], R[:, 1:2], R[:, 2:3], t[:, None]
+    Org = np.empty((n + 1, 3, N))
+    X[0], Y[0], Z[0], Org[0] = R[:, 0:1], R[:, 1:2], R[:, 2:3], t[:, None]
     tilts = robot.tilt_rows or ()
     Yt = np.empty((len(tilts), 3, N))
     Ot = np.empty((len(tilts), 3, N))
     for i in range(n):
-        o1 = O[i] + robot.a[i] * X[i]
+        o1 = Org[i] + robot.a[i] * X[i]
         y1 = ca[i] * Y[i] + sa[i] * Z[i]
         z1 = ca[i] * Z[i] - sa[i] * Y[i]
         x2 = X[i]
@@ -68,18 +68,18 @@ def centre_and_jacobian(
                 cb, sb = np.cos(beta), np.sin(beta)
                 x2, z1 = cb * x2 - sb * z1, sb * x2 + cb * z1
         Z[i + 1] = z1
-        np.add(o1, robot.d[i] * z1, out=O[i + 1])
+        np.add(o1, robot.d[i] * z1, out=Org[i + 1])
         X[i + 1] = ct[i] * x2 + st[i] * y1
         Y[i + 1] = ct[i] * y1 - st[i] * x2
     c = np.asarray(c_E, dtype=np.float64).T  # (3,) or (3, N)
     c = c[:, None] if c.ndim == 1 else c
-    p = O[n] + X[n] * c[0] + Y[n] * c[1] + Z[n] * c[2]  # (3, N)
+    p = Org[n] + X[n] * c[0] + Y[n] * c[1] + Z[n] * c[2]  # (3, N)
     cols = np.concatenate(
         [
             X[:n],
-            _cross(X[:n], p - O[:n]),
+            _cross(X[:n], p - Org[:n]),
             Z[1:],
-            _cross(Z[1:], p - O[1:]),
+            _cross(Z[1:], p - Org[1:]),
             _cross(Yt, p - Ot),
             np.broadcast_to(R.T[:, :, None], (3, 3, N)),
             _cross(R.T[:, :, None], p - t[:, None]),

@@ -155,7 +155,7 @@ class RobotModel:
         iteration updates the robot: the checks cost more than the kinematics of 80 poses).
         """
         n = self.n_joints
-        fields = {
+        fields: dict[str, Any] = {
             "name": self.name,
             "a": p[:n],
             "alpha": p[n : 2 * n],
