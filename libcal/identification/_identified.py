@@ -188,8 +188,9 @@ def calibrate_identified(
     def solve(start: CellModel, weights: FloatArray, tol: float = tolerance) -> Solution:
         def system(m: CellModel) -> NormalEquations:
             _, rw, Jw = evaluations.whitened(m, chol_inv)
-            A = Jw[:, cols] * weights[:, None]
-            return NormalEquations(float(rw @ (weights * rw)), A.T @ Jw[:, cols], A.T @ rw)
+            Jc = Jw[:, cols]  # one copy of the free columns
+            A = Jc * weights[:, None]
+            return NormalEquations(float(rw @ (weights * rw)), A.T @ Jc, A.T @ rw)
 
         return levenberg_marquardt(start, system, cols, max_iterations=max_iterations, tolerance=tol)
 
