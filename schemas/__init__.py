@@ -4,34 +4,41 @@ Each top-level document carries a versioned ``schema_id``; their JSON Schemas ar
 ``schemas/jsonschema/`` by ``python -m schemas.export``.
 """
 
-from schemas.blade import BladeRegistrationDocument, CheckViewRow, CheckViewsDocument
-from schemas.calibration import (
-    CalibrationDataset,
-    CalibrationResultDocument,
-    FixedParameterSpec,
-    Observation,
-    OutlierPose,
-    ParameterEstimate,
-    PoseResidual,
-)
-from schemas.cell import CellPose, CellSpec
-from schemas.planning import BoxSpec, PlannedPose, PosePlan, VolumeSpec
-from schemas.robot import DHRow, RobotSpec
-from schemas.setup import CellSetupDocument
-from schemas.store import Activation
-from schemas.truth import GroundTruth, NoiseSettings
-from schemas.verification import (
-    AcceptanceCheck,
-    AcceptanceRecord,
-    AcceptanceThresholds,
-    AcceptanceThresholdsFile,
-    CalibrationRef,
-    ComparisonReport,
-    Figures,
-    HoldoutRecord,
-    ParameterChange,
-    RecheckReport,
-)
+from typing import TYPE_CHECKING
+
+from schemas._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from schemas.blade import BladeRegistrationDocument, CheckViewRow, CheckViewsDocument
+    from schemas.calibration import (
+        CalibrationDataset,
+        CalibrationResultDocument,
+        FixedParameterSpec,
+        Observation,
+        OutlierPose,
+        ParameterEstimate,
+        PoseResidual,
+    )
+    from schemas.cell import CellPose, CellSpec
+    from schemas.planning import BoxSpec, PlannedPose, PosePlan, VolumeSpec
+    from schemas.robot import DHRow, RobotSpec
+    from schemas.setup import CellSetupDocument
+    from schemas.store import Activation
+    from schemas.truth import GroundTruth, NoiseSettings
+    from schemas.verification import (
+        AcceptanceCheck,
+        AcceptanceRecord,
+        AcceptanceThresholds,
+        AcceptanceThresholdsFile,
+        CalibrationRef,
+        ComparisonReport,
+        Figures,
+        HoldoutRecord,
+        ParameterChange,
+        RecheckReport,
+    )
+else:
+    lazy_exports(__name__, __file__)
 
 __all__ = [
     "AcceptanceCheck",

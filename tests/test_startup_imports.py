@@ -26,6 +26,24 @@ BLADE = (
     "libcal.path",
 )
 GATEWAY = ("services.gateway",)
+#: Simulation, planning, export and the blade documents: what calibrating a dataset does not use
+#: (calibrate of 80 poses ≤ 1 s wall, issue 16).
+NOT_CALIBRATING = (
+    "libcal.simulation",
+    "libcal.planning",
+    "libcal.export",
+    "services.workflows.simulate",
+    "services.workflows.compare",
+    "services.workflows.export",
+    "services.workflows.setups",
+    "services.io._measurements_csv",
+    "services.io._targets",
+    "schemas.blade",
+    "schemas.path_transform",
+    "schemas.planning",
+)
+#: Packages whose __init__ re-exports its submodules' names lazily (schemas._lazy).
+LAZY_PACKAGES = ("schemas", "services.io", "services.workflows")
 BUS = ("zenoh", "services.bus")
 
 #: module → what importing it must not load.
@@ -45,6 +63,8 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     ),
     # simulate / calibrate / evaluate: numpy, pydantic, the calibration code; no scipy at import.
     "services.cli.main": (*WEB_DB, *PLOTS_3D, *BLADE, *GATEWAY, *BUS, "scipy"),
+    # calibrate: the calibration code and the files it reads and writes.
+    "services.cli._calibrate": (*WEB_DB, *PLOTS_3D, *BLADE, *GATEWAY, *BUS, "scipy", *NOT_CALIBRATING),
     "services.robot_adapter.main": (*WEB_DB, *PLOTS_3D, *BLADE, *GATEWAY),
     "services.scanner_adapter.main": (*WEB_DB, *PLOTS_3D, *BLADE, *GATEWAY),
     "services.calibration_solver.main": (*WEB_DB, *PLOTS_3D, *BLADE, *GATEWAY),
@@ -74,6 +94,48 @@ def _loaded(module: str, names: tuple[str, ...]) -> list[str]:
 def test_entry_point_does_not_load_heavy_modules(module: str) -> None:
     loaded = _loaded(module, FORBIDDEN[module])
     assert not loaded, f"import {module} loads {', '.join(loaded)}: import them where they are used"
+
+
+@pytest.mark.parametrize("package", LAZY_PACKAGES)
+def test_lazy_package_exports_every_name_it_lists(package: str) -> None:
+    code = textwrap.dedent(
+        f"""
+        import importlib, json
+        module = importlib.import_module({package!r})
+        missing = [n for n in module.__all__ if not hasattr(module, n)]
+        unlisted = sorted(set(module._lazy_exports) - set(module.__all__))
+        print(json.dumps([missing, unlisted, set(module.__all__) <= set(dir(module))]))
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    missing, unlisted, in_dir = json.loads(proc.stdout.splitlines()[-1])
+    assert missing == [], f"{package}.__all__ names its TYPE_CHECKING imports do not provide: {missing}"
+    assert unlisted == [], f"{package}: imported but not in __all__: {unlisted}"
+    assert in_dir
+
+
+def test_lazy_export_is_not_shadowed_by_its_submodule() -> None:
+    """services.workflows.calibrate is a function and a module: importing the module first (as
+    the calibrate command does) leaves the package's name the function, as the eager __init__ did."""
+    code = textwrap.dedent(
+        """
+        import services.workflows.calibrate
+        import services.workflows as workflows
+        from services.workflows import calibrate, simulate
+        print(callable(calibrate), type(calibrate).__name__, type(simulate).__name__)
+        try:
+            workflows.no_such_name
+        except AttributeError as exc:
+            print(exc)
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines() == [
+        "True function function",
+        "module 'services.workflows' has no attribute 'no_such_name'",
+    ]
 
 
 def _first_paragraph(text: str | None) -> str:

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from services.store import DATA_DIR_ENV, DEFAULT_DATA_DIR
-from services.workflows.setups import ROBOT_HELP
+from services.workflows.registry import ROBOT_HELP
 
 RobotOpt = Annotated[str, typer.Option("--robot", help=ROBOT_HELP)]
 SetupOpt = Annotated[

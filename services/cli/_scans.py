@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -41,14 +41,14 @@ from services.workflows import (
     FittedScans,
     PaperRow,
     ScanCalibrationRun,
-    ScanSettings,
-    SimulatedRun,
     calibrate_scans,
     centre_data,
     fit_dataset_scans,
     rejection_lines,
-    simulate_scans,
 )
+
+if TYPE_CHECKING:
+    from services.workflows import ScanSettings, SimulatedRun
 
 CloudsOpt = Annotated[
     bool,
@@ -84,6 +84,8 @@ def save_scan_run(
 ) -> list[str]:
     """Scan ``run`` and write its datasets (clouds beside them) and ground truth; what was written."""
     held = holdout if run.holdout is not None else None
+    from services.workflows import simulate_scans  # the simulation stack: not at calibrate's start-up
+
     scans = simulate_scans(
         run, settings, clouds_folder(dataset), None if held is None else clouds_folder(held)
     )

@@ -28,7 +28,9 @@ COMMANDS: dict[str, Lazy] = {
         f"{_MAIN}:simulate_command",
         "Simulate a calibration run: a dataset, its ground truth, and optionally held-out poses.",
     ),
-    "calibrate": Lazy(f"{_MAIN}:calibrate_command", "Calibrate a dataset and write the result file."),
+    "calibrate": Lazy(
+        "services.cli._calibrate:calibrate_command", "Calibrate a dataset and write the result file."
+    ),
     "evaluate": Lazy(
         f"{_MAIN}:evaluate_command",
         "Held-out figures (mean, RMS, p95, max, mm) of a result on a dataset's poses.",

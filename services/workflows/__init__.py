@@ -5,74 +5,86 @@ The ``grindcell`` command and, later, the services call these; they print nothin
 files themselves.
 """
 
-from services.workflows.calibrate import (
-    METHODS,
-    calibrate,
-    controller_mismatch,
-    prior_model,
-)
-from services.workflows.compare import MethodFigures, compare_methods
-from services.workflows.evaluate import Evaluation, evaluate
-from services.workflows.export import (
-    EXPORT_FORMATS,
-    ExportFormat,
-    correct,
-    corrected_confdata,
-    export_text,
-    ros_overlay,
-)
-from services.workflows.fit_check import (
-    DEFAULT_CENTRE_SIGMA,
-    DEFAULT_REPEATABILITY,
-    FitVerdict,
-    expected_sigma,
-    judge_fit,
-    scan_centre_cov,
-)
-from services.workflows.lifecycle import compare_results, recheck_data, workspace_poses
-from services.workflows.plan import DEFAULT_PLAN_SIGMA, PlannedCell, PlanSettings, plan_cell
-from services.workflows.precision import (
-    MAX_ANGLE_SIGMA,
-    MAX_LENGTH_SIGMA,
-    PoseCheck,
-    SigmaLimits,
-    check_poses,
-    result_warnings,
-)
-from services.workflows.scan_simulation import BAD_SCAN_KINDS, ScanSettings, SimulatedScans, simulate_scans
-from services.workflows.scans import (
-    HAND_EYE_ONLY,
-    PAPER_IV_A,
-    FittedScans,
-    PaperRow,
-    ScanCalibrationRun,
-    calibrate_scans,
-    centre_data,
-    fit_dataset_scans,
-    hand_eye_only,
-    paper_rows,
-    rejection_lines,
-    scan_metrics,
-)
-from services.workflows.setups import (
-    BUILTIN_SETUPS,
-    ROBOT_HELP,
-    TRUE_DH_ERRORS,
-    RobotCell,
-    SetupChanges,
-    check_setup,
-    default_setup,
-    make_setup,
-    resolve_cell,
-    true_robot,
-)
-from services.workflows.simulate import (
-    POSE_SETS,
-    SimulatedRun,
-    SimulationSettings,
-    simulate,
-)
-from services.workflows.verify import Verification, verify
+from typing import TYPE_CHECKING
+
+from schemas._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from services.workflows.calibrate import (
+        METHODS,
+        calibrate,
+        controller_mismatch,
+        prior_model,
+    )
+    from services.workflows.compare import MethodFigures, compare_methods
+    from services.workflows.evaluate import Evaluation, evaluate
+    from services.workflows.export import (
+        EXPORT_FORMATS,
+        ExportFormat,
+        correct,
+        corrected_confdata,
+        export_text,
+        ros_overlay,
+    )
+    from services.workflows.fit_check import (
+        DEFAULT_CENTRE_SIGMA,
+        DEFAULT_REPEATABILITY,
+        FitVerdict,
+        expected_sigma,
+        judge_fit,
+        scan_centre_cov,
+    )
+    from services.workflows.lifecycle import compare_results, recheck_data, workspace_poses
+    from services.workflows.plan import DEFAULT_PLAN_SIGMA, PlannedCell, PlanSettings, plan_cell
+    from services.workflows.precision import (
+        MAX_ANGLE_SIGMA,
+        MAX_LENGTH_SIGMA,
+        PoseCheck,
+        SigmaLimits,
+        check_poses,
+        result_warnings,
+    )
+    from services.workflows.scan_simulation import (
+        BAD_SCAN_KINDS,
+        ScanSettings,
+        SimulatedScans,
+        simulate_scans,
+    )
+    from services.workflows.scans import (
+        HAND_EYE_ONLY,
+        PAPER_IV_A,
+        FittedScans,
+        PaperRow,
+        ScanCalibrationRun,
+        calibrate_scans,
+        centre_data,
+        fit_dataset_scans,
+        hand_eye_only,
+        paper_rows,
+        rejection_lines,
+        scan_metrics,
+    )
+    from services.workflows.setups import (
+        BUILTIN_SETUPS,
+        ROBOT_HELP,
+        TRUE_DH_ERRORS,
+        RobotCell,
+        SetupChanges,
+        check_setup,
+        default_setup,
+        make_setup,
+        resolve_cell,
+        true_robot,
+    )
+    from services.workflows.simulate import (
+        POSE_SETS,
+        SimulatedRun,
+        SimulationSettings,
+        simulate,
+    )
+    from services.workflows.verify import Verification, verify
+else:
+    lazy_exports(__name__, __file__)
 
 __all__ = [
     "BAD_SCAN_KINDS",

@@ -22,6 +22,13 @@ from libcal.identification import CalibrationResult, Observations, calibrate_pap
 from libcal.robots import SEED_ROBOT, available_robots
 from schemas.calibration import CalibrationMethod
 
+#: What ``--robot`` accepts, in words, for help texts and messages.
+ROBOT_HELP = (
+    f"Built-in robot ({', '.join(available_robots())}) or a robot file (JSON, the layout of "
+    "libcal/robots/*.json)."
+)
+
+
 #: The default robot of every command and service (the seed paper's ABB IRB 6650S).
 DEFAULT_ROBOT: Final = SEED_ROBOT
 #: Every calibration method, in the order the CLI lists and ``grindcell compare`` runs them.

@@ -26,9 +26,9 @@ from libcal.planning import (
     physical_poses,
     scanner_looking_at,
 )
-from libcal.robots import available_robots
 from libcal.simulation import TRUE_DH_ERRORS, true_robot
 from services.io import load_setup, resolve_robot
+from services.workflows.registry import ROBOT_HELP
 
 __all__ = [
     "BUILTIN_SETUPS",
@@ -43,12 +43,6 @@ __all__ = [
     "resolve_cell",
     "true_robot",
 ]
-
-#: What ``--robot`` accepts, in words, for help texts and messages.
-ROBOT_HELP = (
-    f"Built-in robot ({', '.join(available_robots())}) or a robot file (JSON, the layout of "
-    "libcal/robots/*.json)."
-)
 
 
 @dataclass(frozen=True, eq=False)
