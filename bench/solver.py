@@ -1,6 +1,6 @@
 """Solver benchmark (issue 2): Table III, noise against the Cramér–Rao bound, identifiability, speed.
 
-Run: ``python bench/solver.py [--seeds 30] [--quick]``; issue 13 adds gross outliers, held groups,
+Run: ``python bench/solver.py [--seeds 30] [--quick | --timing]``; issue 13 adds gross outliers, held groups,
 Hayati tilts (β, beside the modified-DH-only fit) and per-pose weighting, each beside its bound and
 (outliers) the inlier-only refit. Every figure
 is printed beside the seed paper's own number, or beside the peer's
@@ -348,11 +348,13 @@ def weighting(seeds: int) -> None:
     print("  goal: weighted ≤ 1.02 × bound (Monte Carlo scatter of the ratio ≈ ±2 % at 20 seeds)\n")
 
 
-def timing_spread(repeats: int = 20) -> None:
-    """Issue 16: median and spread of ``repeats`` solves at 80 and 1000 poses, against scipy's FD
-    solver in the same run, and the cause of the old spread shown: the same solves with BLAS left
-    on its default threads (``libcal._threads``' limit switched off for that row)."""
+def timing_spread(repeats: int = 20, peer_repeats: int = 3) -> None:
+    """Issue 16: median and worst of ``repeats`` solves at 80 and 1000 poses (wall and this
+    process's CPU time), against scipy's FD solver in the same run (median of ``peer_repeats``),
+    and the cause of the old spread shown: the same solves with BLAS left on its default threads
+    (``libcal._threads``' limit switched off for that row)."""
     import contextlib
+    import os
     import statistics
 
     from threadpoolctl import ThreadpoolController
@@ -363,43 +365,55 @@ def timing_spread(repeats: int = 20) -> None:
     default_threads = info[0]["num_threads"] if info else 1
     true, nominal = paper_cell()
     goals = {80: 5.0, 1000: 50.0}
-    print(f"== Solve time, {repeats} repeats (issue 16: 80 ≤ 5 ms, 1000 ≤ 50 ms, ≥ 20× scipy FD) ==")
+    print(
+        f"== Solve time, {repeats} repeats (issue 16: 80 ≤ 5 ms, 1000 ≤ 50 ms, ≥ 20× scipy FD); "
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores =="
+    )
 
     class _NoLimit:
         def limit(self, **_: object) -> contextlib.nullcontext[None]:
             return contextlib.nullcontext()
 
-    def times(obs: Observations) -> list[float]:
+    def times(obs: Observations) -> tuple[list[float], list[float]]:
         calibrate_identified(obs, nominal)
-        out = []
+        wall, cpu = [], []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             calibrate_identified(obs, nominal)
-            out.append(1e3 * (time.perf_counter() - t0))
-        return out
+            wall.append(1e3 * (time.perf_counter() - t0))
+            cpu.append(1e3 * (time.process_time() - c0))
+        return wall, cpu
 
     for n in (80, 1000):
         rng = np.random.default_rng(11)
         q = physical_poses(nominal, MeasurementVolume(), n, rng)
         c = measure_centres(true, q, rng, centre_sigma=CENTRE_SIGMA, repeatability=REPEATABILITY)
         obs = Observations(q, c)
-        ours = times(obs)
+        ours, cpu = times(obs)
         original = threads._controller
         threads._controller = _NoLimit  # type: ignore[assignment]
         try:
-            threaded = times(obs)
+            threaded, threaded_cpu = times(obs)
         finally:
             threads._controller = original
-        t_peer, _, nfev = peer_solve(nominal, obs, calibrate_identified(obs, nominal))
+        result = calibrate_identified(obs, nominal)
+        peers = [peer_solve(nominal, obs, result) for _ in range(peer_repeats)]
+        t_peer = statistics.median(p[0] for p in peers)
         med, med_t = statistics.median(ours), statistics.median(threaded)
         print(
-            f"  {n:5d} poses: median {med:7.2f} ms, min {min(ours):7.2f}, max {max(ours):7.2f} "
-            f"(goal ≤ {goals[n]:g} ms: {'met' if med <= goals[n] else 'NOT met'});  "
-            f"scipy FD {1e3 * t_peer:8.1f} ms ({nfev} evals) = {1e3 * t_peer / med:5.1f}× ours"
+            f"  {n:5d} poses: wall median {med:7.2f} ms, worst {max(ours):7.2f} "
+            f"(goal ≤ {goals[n]:g} ms: {'met' if med <= goals[n] else 'NOT met'}); "
+            f"CPU median {statistics.median(cpu):7.2f} ms, worst {max(cpu):7.2f}"
         )
         print(
-            f"  {'':5s}        BLAS on {default_threads} threads: median {med_t:7.2f} ms, "
-            f"min {min(threaded):7.2f}, max {max(threaded):7.2f}"
+            f"  {'':5s}        scipy FD median of {peer_repeats} {1e3 * t_peer:8.1f} ms "
+            f"({peers[0][2]} evals) = {1e3 * t_peer / med:5.1f}× ours (goal ≥ 20×: "
+            f"{'met' if 1e3 * t_peer >= 20 * med else 'NOT met'})"
+        )
+        print(
+            f"  {'':5s}        BLAS on {default_threads} threads: wall median {med_t:7.2f} ms, "
+            f"worst {max(threaded):7.2f}; CPU median {statistics.median(threaded_cpu):7.2f} ms "
+            "(the spinning threads' time counted)"
         )
         print(f"  {'':5s}        where the time goes: {_breakdown(obs, nominal)}")
     print()
@@ -449,7 +463,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=50, help="Monte Carlo seeds (≥ 20)")
     parser.add_argument("--quick", action="store_true", help="20 seeds and skip the timing section")
+    parser.add_argument("--timing", action="store_true", help="only the solve-time sections")
     args = parser.parse_args()
+    if args.timing:
+        timing()
+        timing_spread()
+        return
     seeds = 20 if args.quick else args.seeds
     table_iii(np.random.default_rng(2024))
     noise_monte_carlo(seeds)

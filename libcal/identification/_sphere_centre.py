@@ -40,10 +40,11 @@ def whiten(
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """:func:`whitened_centre_residuals` of residuals ``r`` (N, 3) and Jacobian ``J`` (N, 3, P)."""
     if chol_inv is not None:
+        # Stacked matmul: half the time of the same einsum over (N, 3, 3) × (N, 3, P).
         return (
             r,
-            np.einsum("nij,nj->ni", chol_inv, r).reshape(-1),
-            np.einsum("nij,njk->nik", chol_inv, J).reshape(-1, J.shape[2]),
+            (chol_inv @ r[:, :, None]).reshape(-1),
+            (chol_inv @ J).reshape(-1, J.shape[2]),
         )
     return r, r.reshape(-1), J.reshape(-1, J.shape[2])
 

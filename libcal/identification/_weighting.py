@@ -56,7 +56,7 @@ class CentreNoise:
 
 def joint_gram(J_q: FloatArray) -> FloatArray:
     """``G_k = J_q,k J_q,kᵀ`` ``(N, 3, 3)`` mm²/rad² from the joint Jacobian ``(N, 3, n)``."""
-    return np.asarray(np.einsum("nij,nkj->nik", J_q, J_q))
+    return np.asarray(J_q @ J_q.transpose(0, 2, 1))
 
 
 def centre_covariance(G: FloatArray, s2_scanner: float, s2_joint: float) -> FloatArray:
@@ -93,8 +93,9 @@ def estimate_components(
     """
     p = J.shape[2]
     gamma, V = np.linalg.eigh(G)
-    Jt = np.einsum("nji,njp->nip", V, J).reshape(-1, p)
-    rt0 = np.einsum("nji,nj->ni", V, r0).reshape(-1)
+    Vt = V.transpose(0, 2, 1)
+    Jt = (Vt @ J).reshape(-1, p)
+    rt0 = (Vt @ r0[:, :, None]).reshape(-1)
     gamma = gamma.reshape(-1)
     mean_trace = float(np.mean(np.trace(G, axis1=1, axis2=2)))
     rounds = 0
