@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -374,12 +375,12 @@ def timing_spread(repeats: int = 20, peer_repeats: int = 3) -> None:
         def limit(self, **_: object) -> contextlib.nullcontext[None]:
             return contextlib.nullcontext()
 
-    def times(obs: Observations) -> tuple[list[float], list[float]]:
-        calibrate_identified(obs, nominal)
+    def times(obs: Observations, **options: Any) -> tuple[list[float], list[float]]:
+        calibrate_identified(obs, nominal, **options)
         wall, cpu = [], []
         for _ in range(repeats):
             t0, c0 = time.perf_counter(), time.process_time()
-            calibrate_identified(obs, nominal)
+            calibrate_identified(obs, nominal, **options)
             wall.append(1e3 * (time.perf_counter() - t0))
             cpu.append(1e3 * (time.process_time() - c0))
         return wall, cpu
@@ -414,6 +415,12 @@ def timing_spread(repeats: int = 20, peer_repeats: int = 3) -> None:
             f"  {'':5s}        BLAS on {default_threads} threads: wall median {med_t:7.2f} ms, "
             f"worst {max(threaded):7.2f}; CPU median {statistics.median(threaded_cpu):7.2f} ms "
             "(the spinning threads' time counted)"
+        )
+        plain, _ = times(obs, outlier_rejection=False, weighting="none")
+        print(
+            f"  {'':5s}        the peer's problem (plain least squares: outlier test and weighting "
+            f"off): wall median {statistics.median(plain):7.2f} ms, worst {max(plain):7.2f} = "
+            f"{1e3 * t_peer / statistics.median(plain):5.1f}× faster than scipy FD"
         )
         print(f"  {'':5s}        where the time goes: {_breakdown(obs, nominal)}")
     print()
