@@ -14,7 +14,13 @@ from libcal.cell import CellModel
 from libcal.identification._choice import choose_parameters, parameter_groups
 from libcal.identification._data import Observations
 from libcal.identification._initial import initial_scanner_pose, mean_centre_in_flange
-from libcal.identification._outliers import PoseOutlier, outlier_flags, reject_outliers, thresholds_note
+from libcal.identification._outliers import (
+    PoseOutlier,
+    median,
+    outlier_flags,
+    reject_outliers,
+    thresholds_note,
+)
 from libcal.identification._result import CalibrationResult, assemble_result
 from libcal.identification._solver import NormalEquations, Solution, levenberg_marquardt
 from libcal.identification._sphere_centre import Evaluations, joint_columns
@@ -40,7 +46,7 @@ def _huber_weights(rw: FloatArray, threshold: float) -> FloatArray:
     weight ``threshold·σ / length``; the rest weight 1.
     """
     per_obs = np.linalg.norm(rw.reshape(-1, 3), axis=1)
-    s = 1.4826 * np.median(per_obs) / np.sqrt(3.0) + 1e-15
+    s = 1.4826 * median(per_obs) / np.sqrt(3.0) + 1e-15
     w_obs = np.minimum(1.0, threshold * s * np.sqrt(3.0) / np.maximum(per_obs, 1e-300))
     return np.asarray(np.repeat(w_obs, 3))
 

@@ -87,9 +87,20 @@ def thresholds_note() -> str:
     )
 
 
+def median(x: FloatArray) -> float:
+    """The median of a finite 1-D array, as ``np.median`` computes it (the middle element, or the
+    mean of the two middle ones, by partition) — without it: its first call imports ``numpy.ma``,
+    a tenth of a second of every command's start-up."""
+    n = len(x)
+    if n % 2:
+        return float(np.partition(x, n // 2)[n // 2])
+    low, high = np.partition(x, (n // 2 - 1, n // 2))[n // 2 - 1 : n // 2 + 1]
+    return float((low + high) / 2)
+
+
 def robust_scale(rw: FloatArray) -> float:
     """``1.4826·MAD`` of the whitened residual components ``(3N,)``: σ per axis, robust to outliers."""
-    return float(1.4826 * np.median(np.abs(rw - np.median(rw)))) + 1e-300
+    return float(1.4826 * median(np.abs(rw - median(rw)))) + 1e-300
 
 
 def robust_weights(rw: FloatArray, loss: str) -> FloatArray:
