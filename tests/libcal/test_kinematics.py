@@ -183,3 +183,57 @@ def test_inverse_kinematics_on_a_calibrated_model_corrects_targets(paper) -> Non
     assert err[sol.converged].max() < 1e-3
     with pytest.raises(ValueError, match="q_near"):
         inverse_kinematics(load_robot("ur10"), T[:2])
+
+
+def test_sphere_centre_jacobian_of_points_per_pose_on_a_tilted_robot_with_reversed_joints() -> None:
+    """The one-pass chain (issue 16) against the 4 × 4 product of libcal.kinematics._forward and
+    finite differences: joints counted against z (KUKA's −1), a Hayati tilt, a point per pose."""
+    base = load_robot("abb-irb6650s")
+    robot = RobotModel(
+        name="reversed",
+        a=base.a,
+        alpha=base.alpha,
+        d=base.d,
+        theta_offset=base.theta_offset,
+        joint_limits=base.joint_limits,
+        direction=np.array([-1.0, 1.0, 1.0, -1.0, 1.0, -1.0]),
+        beta=np.array([0.0, 0.0, 2e-3, 0.0, 0.0, 0.0]),
+    )
+    rng = np.random.default_rng(4)
+    q = uniform_joint_poses(robot, 7, rng)
+    points = rng.normal(0.0, 150.0, (7, 3))
+    T_S_B = twist_to_transform(np.array([1500.0, -300.0, 800.0, 0.3, -0.2, 2.0]))
+    cell = CellModel(robot, T_S_B, np.zeros(3))
+
+    def centres(model: CellModel) -> np.ndarray:
+        T = model.T_S_B @ forward_kinematics(model.robot, q)
+        return np.einsum("nij,nj->ni", T[:, :3, :3], points) + T[:, :3, 3]
+
+    c, J = sphere_centre_jacobian(robot, q, T_S_B, points)
+    np.testing.assert_allclose(c, centres(cell), atol=1e-9)
+    names = cell.parameter_names()
+    assert J.shape == (7, 3, len(names)) and "beta2" in names
+    h = 1e-6
+    for k, name in enumerate(names[:-3]):  # c_E's columns: the flange axes, below
+        step = np.zeros(len(names))
+        step[k] = h
+        fd = (centres(cell.updated(step)) - centres(cell.updated(-step))) / (2 * h)
+        np.testing.assert_allclose(J[:, :, k], fd, atol=1e-5, rtol=1e-6, err_msg=name)
+    R_S_E = (T_S_B @ forward_kinematics(robot, q))[:, :3, :3]
+    np.testing.assert_allclose(J[:, :, -3:], R_S_E, atol=1e-12)
+
+
+def test_an_updated_model_is_checked_at_the_door_and_stays_immutable(paper) -> None:
+    """Updates skip re-validating what they keep (issue 16): a bad step is still refused, by name,
+    and the new model's arrays are read-only like a validated one's."""
+    true, _ = paper
+    with pytest.raises(ValueError, match="step: contains NaN"):
+        true.updated(np.full(len(true.parameter_names()), np.nan))
+    with pytest.raises(ValueError, match=r"step: expected shape \(34\), got \(33,\)"):
+        true.updated(np.zeros(33))
+    moved = true.updated(np.full(len(true.parameter_names()), 1e-4))
+    robot = moved.robot
+    for arr in (moved.T_S_B, moved.c_E, robot.a, robot.alpha, robot.d, robot.theta_offset, robot.beta):
+        assert not arr.flags.writeable
+    assert robot.tilt_rows == true.robot.tilt_rows and moved.parameters is true.parameters
+    assert RobotModel.from_dict(robot.to_dict()).to_dict() == robot.to_dict()
