@@ -37,6 +37,7 @@ from pydantic import (
 from schemas.bus import BusMessage
 from schemas.calibration import CalibrationResultDocument
 from schemas.geometry import Transform
+from schemas.jobs import DispatchToken
 from schemas.store import CELL_ID_PATTERN
 
 PATH_REQUEST_SCHEMA_ID: Final = "grindcell.path-transform-request/2"
@@ -160,6 +161,14 @@ class PathTransformRequest(BusMessage):
         ),
     )
     module_name: str = Field(default="GrindPath", pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
+    token: DispatchToken | None = Field(
+        default=None,
+        description=(
+            "Per-request secret of the caller: the path transformer signs its reply with it "
+            "(HMAC-SHA256 of the reply frame, in the reply's attachment) and the caller takes only a "
+            "reply that verifies and names this request_id."
+        ),
+    )
 
     @model_validator(mode="after")
     def _named_blade_where_needed(self) -> PathTransformRequest:

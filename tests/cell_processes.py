@@ -141,6 +141,24 @@ def running_gateway(
         gw.stop()
 
 
+@dataclass
+class ServedCell:
+    """A running cell with its gateway, shared by the tests of a module (see :func:`served_cell`)."""
+
+    cell: Cell
+    gateway: GatewayProcess
+    mes: MesClient
+
+
+@contextmanager
+def served_cell(folder: Path, secure: bool = True) -> Iterator[ServedCell]:
+    """A cell (:func:`running_cell`) and its gateway (:func:`running_gateway`), ready (``/readyz``):
+    for module-scoped fixtures, so that tests which each need only a job or two share one start."""
+    with running_cell(folder, secure) as cell, running_gateway(cell, folder / "gw") as (gw, mes):
+        wait_ready_http(mes)
+        yield ServedCell(cell, gw, mes)
+
+
 def wait_ready_http(client: MesClient) -> None:
     """Until ``/readyz`` answers 200, under a deadline that grows with the machine's load."""
     deadline = time.monotonic() + startup_budget_s(1)

@@ -39,5 +39,16 @@ class RemoteError(BusError):
         self.reply = reply
 
 
+class UnverifiedReply(BusError):  # noqa: N818
+    """Replies came for a signed request but none was signed with its token and named it: forged,
+    or from a service that does not sign (nothing of them is used)."""
+
+    def __init__(self, key: str, n: int) -> None:
+        super().__init__(
+            f"{key}: {n} reply(ies) not signed with the request's token or naming another request: refused"
+        )
+        self.key = key
+
+
 class Refused(Exception):  # noqa: N818
     """Raised by a handler for a valid request it will not carry out (becomes a ``refused`` reply)."""

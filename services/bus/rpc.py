@@ -1,7 +1,11 @@
 """Request/reply over Zenoh: a client call with a timeout, and queryables served by worker threads.
 
 Zero replies (nobody declared the key, or the replier vanished) raise :class:`ServiceUnavailable`;
-a replier that is there but too slow raises :class:`RequestTimeout`. Callbacks never run user
+a replier that is there but too slow raises :class:`RequestTimeout`. A request carrying a
+per-request secret (a ``token`` field, :mod:`services.bus.signing`) is answered with the reply's
+HMAC in its attachment, and the caller that passes the token uses only a reply that verifies and
+names its ``request_id``: a forged reply (another queryable on the key, in the development peer
+mode) is logged and skipped (:class:`UnverifiedReply` if no other came). Callbacks never run user
 code: each queryable's FIFO channel is drained by its own worker thread, which decodes the
 request, calls the handler, replies and finalises the query (a query that is not dropped keeps
 the caller waiting until its timeout).
@@ -28,9 +32,10 @@ from services.bus.errors import (
     RemoteError,
     RequestTimeout,
     ServiceUnavailable,
+    UnverifiedReply,
 )
 from services.bus.shm import ShmPool, frame_payload, pool_of
-from services.bus.signing import MAC_FIELD, Signed, sign
+from services.bus.signing import MAC_FIELD, Signed, mac_of, sign, verify
 from services.logs import CONTEXT_IDS, current_context, log_context
 
 log = logging.getLogger(__name__)
@@ -51,11 +56,17 @@ def request(
     *,
     arrays: Mapping[str, np.ndarray] | None = None,
     cancel: zenoh.CancellationToken | None = None,
+    token: str | None = None,
 ) -> Frame[Any]:
     """Send ``message`` to the queryable at ``key`` and decode its one reply.
 
     Requests and their replies use ``CongestionControl.BLOCK``: a scan is never dropped. A request
     carrying ``arrays`` goes through the session's shared-memory pool where it has one.
+
+    With ``token`` (the secret ``message`` carries) the query goes to every queryable on the key
+    and only a reply signed with ``token`` whose ``request_id`` (if it has one) is the request's is
+    taken; others are logged and skipped. An error reply cannot be signed (Zenoh gives it no
+    attachment): it is raised only if no verified reply came.
 
     Raises
     ------
@@ -65,9 +76,16 @@ def request(
         The queryable did not reply within ``timeout_s``.
     RemoteError
         The service replied with an :class:`ErrorReply`.
+    UnverifiedReply
+        With ``token``: replies came, none verified, and no error reply.
     CodecError
         The reply is not one of ``reply_types``.
     """
+    signed = (
+        {}
+        if token is None
+        else {"target": zenoh.QueryTarget.ALL, "consolidation": zenoh.ConsolidationMode.NONE}
+    )
     replies = session.get(
         key,
         payload=frame_payload(message, arrays, pool_of(session)),
@@ -75,19 +93,44 @@ def request(
         congestion_control=zenoh.CongestionControl.BLOCK,
         cancellation_token=cancel,
         attachment=_context_attachment(),
+        **signed,
     )
+    first_error: BusError | None = None
+    forged = 0
     for reply in replies:
         if reply.ok is not None:
-            return decode(reply.ok.payload.to_bytes(), reply_types)
-        err = reply.err.payload.to_bytes() if reply.err is not None else b""
-        try:
-            error = decode(err, (ErrorReply,)).message
-        except CodecError:
-            if err == b"Timeout":
-                raise RequestTimeout(key, timeout_s) from None
-            raise ServiceUnavailable(key, timeout_s) from None
-        raise RemoteError(key, error)
+            payload = reply.ok.payload.to_bytes()
+            if token is None:
+                return decode(payload, reply_types)
+            if verify(token, payload, mac_of(reply.ok.attachment)):
+                frame = decode(payload, reply_types)
+                if getattr(frame.message, "request_id", None) in (None, getattr(message, "request_id", None)):
+                    return frame
+            forged += 1
+            log.warning(
+                "%s: ignored a reply not signed with the request's token or naming another request", key
+            )
+            continue
+        error = _error_of(key, reply.err.payload.to_bytes() if reply.err is not None else b"", timeout_s)
+        if token is None:
+            raise error
+        first_error = first_error or error
+    if first_error is not None:
+        raise first_error
+    if forged:
+        raise UnverifiedReply(key, forged)
     raise ServiceUnavailable(key, timeout_s)
+
+
+def _error_of(key: str, err: bytes, timeout_s: float) -> BusError:
+    """What an error reply means: the service's :class:`ErrorReply`, a timeout or nobody there."""
+    try:
+        error = decode(err, (ErrorReply,)).message
+    except CodecError:
+        if err == b"Timeout":
+            return RequestTimeout(key, timeout_s)
+        return ServiceUnavailable(key, timeout_s)
+    return RemoteError(key, error)
 
 
 def _context_attachment(extra: Mapping[str, str] | None = None) -> bytes | None:
@@ -152,9 +195,11 @@ def _reply(query: zenoh.Query, frame: Frame[Any], handle: Handler, pool: ShmPool
     """Handle a decoded request and reply with its result or the error it raised (see :func:`answer`)."""
     key = str(query.key_expr)
     rid = getattr(frame.message, "request_id", None)
+    token = getattr(frame.message, "token", None)
     try:
         message, arrays = handle(frame)
-        payload = frame_payload(message, arrays, pool)
+        # A signed reply is signed over its bytes as sent: no shared memory for it.
+        payload = frame_payload(message, arrays, None if isinstance(token, str) else pool)
     except Refused as exc:
         log.info("%s: refused %s: %s", key, rid, exc)
         query.reply_err(_error("refused", str(exc), rid))
@@ -166,6 +211,10 @@ def _reply(query: zenoh.Query, frame: Frame[Any], handle: Handler, pool: ShmPool
     except Exception as exc:
         log.exception("%s: handler failed on %s", key, rid)
         query.reply_err(_error("internal", f"{type(exc).__name__}: {exc}", rid))
+        return
+    if isinstance(token, str):
+        data = bytes(payload.to_bytes() if isinstance(payload, zenoh.ZBytes) else payload)
+        query.reply(query.key_expr, data, attachment=_context_attachment({MAC_FIELD: sign(token, data)}))
         return
     query.reply(query.key_expr, payload)
 

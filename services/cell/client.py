@@ -15,6 +15,7 @@ from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.topics import Topics
 from services.bus import BusError, CodecError, Frame, decode, request
 from services.bus.rpc import QUEUE_DEPTH, drain
+from services.bus.signing import new_token
 
 log = logging.getLogger(__name__)
 
@@ -83,8 +84,19 @@ def transform(
     arrays: Mapping[str, np.ndarray] | None = None,
 ) -> Frame[PathTransformReply]:
     """Ask the path transformer for a registration and path transform; the reply frame (its
-    arrays: ``q`` (N, n) rad and ``T_B_E`` (N, 4, 4) mm). ``RemoteError`` if it refused the request."""
+    arrays: ``q`` (N, n) rad and ``T_B_E`` (N, 4, 4) mm). ``RemoteError`` if it refused the request.
+
+    The request carries a fresh secret (unless ``message`` has one) and only a reply signed with it
+    that names the request is taken (``UnverifiedReply`` if only forged ones came)."""
+    if message.token is None:
+        message = message.model_copy(update={"token": new_token()})
     reply: Frame[PathTransformReply] = request(
-        session, topics.path_transform, message, (PathTransformReply,), timeout_s, arrays=arrays
+        session,
+        topics.path_transform,
+        message,
+        (PathTransformReply,),
+        timeout_s,
+        arrays=arrays,
+        token=message.token,
     )
     return reply

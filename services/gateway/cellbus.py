@@ -146,7 +146,9 @@ class ZenohCellBus:
     ) -> PathTransformReply:
         key = self._topics.path_transform
         timeout = self._transform_timeout_s
-        reply = request(self._session, key, message, (PathTransformReply,), timeout, arrays=arrays)
+        reply = request(
+            self._session, key, message, (PathTransformReply,), timeout, arrays=arrays, token=message.token
+        )
         answer: PathTransformReply = reply.message
         return answer
 

@@ -5,8 +5,11 @@ path transformer when the cell is free (no calibration job active: both drive th
 the blade model, path and calibration carried in the request; the reply's figures are recorded
 and its robot targets (RAPID, KUKA KRL .src/.dat, CSV, JSON) stored as content-addressed files.
 A registration the gateway was waiting on when it stopped is queued again at start (it scans anew).
-A reply is recorded only for the registration it answers (same request id) while that one is still
-running; in the default secure cell the router lets only the path transformer serve the key.
+Each request carries a fresh secret (:func:`~services.bus.signing.new_token`) the path transformer
+signs its reply with: a reply is recorded only if it verifies, for the registration it answers
+(same request id) while that one is still running; a forged one (another queryable on the key, in
+the development peer mode) is ignored. In the default secure cell the router also lets only the
+path transformer serve the key.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from schemas.path_transform import (
     ScanNow,
 )
 from services.bus import BusError
+from services.bus.signing import new_token
 from services.gateway.blobs import BlobStore
 from services.gateway.cellbus import CellBus
 from services.gateway.cellowner import CellOwner
@@ -115,6 +119,7 @@ def transform_request(
         path=path,
         calibration=CarriedCalibration(document=doc),
         rapid_mode=body["rapid_mode"],
+        token=new_token(),
     )
     return message, arrays
 

@@ -9,6 +9,9 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import pytest
+from http_served import Served, serve
+
+from services.cell.ports import free_port
 
 
 @dataclass
@@ -48,6 +51,12 @@ _TALLY = AttackTally()
 def attack_tally() -> Iterator[AttackTally]:
     """The session's tally, shared by every attack test."""
     yield _TALLY
+
+
+@pytest.fixture(scope="session")
+def gateway(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
+    """One child gateway (:mod:`http_served`) for every HTTP attack: a start costs seconds."""
+    yield from serve(tmp_path_factory.mktemp("http"), free_port())
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:

@@ -1,10 +1,13 @@
 """Forged bus messages against the real cell and gateway, in the default secure mode (router,
 access control, a password per identity) and in the development peer mode (anyone on the host is
-a peer): no forged progress or result changes a job, and in secure mode nobody but the solver and
-the path transformer moves the robot. Job outcomes are asserted; the tally counts what was tried."""
+a peer): no forged progress, result or path-transformer reply changes a job or a registration,
+and in secure mode nobody but the solver and the path transformer moves the robot. One cell and
+gateway per mode serve every test of the module (a start costs ~10 s). Job outcomes are asserted;
+the tally counts what was tried."""
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Iterator
 from datetime import UTC, datetime
@@ -13,22 +16,24 @@ from typing import Any
 
 import pytest
 import zenoh
-from cell_processes import Cell, joint_targets, running_cell, running_gateway, wait_ready_http
+from cell_processes import Cell, ServedCell, joint_targets, served_cell
 
 from schemas.bus import BusMessage
 from schemas.jobs import ProgressEvent, ResultEvent
 from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
-from services.bus import ServiceUnavailable, publish, request
-from services.bus.signing import new_token
+from schemas.path_transform import PathTransformReply, PathTransformRequest, RegistrationFigures, ScanSummary
+from services.bus import ServiceUnavailable, decode, encode, publish, request
+from services.bus.signing import MAC_FIELD, new_token, sign
 from services.cell.mes_client import MesClient
 
 FINAL = ("succeeded", "failed", "cancelled")
+JOB = {"job_order": "WO-ATK", "equipment": "CELL-IT"}
 
 
-@pytest.fixture(params=["secure", "dev"])
-def cell(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Cell]:
-    with running_cell(tmp_path, secure=request.param == "secure") as c:
-        yield c
+@pytest.fixture(scope="module", params=["secure", "dev"])
+def served(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServedCell]:
+    with served_cell(tmp_path_factory.mktemp(request.param), secure=request.param == "secure") as s:
+        yield s
 
 
 def _forgeries(job_id: str) -> list[BusMessage]:
@@ -64,60 +69,145 @@ def _status(mes: MesClient, job: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _jobs_of(mes: MesClient) -> int:
+    return len(mes.get("/v1/calibration-jobs").json()["items"])
+
+
 def test_forged_results_for_a_running_and_a_queued_job_change_neither(
-    cell: Cell, tmp_path: Path, attack_tally: Any
+    served: ServedCell, attack_tally: Any
 ) -> None:
-    with running_gateway(cell, tmp_path / "gw") as (gw, mes):
-        wait_ready_http(mes)
-        body = {"job_order": "WO-ATK", "equipment": "CELL-IT"}
-        running = mes.submit_calibration(
-            {**body, "poses": [list(q) for q in joint_targets(24, 2)], "seed": 2}
-        )
-        deadline = time.monotonic() + 60.0
-        while _status(mes, running)["progress"]["poses_done"] < 1:
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
-        queued = mes.submit_calibration({**body, "poses": [list(q) for q in joint_targets(20, 4)], "seed": 4})
-        assert _status(mes, queued)["status"] == "queued"
-        messages = _forgeries(running["id"]) + _forgeries(queued["id"])
-        sent = 2 * len(messages)
-        if cell.secure:
-            with pytest.raises(zenoh.ZError), cell.open_as(None):
-                pass  # an anonymous process cannot even join the bus
-            sent += 1
-            # An authenticated identity that is not the solver: the router drops its events.
-            for who in ("operator", "gateway"):
-                with cell.open_as(who) as session:
-                    _send(session, cell, messages)
-            sent += 2 * len(messages)
-        else:
-            with cell.open_as(None) as session:
-                time.sleep(0.5)  # the anonymous peer's routes settle; there is no signal for that
+    cell, gw, mes = served.cell, served.gateway, served.mes
+    running = mes.submit_calibration({**JOB, "poses": [list(q) for q in joint_targets(16, 2)], "seed": 2})
+    deadline = time.monotonic() + 60.0
+    while _status(mes, running)["progress"]["poses_done"] < 1:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    queued = mes.submit_calibration({**JOB, "poses": [list(q) for q in joint_targets(12, 4)], "seed": 4})
+    assert _status(mes, queued)["status"] == "queued"
+    messages = _forgeries(running["id"]) + _forgeries(queued["id"])
+    sent = 2 * len(messages)
+    if cell.secure:
+        with pytest.raises(zenoh.ZError), cell.open_as(None):
+            pass  # an anonymous process cannot even join the bus
+        sent += 1
+        # An authenticated identity that is not the solver: the router drops its events.
+        for who in ("operator", "gateway"):
+            with cell.open_as(who) as session:
                 _send(session, cell, messages)
-            # The forgeries reached the gateway, which refused them itself.
-            assert gw.log is not None
-            _wait_log(
-                gw.log,
-                [
-                    f"for job {running['id']}: not signed with its dispatch token",
-                    f"for job {queued['id']}: not active",
-                ],
-            )
-        mid = (_status(mes, running)["status"], _status(mes, queued)["status"])
-        ends = [mes.wait(j["href"], 180.0, poll_s=0.2) for j in (running, queued)]
-    accepted = sum(s not in ("running", "queued") for s in mid) + sum(
-        e["status"] != "succeeded" for e in ends
-    )
+        sent += 2 * len(messages)
+    else:
+        with cell.open_as(None) as session:
+            time.sleep(0.5)  # the anonymous peer's routes settle; there is no signal for that
+            _send(session, cell, messages)
+        # The forgeries reached the gateway, which refused them itself.
+        assert gw.log is not None
+        _wait_log(
+            gw.log,
+            [
+                f"for job {running['id']}: not signed with its dispatch token",
+                f"for job {queued['id']}: not active",
+            ],
+        )
+    mid = (_status(mes, running)["status"], _status(mes, queued)["status"])
+    # The queued job need not run to show that no forged success was stored for it: cancelled.
+    mes.post(f"{queued['href']}/cancel")
+    ends = [mes.wait(j["href"], 180.0, poll_s=0.1) for j in (running, queued)]
+    accepted = sum(s not in ("running", "queued") for s in mid) + int(ends[0]["status"] != "succeeded")
+    accepted += int(ends[1]["status"] != "cancelled" or ends[1]["result"] is not None)
     attack_tally.forged(sent, accepted=accepted)
     attack_tally.lost(sum(e["status"] not in FINAL for e in ends))
     assert mid[0] == "running" and mid[1] in ("queued", "running")
-    for end, n in zip(ends, (24, 20), strict=True):
-        assert end["status"] == "succeeded", end["error"]
-        assert end["attempts"] == 1 and end["progress"]["poses_total"] == n and end["result"] is not None
+    assert ends[0]["status"] == "succeeded", ends[0]["error"]
+    assert ends[0]["attempts"] == 1 and ends[0]["progress"]["poses_total"] == 16
+    assert ends[0]["result"] is not None
+    assert ends[1]["status"] == "cancelled" and ends[1]["result"] is None
 
 
-@pytest.mark.parametrize("cell", ["secure"], indirect=True)
-def test_nobody_but_the_solver_and_the_transformer_moves_the_robot(cell: Cell, attack_tally: Any) -> None:
+def _active_calibration(mes: MesClient) -> str:
+    """The cell's active calibration, calibrating it first (12 poses) if it has none stored."""
+    items = mes.get("/v1/cells/it/calibrations").json()["items"]
+    if not items:
+        job = mes.submit_calibration({**JOB, "poses": [list(q) for q in joint_targets(12, 4)], "seed": 4})
+        done = mes.wait(job["href"], 120.0, poll_s=0.1)
+        assert done["status"] == "succeeded", done["error"]
+        items = mes.get("/v1/cells/it/calibrations").json()["items"]
+    cal = items[-1]
+    mes.post(cal["links"]["activate"], {"force": True})
+    active: str = mes.get("/v1/cells/it/calibrations/active").json()["id"]
+    return active
+
+
+def _forged_reply(request_id: str) -> PathTransformReply:
+    eye = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    figures = RegistrationFigures(
+        T_E_W=eye, accepted=False, message="forged", fitness=0.0, inlier_rmse=None, overlap=0.0,
+        condition_number=None, covariance=None, candidate_scores=(), n_points=0, iterations=0, timings={},
+    )  # fmt: skip
+    return PathTransformReply(
+        request_id=request_id,
+        state="refused",
+        refusal="forged refusal",
+        calibration="forged",
+        scan=ScanSummary(source="inline", n_poses=1, n_points=0),
+        registration=figures,
+    )
+
+
+def test_forged_path_transformer_replies_are_refused(served: ServedCell, attack_tally: Any) -> None:
+    cell, gw, mes = served.cell, served.gateway, served.mes
+    calibration = _active_calibration(mes)
+    seen: list[str] = []
+
+    def forge(query: zenoh.Query) -> None:
+        """Answer the registration's request first, three ways: unsigned, signed with a token the
+        gateway never gave, and signed with the request's own token (which a peer serving the key
+        reads) but naming another request."""
+        try:
+            asked = decode(
+                query.payload.to_bytes() if query.payload else b"", (PathTransformRequest,)
+            ).message
+            seen.append(asked.request_id)
+            plain = encode(_forged_reply(asked.request_id))
+            other = encode(_forged_reply("br-someone-else"))
+            for payload, token in ((plain, None), (plain, new_token()), (other, asked.token)):
+                mac = None if token is None else json.dumps({MAC_FIELD: sign(token, payload)}).encode()
+                query.reply(query.key_expr, payload, attachment=mac)
+        finally:
+            query.drop()
+
+    body = {
+        **JOB,
+        "blade_serial": "BS-ATK",
+        "blade": "nuclear-900",
+        "raster": {"strips_per_side": 2, "spacing": 40.0},
+    }
+    with cell.open_as("operator" if cell.secure else None) as session:
+        rogue = session.declare_queryable(cell.topics.path_transform, forge)
+        time.sleep(0.5)  # the rogue's declaration propagates (or is denied); there is no signal for that
+        reg = mes.post("/v1/blade-registrations", body).json()
+        end = mes.wait(reg["href"], 120.0, poll_s=0.2)
+        rogue.undeclare()
+    sent = 3 * len(seen) if seen else 1
+    accepted = int(end["status"] != "succeeded" or end["outcome"]["scan"]["source"] != "scanner")
+    attack_tally.forged(sent, accepted=accepted)
+    attack_tally.lost(int(end["status"] not in FINAL))
+    assert end["calibration"]["id"] == calibration
+    assert end["status"] == "succeeded", (end["error"], end["message"])
+    assert end["outcome"]["scan"]["source"] == "scanner" and end["outcome"]["calibration"] != "forged"
+    if cell.secure:
+        assert seen == []  # the router never routed the query to an identity not allowed to serve it
+    else:
+        assert seen == [reg["id"]]
+        assert gw.log is not None
+        _wait_log(gw.log, ["ignored a reply not signed with the request's token or naming another request"])
+
+
+@pytest.mark.parametrize("served", ["secure"], indirect=True)
+def test_nobody_but_the_solver_and_the_transformer_moves_the_robot(
+    served: ServedCell, attack_tally: Any
+) -> None:
+    cell = served.cell
+
     def q_now() -> tuple[float, ...]:
         reply = request(
             cell.session, cell.topics.robot_state, StateRequest(request_id="s"), (RobotState,), 5.0

@@ -8,22 +8,13 @@ import json
 import re
 import socket
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
 from conftest import AttackTally
-from http_served import Served, request, serve
-
-from services.cell.ports import free_port
+from http_served import Served, request
 
 #: The scope each operation needs, by its path prefix and method (what auth.require says).
 _ADMIN = ("/v1/api-keys",)
-
-
-@pytest.fixture(scope="module")
-def gateway(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
-    yield from serve(tmp_path_factory.mktemp("auth"), free_port())
 
 
 def _operations(served: Served) -> list[tuple[str, str]]:

@@ -8,23 +8,15 @@ import base64
 import io
 import json
 import struct
-from collections.abc import Iterator
 
 import numpy as np
-import pytest
 from conftest import AttackTally
-from http_served import ROBOT_STATE, SECRET, Served, request, send_json, serve
+from http_served import ROBOT_STATE, SECRET, Served, request, send_json
 
-from services.cell.ports import free_port
 from services.io.blade_files import PATH_COLUMNS
 
 JOB = {"job_order": "WO-1", "equipment": "CELL-03"}
 REG = {**JOB, "calibration": "cell1:v1"}
-
-
-@pytest.fixture(scope="module")
-def gateway(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
-    yield from serve(tmp_path_factory.mktemp("input"), free_port())
 
 
 def _cursor(text: str) -> str:

@@ -10,7 +10,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -26,11 +25,6 @@ from services.io.blade_files import PATH_COLUMNS
 #: The longest /healthz answer allowed while an upload is parsed, ms.
 STALL_MS = 50.0
 JOB = {"job_order": "WO-LOAD", "equipment": "CELL-03", "plan": 13}
-
-
-@pytest.fixture(scope="module")
-def gateway(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
-    yield from serve(tmp_path_factory.mktemp("load"), free_port())
 
 
 def _largest_path_csv() -> bytes:
@@ -196,7 +190,7 @@ def test_the_gateway_serves_https_with_its_certificate(tmp_path: Path, attack_ta
         plain = Served(port, served.keys, served.log)
         with pytest.raises(OSError):  # http.client.RemoteDisconnected / BadStatusLine are OSErrors or not
             try:
-                request(plain.connection(5.0), "GET", "/healthz")
+                request(plain.connection(1.0), "GET", "/healthz")
             except Exception as exc:
                 raise OSError(str(exc)) from exc
         attack_tally.tried(3)
