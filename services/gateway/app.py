@@ -16,7 +16,8 @@ from services.gateway.blobs import BlobStore
 from services.gateway.cellbus import CellBus, ZenohCellBus
 from services.gateway.cellowner import CellOwner
 from services.gateway.computed import ComputedOnce
-from services.gateway.guards import ApiKeyFirst, BodyLimit, ErrorGuard
+from services.gateway.db import Database
+from services.gateway.guards import ApiKeyFirst, BodyLimit, ErrorGuard, WritesNeedTheDatabase
 from services.gateway.jobs import JobEngine
 from services.gateway.metrics import Metrics
 from services.gateway.offload import Offload
@@ -115,8 +116,8 @@ def create_app(
 
 def _outermost_guards(app: FastAPI, settings: GatewaySettings) -> None:
     """Run every request in its correlation id's log context, then through the guards of
-    :mod:`services.gateway.guards` (errors, API key, body size), outside even Starlette's error
-    handler.
+    :mod:`services.gateway.guards` (errors, API key, the database for writes, body size), outside
+    even Starlette's error handler.
 
     ``add_middleware`` would put :class:`CorrelationMiddleware` inside ``ServerErrorMiddleware``,
     so a 500 would leave without the ``X-Correlation-ID`` header and its log line without the id;
@@ -125,7 +126,12 @@ def _outermost_guards(app: FastAPI, settings: GatewaySettings) -> None:
     build = app.build_middleware_stack
 
     def stack() -> ASGIApp:
-        guarded = ApiKeyFirst(BodyLimit(build(), settings), app.state.keys, lambda: app.state.db)
+        def db() -> Database:  # opened by the lifespan, after the stack is built
+            database: Database = app.state.db
+            return database
+
+        writes = WritesNeedTheDatabase(BodyLimit(build(), settings), db)
+        guarded = ApiKeyFirst(writes, app.state.keys, db)
         return CorrelationMiddleware(ErrorGuard(guarded))
 
     app.build_middleware_stack = stack  # type: ignore[method-assign]

@@ -9,7 +9,11 @@ In order, outermost first (inside the correlation id's log context):
 2. :class:`ApiKeyFirst` — every ``/v1`` request is authenticated from its ``X-API-Key`` header
    before any of its body is read (an anonymous 50 MB body was parsed before its 401); the
    principal is handed to the routes' scope checks (:func:`services.gateway.auth.require`).
-3. :class:`BodyLimit` — the body is read here, before routing, and refused with ``413`` past the
+3. :class:`WritesNeedTheDatabase` — a ``/v1`` write (any method but GET/HEAD/OPTIONS) is refused
+   with ``503`` and a one-line detail naming the database when it is not the one opened at start
+   (deleted or replaced under the gateway: a ``202`` then would be a job nobody will find), the
+   check :meth:`Database.checked_identity` remembered for :data:`IDENTITY_MAX_AGE_S`.
+4. :class:`BodyLimit` — the body is read here, before routing, and refused with ``413`` past the
    limit of its route: :attr:`GatewaySettings.gateway_max_upload_bytes` for the uploads,
    :attr:`GatewaySettings.gateway_max_body_bytes` for every other body.
 """
@@ -41,6 +45,12 @@ API_PREFIX = "/v1/"
 UPLOAD_PATHS = frozenset(
     f"{API_PREFIX}{p}" for p in ("blade-models", "paths", "blade-scans", "calibration-datasets")
 )
+
+
+#: How long a database identity check answers for the write requests that follow, s.
+IDENTITY_MAX_AGE_S = 1.0
+#: Methods that change nothing.
+READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 
 
 async def _answer(scope: Scope, receive: Receive, send: Send, doc: dict[str, Any], **headers: str) -> None:
@@ -110,6 +120,31 @@ class ApiKeyFirst:
             await _answer(scope, receive, send, doc, **CHALLENGE)
             return
         scope_state(scope)[PRINCIPAL_STATE] = principal
+        await self.app(scope, receive, send)
+
+
+class WritesNeedTheDatabase:
+    """Refuse ``/v1`` writes with ``503`` while the database is not the one opened at start.
+
+    ``db`` gives the gateway's database once the lifespan has opened it.
+    """
+
+    def __init__(self, app: ASGIApp, db: Callable[[], Database]) -> None:
+        self.app, self.db = app, db
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if (
+            scope["type"] != "http"
+            or not scope["path"].startswith(API_PREFIX)
+            or scope.get("method") in READ_METHODS
+        ):
+            await self.app(scope, receive, send)
+            return
+        why = await run_in_threadpool(self.db().checked_identity, IDENTITY_MAX_AGE_S)
+        if why is not None:
+            doc = problem("database-unavailable", 503, f"writes are refused: {why}", scope["path"])
+            await _answer(scope, receive, send, doc, **{"Retry-After": "30"})
+            return
         await self.app(scope, receive, send)
 
 

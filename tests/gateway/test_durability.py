@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from schemas.jobs import ProgressEvent, ResultEvent
 from services.bus import encode
 from services.bus.signing import Signed, new_token, sign
 from services.gateway.cellbus import JobEvent
+from services.gateway.guards import IDENTITY_MAX_AGE_S
 from services.gateway.startup import StartupError, open_database
 
 JOB = {"job_order": "WO-1", "equipment": "CELL-03", "plan": 20, "seed": 3}
@@ -154,3 +156,23 @@ def test_a_bad_database_stops_the_gateway_with_one_line_and_exit_2(tmp_path: Pat
     assert run.returncode == 2, run.stderr
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("grindcell gateway: database ") and str(db) in lines[0]
+
+
+def test_writes_are_refused_with_503_naming_the_database_once_it_is_deleted(gateway: Gateway) -> None:
+    before = gateway.client.post("/v1/calibration-jobs", json=JOB, headers=gateway.headers())
+    assert before.status_code == 202
+    db = gateway.settings.gateway_data_dir / "gateway.sqlite3"
+    for f in gateway.settings.gateway_data_dir.glob("gateway.sqlite3*"):
+        f.unlink()
+    time.sleep(IDENTITY_MAX_AGE_S + 0.1)  # the check is remembered for this long
+    for path, body in (
+        ("/v1/calibration-jobs", {**JOB, "seed": 9}),
+        (f"{before.json()['href']}/cancel", None),
+        ("/v1/api-keys", {"name": "late", "scopes": ["read"]}),
+    ):
+        r = gateway.client.post(path, json=body, headers=gateway.headers("admin"))
+        assert r.status_code == 503, (path, r.text)
+        detail = r.json()["detail"]
+        assert detail == f"writes are refused: the database file {db} is gone", detail
+    # Without a key the answer is still 401: strangers learn nothing of the database.
+    assert gateway.client.post("/v1/calibration-jobs", json=JOB).status_code == 401

@@ -3,12 +3,16 @@ or any SQLAlchemy URL (PostgreSQL); the schema is brought up to date with Alembi
 
 A :class:`Database` remembers what it opened: the SQLite file's device and inode, and a boot row
 it writes (:meth:`Database.mark_boot`). :meth:`Database.identity_problem` says when the file was
-deleted or replaced under the running gateway, which ``/readyz`` reports.
+deleted or replaced under the running gateway, which ``/readyz`` reports;
+:meth:`Database.checked_identity` is the same check remembered for a short while, which every
+write request pays (:class:`services.gateway.guards.WritesNeedTheDatabase`).
 """
 
 from __future__ import annotations
 
 import os
+import threading
+import time
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -70,6 +74,9 @@ class Database:
         self._inode = _inode(self.file)
         #: The id of the row :meth:`mark_boot` wrote (None before).
         self.boot_id: str | None = None
+        #: :meth:`checked_identity`'s last answer and when it was found (monotonic).
+        self._checked: tuple[float, str | None] | None = None
+        self._checking = threading.Lock()
         self.engine = make_engine(url)
         self._sessions = sessionmaker(self.engine, expire_on_commit=False)
         #: SQLite only: one connection of its own for point reads on the event loop (a polled
@@ -106,8 +113,28 @@ class Database:
         if self.boot_id is not None:
             with self.session() as s:
                 if s.get(GatewayBoot, self.boot_id) is None:
-                    return "the database lost the row written at start"
+                    return f"the database {self.name} lost the row written at start"
         return None
+
+    @property
+    def name(self) -> str:
+        """The database as a log line names it: the SQLite file, or the URL without its password."""
+        return (
+            str(self.file) if self.file is not None else self.engine.url.render_as_string(hide_password=True)
+        )
+
+    def checked_identity(self, max_age_s: float) -> str | None:
+        """:meth:`identity_problem`, found at most ``max_age_s`` ago (one check at a time); a
+        database that does not answer is a problem too (its error named)."""
+        with self._checking:
+            now = time.monotonic()
+            if self._checked is None or now - self._checked[0] > max_age_s:
+                try:
+                    found = self.identity_problem()
+                except Exception as exc:
+                    found = f"the database {self.name} does not answer: {type(exc).__name__}"
+                self._checked = (now, found)
+            return self._checked[1]
 
     def dispose(self) -> None:
         """Close the pools' connections."""
