@@ -81,11 +81,8 @@ def request(
     CodecError
         The reply is not one of ``reply_types``.
     """
-    signed = (
-        {}
-        if token is None
-        else {"target": zenoh.QueryTarget.ALL, "consolidation": zenoh.ConsolidationMode.NONE}
-    )
+    # A signed request goes to every queryable on the key, each reply kept: a forged one must not
+    # hide the service's (the default, "best matching" and one reply per key, might).
     replies = session.get(
         key,
         payload=frame_payload(message, arrays, pool_of(session)),
@@ -93,7 +90,8 @@ def request(
         congestion_control=zenoh.CongestionControl.BLOCK,
         cancellation_token=cancel,
         attachment=_context_attachment(),
-        **signed,
+        target=None if token is None else zenoh.QueryTarget.ALL,
+        consolidation=None if token is None else zenoh.ConsolidationMode.NONE,
     )
     first_error: BusError | None = None
     forged = 0
