@@ -70,6 +70,7 @@ def create_app(
             kfold=settings.gateway_kfold,
             archive=settings.solver_archive_dir,
             grace_s=settings.gateway_solver_grace_s,
+            quiet_s=settings.gateway_quiet_job_s,
         )
         blobs = BlobStore(data / "blobs")
         regs = RegistrationEngine(db, bus, store, blobs, cell, settings.gateway_dispatch_interval_s)

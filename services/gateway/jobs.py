@@ -13,7 +13,10 @@ this gateway has a link to the bus; a gateway cut off itself (frozen, its link d
 the bus to come back. "Running": it goes on listening; "finished": the job is completed from the
 signed result the solver kept; "unknown" or no answer: failed with the reason. At start, an active
 job left by a previous gateway is settled the same way, and one the solver does not know is
-handed to it again; with the solver absent it is failed with the reason.
+handed to it again; with the solver absent it is failed with the reason. A running job that sent
+no event for ``quiet_s`` while the solver's token stayed (an event lost: the result would never
+come) is asked about the same way (:meth:`JobEngine.check_quiet`): "finished" completes it from
+the solver's kept result, "running" leaves it be, "unknown" fails it.
 
 Whatever is done for a job runs in its log context (:func:`job_context`): its id and the
 correlation id of the request that submitted it, which the bus forwards with every request.
@@ -25,7 +28,7 @@ import logging
 import time
 import uuid
 from contextlib import AbstractContextManager
-from datetime import datetime
+from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any, Literal
 
@@ -113,6 +116,7 @@ class JobEngine(Worker):
     ----------
     archive : the solver's archive folder (its ``GRINDCELL_SOLVER_ARCHIVE_DIR``).
     grace_s : how long a job whose solver left may go unanswered (with the bus reachable), s.
+    quiet_s : how long a running job may send no event before the solver is asked about it, s.
     """
 
     def __init__(
@@ -126,6 +130,7 @@ class JobEngine(Worker):
         kfold: int,
         archive: Path,
         grace_s: float,
+        quiet_s: float = 60.0,
     ) -> None:
         super().__init__("gateway-dispatch", interval_s, join_s=5.0)
         self.db = db
@@ -135,6 +140,9 @@ class JobEngine(Worker):
         self.kfold = kfold
         self.archive = archive
         self.grace_s = grace_s
+        self.quiet_s = quiet_s
+        #: When :meth:`check_quiet` looks next (monotonic).
+        self._next_quiet_check = 0.0
         #: Jobs whose state must be re-read from the solver → when to give up on it (monotonic).
         self._unsettled: dict[str, float] = {}
         #: Accepted successes waiting to be verified and stored, and those being so (by job id).
@@ -157,8 +165,9 @@ class JobEngine(Worker):
         self.start_loop()
 
     def step(self) -> None:
-        """Settle the jobs whose solver went away, then dispatch."""
+        """Settle the jobs whose solver went away, ask about the quiet ones, then dispatch."""
         self.reconcile()
+        self.check_quiet()
         self.dispatch()
 
     def wait_s(self) -> float:
@@ -237,6 +246,48 @@ class JobEngine(Worker):
                 if job is not None and job.status in ACTIVE_STATUSES:
                     with job_context(job):
                         self._settle(job, status, unknown="fail")
+            self._store_pending()
+
+    def check_quiet(self) -> None:
+        """Ask the solver about every running job that sent no event for :attr:`quiet_s` (looked
+        for every ``quiet_s / 2``): one it finished is completed from its kept result."""
+        now = time.monotonic()
+        if now < self._next_quiet_check:
+            return
+        self._next_quiet_check = now + self.quiet_s / 2
+        since = utcnow() - timedelta(seconds=self.quiet_s)
+        with self.db.session() as s:
+            quiet = list(
+                s.scalars(
+                    select(CalibrationJob.id).where(
+                        CalibrationJob.status == "running", CalibrationJob.updated_at < since
+                    )
+                )
+            )
+        for job_id in quiet:
+            if job_id in self._unsettled or job_id in self._verifying:
+                continue
+            try:
+                status = self.bus.job_status(job_id)
+            except BusError as exc:
+                log.info(
+                    "job %s: quiet for %g s and the solver did not answer: %s", job_id, self.quiet_s, exc
+                )
+                continue
+            if status.state == "running":
+                continue
+            with self.cell.deciding(), self.db.session() as s:
+                job = _by_id(s, job_id)
+                if job is None or job.status != "running" or job_id in self._verifying:
+                    continue  # its result came meanwhile
+                with job_context(job):
+                    log.warning(
+                        "job %s: no event for %g s and the solver says %s: settling it from the solver",
+                        job_id,
+                        self.quiet_s,
+                        status.state,
+                    )
+                    self._settle(job, status, unknown="fail")
             self._store_pending()
 
     def _give_up(self, job_id: str, exc: BusError) -> None:

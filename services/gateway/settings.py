@@ -75,6 +75,12 @@ class GatewaySettings(BusSettings):
         description="How long a job whose solver left the bus may go unanswered (the bus reachable) "
         "before it is failed, s; meanwhile its state is re-read from the solver.",
     )
+    gateway_quiet_job_s: PositiveFloat = Field(
+        default=60.0,
+        description="A running job that sent no event for this long is asked about (its solver is "
+        "still on the bus: an event may have been lost) and, finished, completed from the solver's "
+        "kept result, s.",
+    )
     solver_archive_dir: Path = Field(
         default=Path("grindcell-runs"),
         description="The calibration solver's archive (the solver's own variable): results are read "

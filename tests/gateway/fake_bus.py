@@ -68,8 +68,11 @@ class FakeBus:
         alive: list[str] | None = None,
         hold: threading.Event | None = None,
         survive_close: bool = False,
+        drop_results: bool = False,
     ) -> None:
         self.archive = archive
+        #: Result events are kept in the archive but never delivered (lost on the way).
+        self.drop_results = drop_results
         #: A job goes on after the gateway closed the bus (the solver outlives a gateway restart).
         self.survive_close = survive_close
         self.alive = list(SERVICES if alive is None else alive)
@@ -118,6 +121,8 @@ class FakeBus:
             if isinstance(message, ResultEvent):
                 record_result(self.archive / start.job_id, signed)
                 self._running = None
+                if self.drop_results:
+                    return
             self.deliver(JobEvent(message, signed))
 
         return publish

@@ -58,9 +58,9 @@ def settings_for(tmp: Path, archive: Path | None = None) -> GatewaySettings:
     )
 
 
-def open_gateway(tmp: Path, bus: FakeBus) -> Iterator[Gateway]:
-    """A running gateway on ``tmp`` with ``bus``, and keys of each scope."""
-    settings = settings_for(tmp, bus.archive)
+def open_gateway(tmp: Path, bus: FakeBus, **overrides: Any) -> Iterator[Gateway]:
+    """A running gateway on ``tmp`` with ``bus`` (and settings ``overrides``), and keys of each scope."""
+    settings = settings_for(tmp, bus.archive).model_copy(update=overrides)
     app = create_app(settings, lambda _: bus)
     with TestClient(app) as client:
         keys = {"admin": ADMIN_KEY}

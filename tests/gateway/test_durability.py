@@ -113,6 +113,20 @@ def test_a_job_that_finished_during_a_restart_is_completed_not_run_again(tmp_pat
     assert done["attempts"] == 1 and len(bus.submitted) == 1
 
 
+def test_a_result_event_lost_while_the_solver_stays_is_read_from_the_solver(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    bus = FakeBus(tmp_path / "runs", drop_results=True)
+    for gw in open_gateway(tmp_path, bus, gateway_quiet_job_s=1.0):
+        job = gw.client.post("/v1/calibration-jobs", json=JOB, headers=gw.headers()).json()
+        bus.wait_job_end()  # the solver finished and kept its result; the event never came
+        assert "calibration_solver" in bus.alive
+        done = gw.wait_job(job["id"], lambda j: j["status"] in FINAL, 60.0)
+    assert done["status"] == "succeeded", done["error"]
+    assert done["attempts"] == 1 and done["result"] is not None and len(bus.submitted) == 1
+    assert f"job {job['id']}: no event for 1 s and the solver says finished" in caplog.text
+
+
 def test_readyz_notices_the_database_deleted_under_it(gateway: Gateway) -> None:
     assert gateway.client.get("/readyz").json()["checks"]["database"] == "ok"
     for f in gateway.settings.gateway_data_dir.glob("gateway.sqlite3*"):
