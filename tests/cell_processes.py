@@ -76,8 +76,9 @@ class Cell:
 
 
 @contextmanager
-def running_cell(tmp_path: Path, secure: bool = True) -> Iterator[Cell]:
-    """Start the cell's processes (and, secure, its router); yield once every service is alive."""
+def running_cell(tmp_path: Path, secure: bool = True, *, wait_alive: bool = True) -> Iterator[Cell]:
+    """Start the cell's processes (and, secure, its router); yield once every service is alive
+    (``wait_alive``; else at once, the router listening, for the caller to start more beside)."""
     base = free_base_port()
     env = {
         "GRINDCELL_LEASE_MS": "1000",
@@ -106,7 +107,8 @@ def running_cell(tmp_path: Path, secure: bool = True) -> Iterator[Cell]:
         launcher.start()
         with bus_session(launcher.client_settings("operator", lease_ms=1000)) as session:
             c = Cell(launcher, session, Topics(CELL), tmp_path / "runs", tmp_path / "store", base)
-            c.wait_alive()
+            if wait_alive:
+                c.wait_alive()
             yield c
     finally:
         launcher.stop()
@@ -153,8 +155,13 @@ class ServedCell:
 @contextmanager
 def served_cell(folder: Path, secure: bool = True) -> Iterator[ServedCell]:
     """A cell (:func:`running_cell`) and its gateway (:func:`running_gateway`), ready (``/readyz``):
-    for module-scoped fixtures, so that tests which each need only a job or two share one start."""
-    with running_cell(folder, secure) as cell, running_gateway(cell, folder / "gw") as (gw, mes):
+    for module-scoped fixtures, so that tests which each need only a job or two share one start.
+    The gateway starts beside the services, not after them."""
+    with (
+        running_cell(folder, secure, wait_alive=False) as cell,
+        running_gateway(cell, folder / "gw") as (gw, mes),
+    ):
+        cell.wait_alive()
         wait_ready_http(mes)
         yield ServedCell(cell, gw, mes)
 

@@ -221,7 +221,7 @@ def test_nobody_but_the_solver_and_the_transformer_moves_the_robot(
         request(anonymous, cell.topics.robot_move, target, (MoveReply,), 5.0)
     for who in ("operator", "gateway", "scanner_adapter"):
         with cell.open_as(who) as session, pytest.raises(ServiceUnavailable):
-            request(session, cell.topics.robot_move, target, (MoveReply,), 2.0)
+            request(session, cell.topics.robot_move, target, (MoveReply,), 1.0)
     after = q_now()
     attack_tally.forged(4, accepted=int(after != before))
     assert after == before

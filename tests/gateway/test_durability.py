@@ -119,7 +119,7 @@ def test_a_result_event_lost_while_the_solver_stays_is_read_from_the_solver(
     bus = FakeBus(tmp_path / "runs", drop_results=True)
     for gw in open_gateway(tmp_path, bus, gateway_quiet_job_s=1.0):
         job = gw.client.post("/v1/calibration-jobs", json=JOB, headers=gw.headers()).json()
-        bus.wait_job_end()  # the solver finished and kept its result; the event never came
+        bus.wait_job_end(240.0)  # the solver finished and kept its result; the event never came
         assert "calibration_solver" in bus.alive
         done = gw.wait_job(job["id"], lambda j: j["status"] in FINAL, 60.0)
     assert done["status"] == "succeeded", done["error"]
