@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -145,7 +145,7 @@ def running_gateway(
 
 @dataclass
 class ServedCell:
-    """A running cell with its gateway, shared by the tests of a module (see :func:`served_cell`)."""
+    """A running cell with its gateway, shared by the tests of a module (see :func:`served_cells`)."""
 
     cell: Cell
     gateway: GatewayProcess
@@ -153,17 +153,24 @@ class ServedCell:
 
 
 @contextmanager
-def served_cell(folder: Path, secure: bool = True) -> Iterator[ServedCell]:
-    """A cell (:func:`running_cell`) and its gateway (:func:`running_gateway`), ready (``/readyz``):
-    for module-scoped fixtures, so that tests which each need only a job or two share one start.
-    The gateway starts beside the services, not after them."""
-    with (
-        running_cell(folder, secure, wait_alive=False) as cell,
-        running_gateway(cell, folder / "gw") as (gw, mes),
-    ):
-        cell.wait_alive()
-        wait_ready_http(mes)
-        yield ServedCell(cell, gw, mes)
+def served_cells(folder: Path, modes: tuple[str, ...] = ("secure", "dev")) -> Iterator[dict[str, ServedCell]]:
+    """A cell (:func:`running_cell`) and its gateway (:func:`running_gateway`) per mode ("secure",
+    or "dev": the development peer mode), each ready (``/readyz``), by mode: for module-scoped
+    fixtures, so that tests which each need only a job or two share one start. Every process of
+    every mode starts at once (a gateway beside its services), then each is waited on: a start
+    is mostly waiting for imports, which overlap."""
+    with ExitStack() as stack:
+        cells = {
+            mode: stack.enter_context(running_cell(folder / mode, mode == "secure", wait_alive=False))
+            for mode in modes
+        }
+        gateways = {
+            mode: stack.enter_context(running_gateway(c, folder / mode / "gw")) for mode, c in cells.items()
+        }
+        for mode, c in cells.items():
+            c.wait_alive()
+            wait_ready_http(gateways[mode][1])
+        yield {mode: ServedCell(c, *gateways[mode]) for mode, c in cells.items()}
 
 
 def wait_ready_http(client: MesClient) -> None:

@@ -2,8 +2,8 @@
 access control, a password per identity) and in the development peer mode (anyone on the host is
 a peer): no forged progress, result or path-transformer reply changes a job or a registration,
 and in secure mode nobody but the solver and the path transformer moves the robot. One cell and
-gateway per mode serve every test of the module (a start costs ~10 s). Job outcomes are asserted;
-the tally counts what was tried."""
+gateway per mode, started together, serve every test of the module (a start costs ~10 s). Job
+outcomes are asserted; the tally counts what was tried."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 import zenoh
-from cell_processes import Cell, ServedCell, joint_targets, served_cell
+from cell_processes import Cell, ServedCell, joint_targets, served_cells
 
 from schemas.bus import BusMessage
 from schemas.jobs import ProgressEvent, ResultEvent
@@ -30,10 +30,16 @@ FINAL = ("succeeded", "failed", "cancelled")
 JOB = {"job_order": "WO-ATK", "equipment": "CELL-IT"}
 
 
-@pytest.fixture(scope="module", params=["secure", "dev"])
-def served(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServedCell]:
-    with served_cell(tmp_path_factory.mktemp(request.param), secure=request.param == "secure") as s:
-        yield s
+@pytest.fixture(scope="module")
+def cells(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, ServedCell]]:
+    """Both modes' cells and gateways, started together once for the module."""
+    with served_cells(tmp_path_factory.mktemp("cells")) as both:
+        yield both
+
+
+@pytest.fixture(params=["secure", "dev"])
+def served(request: pytest.FixtureRequest, cells: dict[str, ServedCell]) -> ServedCell:
+    return cells[request.param]
 
 
 def _forgeries(job_id: str) -> list[BusMessage]:
