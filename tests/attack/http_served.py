@@ -115,6 +115,7 @@ def serve(tmp: Path, port: int, tls: tuple[Path, Path] | None = None) -> Iterato
             )
             assert status == 201
             served.keys[scope] = headers["x-api-key-secret"]
+        conn.close()  # an open keep-alive connection holds up the child's shutdown
         yield served
     finally:
         child.terminate()

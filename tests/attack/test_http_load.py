@@ -187,6 +187,7 @@ def test_the_gateway_serves_https_with_its_certificate(tmp_path: Path, attack_ta
         assert request(conn, "GET", "/healthz")[0] == 200
         status, _, _ = request(conn, "GET", "/v1/calibration-jobs", headers=served.headers("read"))
         assert status == 200
+        conn.close()  # an open keep-alive connection holds up the child's shutdown
         plain = Served(port, served.keys, served.log)
         with pytest.raises(OSError):  # http.client.RemoteDisconnected / BadStatusLine are OSErrors or not
             try:
