@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from schemas.jobs import ProgressEvent, ResultEvent
 from services.bus import encode
 from services.bus.signing import Signed, new_token, sign
 from services.gateway.cellbus import JobEvent
+from services.gateway.guards import IDENTITY_MAX_AGE_S
 from services.gateway.startup import StartupError, open_database
 
 JOB = {"job_order": "WO-1", "equipment": "CELL-03", "plan": 20, "seed": 3}
@@ -111,6 +113,20 @@ def test_a_job_that_finished_during_a_restart_is_completed_not_run_again(tmp_pat
     assert done["attempts"] == 1 and len(bus.submitted) == 1
 
 
+def test_a_result_event_lost_while_the_solver_stays_is_read_from_the_solver(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    bus = FakeBus(tmp_path / "runs", drop_results=True)
+    for gw in open_gateway(tmp_path, bus, gateway_quiet_job_s=1.0):
+        job = gw.client.post("/v1/calibration-jobs", json=JOB, headers=gw.headers()).json()
+        bus.wait_job_end(240.0)  # the solver finished and kept its result; the event never came
+        assert "calibration_solver" in bus.alive
+        done = gw.wait_job(job["id"], lambda j: j["status"] in FINAL, 60.0)
+    assert done["status"] == "succeeded", done["error"]
+    assert done["attempts"] == 1 and done["result"] is not None and len(bus.submitted) == 1
+    assert f"job {job['id']}: no event for 1 s and the solver says finished" in caplog.text
+
+
 def test_readyz_notices_the_database_deleted_under_it(gateway: Gateway) -> None:
     assert gateway.client.get("/readyz").json()["checks"]["database"] == "ok"
     for f in gateway.settings.gateway_data_dir.glob("gateway.sqlite3*"):
@@ -154,3 +170,23 @@ def test_a_bad_database_stops_the_gateway_with_one_line_and_exit_2(tmp_path: Pat
     assert run.returncode == 2, run.stderr
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("grindcell gateway: database ") and str(db) in lines[0]
+
+
+def test_writes_are_refused_with_503_naming_the_database_once_it_is_deleted(gateway: Gateway) -> None:
+    before = gateway.client.post("/v1/calibration-jobs", json=JOB, headers=gateway.headers())
+    assert before.status_code == 202
+    db = gateway.settings.gateway_data_dir / "gateway.sqlite3"
+    for f in gateway.settings.gateway_data_dir.glob("gateway.sqlite3*"):
+        f.unlink()
+    time.sleep(IDENTITY_MAX_AGE_S + 0.1)  # the check is remembered for this long
+    for path, body in (
+        ("/v1/calibration-jobs", {**JOB, "seed": 9}),
+        (f"{before.json()['href']}/cancel", None),
+        ("/v1/api-keys", {"name": "late", "scopes": ["read"]}),
+    ):
+        r = gateway.client.post(path, json=body, headers=gateway.headers("admin"))
+        assert r.status_code == 503, (path, r.text)
+        detail = r.json()["detail"]
+        assert detail == f"writes are refused: the database file {db} is gone", detail
+    # Without a key the answer is still 401: strangers learn nothing of the database.
+    assert gateway.client.post("/v1/calibration-jobs", json=JOB).status_code == 401
