@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
@@ -133,10 +134,13 @@ class FakeBus:
             self._on_event(event)
 
     def wait_job_end(self, timeout_s: float = 60.0) -> None:
-        """Until the fake solver's job thread has ended."""
-        if self._thread is not None:
-            self._thread.join(timeout_s)
-            assert not self._thread.is_alive()
+        """Until the fake solver has been handed a job and its job thread has ended."""
+        deadline = time.monotonic() + timeout_s
+        while (thread := self._thread) is None or thread.ident is None:  # not handed or not started yet
+            assert time.monotonic() < deadline, "no job was handed to the fake solver"
+            time.sleep(0.01)
+        thread.join(max(deadline - time.monotonic(), 0.0))
+        assert not thread.is_alive()
 
     def job_status(self, job_id: str) -> JobStatus:
         if "calibration_solver" not in self.alive or not self.link:
@@ -244,10 +248,16 @@ class FakeBus:
             self._on_event(Presence(service, False))
 
     def cut(self) -> None:
-        """This process loses its link: every service seems to leave, events are lost."""
-        for s in list(self.alive):
-            self.deliver(Presence(s, False))
+        """This process loses its link: every service seems to leave, events are lost.
+
+        The link goes first, as with Zenoh: the tokens' loss is reported once the link is down, so
+        a gateway that asks the solver about it then cannot reach it (asked before, it was told
+        "running" and lost the result event that came during the cut).
+        """
         self.link = False
+        for s in list(self.alive):
+            if self._on_event is not None:
+                self._on_event(Presence(s, False))
 
     def rejoin(self) -> None:
         """The link is back: the services' tokens are seen again."""
