@@ -41,7 +41,7 @@ from libcal.identification._scans import (
     calibrate_from_scans,
     fit_scans,
 )
-from libcal.identification._weighting import CentreNoise
+from libcal.identification._weighting import CentreNoise, ComponentEstimate
 
 __all__ = [
     "DEGREES_FACTOR",
@@ -54,6 +54,7 @@ __all__ = [
     "TUKEY_C",
     "CalibrationResult",
     "CentreNoise",
+    "ComponentEstimate",
     "FixedParameter",
     "Identifiability",
     "Implausible",

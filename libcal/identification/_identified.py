@@ -26,6 +26,7 @@ from libcal.identification._solver import NormalEquations, Solution, levenberg_m
 from libcal.identification._sphere_centre import Evaluations, joint_columns
 from libcal.identification._weighting import (
     CentreNoise,
+    ComponentEstimate,
     centre_covariance,
     estimate_components,
     joint_gram,
@@ -228,6 +229,7 @@ def calibrate_identified(
             )
     dof = max(3 * int(inliers.sum()) - len(cols), 1)
     noise_used: CentreNoise | None = None
+    vce: ComponentEstimate | None = None
     noise_note = ""
     huber_only = robust == "huber" and not outlier_rejection  # its weights are the robust ones
     weigh = (
@@ -244,7 +246,7 @@ def calibrate_identified(
         G = joint_gram(joint_columns(sol.model, J_all))
         if s2_q is None:
             s2_q = s2_start / 2 / float(np.mean(np.trace(G, axis1=1, axis2=2)) / 3)
-        s2_s, s2_q, _ = estimate_components(
+        vce = estimate_components(
             r_all[inliers],
             J_all[inliers][:, :, cols],
             G[inliers],
@@ -253,7 +255,7 @@ def calibrate_identified(
             scanner_free=given.scanner_sigma is None,
             joint_free=given.joint_sigma is None,
         )
-        noise_used = CentreNoise(float(np.sqrt(s2_s)), float(np.sqrt(s2_q or 0.0)))
+        noise_used = CentreNoise(float(np.sqrt(vce.s2_scanner)), float(np.sqrt(vce.s2_joint)))
     if noise_used is not None:
         sigma_s, sigma_q = float(noise_used.scanner_sigma or 0.0), float(noise_used.joint_sigma or 0.0)
         G = joint_gram(joint_columns(sol.model, evaluations.raw(sol.model)[1]))
@@ -264,7 +266,7 @@ def calibrate_identified(
         how = "given" if noise is not None and noise.known else "estimated from the residuals (VCE)"
         noise_note = (
             f"; weighted by Σ_k = σ_s² I + σ_q² J_q J_qᵀ, {how}: σ_s {sigma_s:.4f} mm, "
-            f"σ_q {1e6 * sigma_q:.2f} µrad"
+            f"σ_q {1e6 * sigma_q:.2f} µrad" + ("" if vce is None else f" ({vce.note})")
         )
     whitened_fit = sigma_known or noise_used is not None
     s2 = 1.0 if whitened_fit else sol.equations.cost / dof
@@ -282,7 +284,7 @@ def calibrate_identified(
         noise_known=whitened_fit,
         J_mm=J_mm,
     )
-    result = replace(result, noise=noise_used, message=result.message + noise_note)
+    result = replace(result, noise=noise_used, noise_estimate=vce, message=result.message + noise_note)
     if not outlier_rejection:
         return replace(result, message=f"{result.message}; outlier rejection off")
     note = f"{len(outliers)} of {obs.n} poses rejected as gross errors ({thresholds_note()})"

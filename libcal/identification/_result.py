@@ -12,7 +12,7 @@ from libcal._validation import FloatArray
 from libcal.cell import CellModel
 from libcal.identification._identifiability import FixedParameter
 from libcal.identification._outliers import PoseOutlier
-from libcal.identification._weighting import CentreNoise
+from libcal.identification._weighting import CentreNoise, ComponentEstimate
 
 if TYPE_CHECKING:
     from libcal.identification._choice import ParameterChoice
@@ -55,6 +55,8 @@ class CalibrationResult:
         (≈ 1 for a good fit); False: equal weights, ``sigma2`` is σ̂² per axis, mm².
     sigma2 : the variance factor of the fit (see ``noise_known``); NaN for one-step methods.
     noise : the noise components the poses were weighted by (given or estimated), or None.
+    noise_estimate : how the components not given were estimated (rounds, convergence, a
+        component held at 0), or None when none was estimated.
     """
 
     method: str
@@ -79,6 +81,7 @@ class CalibrationResult:
     noise_known: bool = False
     sigma2: float = math.nan
     noise: CentreNoise | None = None
+    noise_estimate: ComponentEstimate | None = None
 
     @property
     def residual_norms(self) -> FloatArray:

@@ -4,7 +4,10 @@ Run once with the implementation to be preserved (``python tests/libcal/data/mak
 ``tests/libcal/test_identified_reference.py`` then asserts that later implementations give the same
 results to 1e-9 (issue 16: the solver made faster without changing its results). The file was
 written by the implementation of libcal.identification as of commit ec3f364 (before the issue-16
-speed-up of the solver), run at commit cdf4a9a.
+speed-up of the solver), run at commit cdf4a9a; regenerated deliberately on branch ``vce`` (issue
+16 item 5) when the variance components became the converged REML estimate instead of the 50-round
+cap of the rescaling iteration (the two weighted cases' noise and results changed; the other two
+to 1e-11).
 """
 
 from __future__ import annotations
