@@ -14,12 +14,15 @@ ROBOT ?= simulated
 demo: $(STAMP)
 	$(PYTHON) -m services.cli cell-demo --robot $(ROBOT)
 
+# Two pytest-xdist workers (one per core of the CI machine), a test file to a worker so its module
+# fixtures are made once; JOBS=0 runs in this process.
+JOBS ?= 2
 test: $(STAMP)
-	$(PYTHON) -m pytest
+	$(PYTHON) -m pytest -n $(JOBS) --dist loadfile
 
 # Everything but the tests marked slow (pyproject.toml's markers): the edit-test loop.
 test-fast: $(STAMP)
-	$(PYTHON) -m pytest -m "not slow"
+	$(PYTHON) -m pytest -n $(JOBS) --dist loadfile -m "not slow"
 
 bench: $(STAMP)
 	$(PYTHON) bench/solver.py

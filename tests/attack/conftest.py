@@ -6,7 +6,8 @@ only reports them."""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import pytest
 from http_served import Served, serve
@@ -43,6 +44,15 @@ class AttackTally:
         """Record one measured event-loop stall, in milliseconds."""
         self.worst_stall_ms = max(self.worst_stall_ms, ms)
 
+    def merge(self, other: dict[str, Any]) -> None:
+        """Add another process's tally (a pytest-xdist worker's, as :func:`asdict` gave it)."""
+        for name, value in other.items():
+            setattr(
+                self,
+                name,
+                max(getattr(self, name), value) if name == "worst_stall_ms" else getattr(self, name) + value,
+            )
+
 
 _TALLY = AttackTally()
 
@@ -57,6 +67,18 @@ def attack_tally() -> Iterator[AttackTally]:
 def gateway(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
     """One child gateway (:mod:`http_served`) for every HTTP attack: a start costs seconds."""
     yield from serve(tmp_path_factory.mktemp("http"), free_port())
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    # Under pytest-xdist each worker counts its own tests; the controller prints the sum.
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None:
+        workeroutput["attack_tally"] = asdict(_TALLY)
+
+
+def pytest_testnodedown(node: Any, error: object) -> None:
+    """pytest-xdist's hook on the controller: a worker finished; add its tally."""
+    _TALLY.merge(getattr(node, "workeroutput", {}).get("attack_tally", {}))
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
