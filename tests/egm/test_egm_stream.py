@@ -80,8 +80,11 @@ def test_lost_or_late_packets_fail_the_window_and_the_next_works(args: tuple[str
             while rx.latest(timeout=15.0).received <= restarted:
                 time.sleep(0.01)
             start = time.monotonic()
-            time.sleep(0.5)
-            assert len(rx.window(start, time.monotonic())) > 50  # clean: no error raised
+            # the window once the receiver has read past its end: a loaded machine may run the
+            # reading thread late, which is not what this test is about
+            while rx.latest(timeout=15.0).received <= start + 0.5:
+                time.sleep(0.01)
+            assert len(rx.window(start, start + 0.5)) > 50  # clean: no error raised
 
 
 def test_silent_controller_is_named_within_the_timeout() -> None:
