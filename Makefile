@@ -15,14 +15,16 @@ demo: $(STAMP)
 	$(PYTHON) -m services.cli cell-demo --robot $(ROBOT)
 
 # Two pytest-xdist workers (one per core of the CI machine), a test file to a worker so its module
-# fixtures are made once; JOBS=0 runs in this process.
+# fixtures are made once; then, alone, the tests marked serial (wall-clock tolerances of tens of
+# ms: the attack suite, EGM timing, latency estimates). JOBS=0 runs the first part in this process.
 JOBS ?= 2
 test: $(STAMP)
-	$(PYTHON) -m pytest -n $(JOBS) --dist loadfile
+	PYTHON=$(PYTHON) bash scripts/run_tests.sh $(JOBS)
 
 # Everything but the tests marked slow (pyproject.toml's markers): the edit-test loop.
 test-fast: $(STAMP)
-	$(PYTHON) -m pytest -n $(JOBS) --dist loadfile -m "not slow"
+	$(PYTHON) -m pytest -n $(JOBS) --dist loadfile -m "not slow and not serial"
+	$(PYTHON) -m pytest -m "serial and not slow"
 
 bench: $(STAMP)
 	$(PYTHON) bench/solver.py

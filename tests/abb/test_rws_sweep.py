@@ -26,6 +26,9 @@ from services.robot_adapter.egm.receiver import stream_arrays
 from services.robot_adapter.handlers import sweep
 from services.robot_adapter.settings import RobotAdapterSettings
 
+# The EGM stream checked against the sweep within 50 ms of host time.
+pytestmark = pytest.mark.serial
+
 ENV = {"GRINDCELL_ROBOT_TIME_SCALE": "0", "GRINDCELL_ROBOT_SEED": "7"}
 Q_REF = np.array([0.1, 0.4, 0.2, 0.0, 0.5, 0.3])
 DQ = np.array([0.02, -0.01, 0.0, 0.0, 0.03, 0.0])

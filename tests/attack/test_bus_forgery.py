@@ -26,6 +26,9 @@ from services.bus import ServiceUnavailable, decode, encode, publish, request
 from services.bus.signing import MAC_FIELD, new_token, sign
 from services.cell.mes_client import MesClient
 
+# The attack suite runs alone: its tally and its event-loop stall bound (50 ms) are for an unshared machine.
+pytestmark = pytest.mark.serial
+
 FINAL = ("succeeded", "failed", "cancelled")
 JOB = {"job_order": "WO-ATK", "equipment": "CELL-IT"}
 

@@ -10,8 +10,12 @@ import socket
 import time
 from pathlib import Path
 
+import pytest
 from conftest import AttackTally
 from http_served import Served, request
+
+# The attack suite runs alone (see tests/attack/conftest.py).
+pytestmark = pytest.mark.serial
 
 #: The scope each operation needs, by its path prefix and method (what auth.require says).
 _ADMIN = ("/v1/api-keys",)

@@ -10,10 +10,14 @@ import json
 import struct
 
 import numpy as np
+import pytest
 from conftest import AttackTally
 from http_served import ROBOT_STATE, SECRET, Served, request, send_json
 
 from services.io.blade_files import PATH_COLUMNS
+
+# The attack suite runs alone (see tests/attack/conftest.py).
+pytestmark = pytest.mark.serial
 
 JOB = {"job_order": "WO-1", "equipment": "CELL-03"}
 REG = {**JOB, "calibration": "cell1:v1"}

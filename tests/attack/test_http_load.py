@@ -22,6 +22,9 @@ from services.cell.ports import free_port
 from services.gateway.settings import GatewaySettings
 from services.io.blade_files import PATH_COLUMNS
 
+# The attack suite runs alone: /healthz within 50 ms while an upload is parsed.
+pytestmark = pytest.mark.serial
+
 #: The longest /healthz answer allowed while an upload is parsed, ms.
 STALL_MS = 50.0
 JOB = {"job_order": "WO-LOAD", "equipment": "CELL-03", "plan": 13}

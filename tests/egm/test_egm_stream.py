@@ -15,6 +15,9 @@ import pytest
 from libcal import forward_kinematics, load_robot
 from services.robot_adapter.egm import EgmReceiver, EgmStreamError
 
+# Lost and late packets told apart by sub-second arrival times.
+pytestmark = pytest.mark.serial
+
 Q_REF = [0.1, 0.3, -0.2, 0.4, 0.5, -0.6]
 DQ = [0.05, 0.0, 0.0, 0.0, 0.0, 0.1]
 

@@ -41,6 +41,9 @@ from services.cell.launcher import Launcher, endpoints
 from services.cell.ports import free_port
 from services.cell.scanner_url import scanner_env
 
+# The estimated scanner latency within 5 ms of the emulated one.
+pytestmark = pytest.mark.serial
+
 SWEEP_S, MAX_DELAY_S, MARGIN_S = 1.5, 0.5, 0.1
 ROBOT_CLOCK, SCANNER_CLOCK = 5.0, 5.0 - 0.0121  # τ = t_robot − t_scanner = 12.1 ms
 N_POSES = 14

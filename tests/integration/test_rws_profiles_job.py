@@ -37,6 +37,9 @@ from services.cell.ports import free_port
 from services.cell.rws_emulator import RwsEmulator
 from services.cell.scanner_url import scanner_env
 
+# The estimated scanner latency within 5 ms of the emulated one.
+pytestmark = pytest.mark.serial
+
 
 @pytest.fixture
 def rws_profiles_cell(tmp_path: Path) -> Iterator[Cell]:
