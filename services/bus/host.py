@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import signal
 import threading
+import time
 from collections.abc import Callable
 from types import FrameType, TracebackType
 from typing import Any
@@ -22,6 +23,9 @@ from services.bus.session import undeclare_all
 from services.logs import LogFormat, setup_logging
 
 log = logging.getLogger(__name__)
+
+#: How long leaving the bus waits for the worker threads to finish what they answer, s.
+WORKER_JOIN_S = 3.0
 
 
 def configure_logging(level: str, fmt: LogFormat = "auto") -> None:
@@ -41,6 +45,7 @@ class ServiceHost:
         self.service = service
         self.stopping = threading.Event()
         self._entities: list[Any] = []
+        self._workers: list[threading.Thread] = []
 
     def __enter__(self) -> ServiceHost:
         # Handlers first: the launcher counts the service ready once the token is seen, and may
@@ -55,12 +60,22 @@ class ServiceHost:
     ) -> None:
         self.stopping.set()
         undeclare_all(self._entities)
+        # The workers end once their channels close. Joined here, not left to the interpreter's
+        # exit: a daemon thread still inside Zenoh then is unwound through Rust frames and the
+        # process aborts ("FATAL: exception not rethrown", exit -6).
+        deadline = time.monotonic() + WORKER_JOIN_S
+        for worker in self._workers:
+            worker.join(max(deadline - time.monotonic(), 0.0))
+        busy = [w.name for w in self._workers if w.is_alive()]
+        if busy:
+            log.warning("%s: workers still busy at exit: %s", self.service, ", ".join(busy))
         log.info("%s: undeclared, leaving the bus", self.service)
 
     def serve(self, route: Route) -> None:
         """Answer queries on ``route.key`` in a worker thread."""
-        queryable, _ = serve(self.session, route)
+        queryable, worker = serve(self.session, route)
         self._entities.append(queryable)
+        self._workers.append(worker)
 
     def on_liveliness(self, work: Callable[[zenoh.Sample], None]) -> None:
         """Call ``work`` (in a worker thread) for every token of the cell that appears or goes.
@@ -70,7 +85,7 @@ class ServiceHost:
         sub = self.session.liveliness().declare_subscriber(
             self.topics.alive_any, zenoh.handlers.FifoChannel(QUEUE_DEPTH), history=True
         )
-        drain(sub.handler, work, f"{self.service}-liveliness")
+        self._workers.append(drain(sub.handler, work, f"{self.service}-liveliness"))
         self._entities.append(sub)
 
     def wait(self) -> None:
