@@ -1,11 +1,13 @@
-"""Starting alignments without a prior: the principal axes of scan and model, all four proper sign choices."""
+"""Starting alignments: the prior, the principal axes of scan and model (four proper sign choices)
+and RANSAC over FPFH feature matches — each only a hypothesis, judged after the fine fit."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from libcal._open3d import fpfh_features, ransac_on_features
 from libcal._validation import FloatArray
-from libcal.frames import make_transform
+from libcal.frames import make_transform, transform_points
 from libcal.registration._model import RegistrationModel, principal_axes
 
 #: Proper (det +1) sign flips of a principal-axes frame.
@@ -29,3 +31,41 @@ def principal_axes_candidates(model: RegistrationModel, points_E: FloatArray) ->
         R = model.axes @ D @ A.T
         out.append(make_transform(R, model.centroid - R @ c))
     return np.asarray(out)
+
+
+def feature_candidate(
+    model: RegistrationModel, points_E: FloatArray, max_iterations: int, seed: int
+) -> FloatArray:
+    """``T_W_E`` (4, 4) from RANSAC over mutual FPFH matches of the scan (N, 3) mm {E} to the model.
+
+    Clutter only adds wrong matches, which RANSAC outvotes; the pose is good to about the feature
+    grid (:attr:`RegistrationModel.feature_voxel`), for the later stages to refine.
+    """
+    src = fpfh_features(points_E, model.feature_voxel)
+    T, _ = ransac_on_features(
+        src, (model.feature_points, model.features), 1.5 * model.feature_voxel, max_iterations, seed
+    )
+    return T
+
+
+def within_extent(model: RegistrationModel, T_W_E: FloatArray, points_E: FloatArray, margin: float) -> np.ndarray:
+    """Mask (N,) of the points (N, 3) mm {E} inside the model's bounding box at ``T_W_E``, grown by ``margin`` mm.
+
+    The segmentation by the CAD's extent: a fixture or a belt beyond the part's box is not the part.
+    """
+    x = transform_points(T_W_E, points_E)
+    lo = model.mesh.vertices.min(axis=0) - margin
+    hi = model.mesh.vertices.max(axis=0) + margin
+    return np.asarray(np.all((x >= lo) & (x <= hi), axis=1))
+
+
+def segmented_axes_candidates(
+    model: RegistrationModel, points_E: FloatArray, T_W_E: FloatArray, margin: float
+) -> FloatArray:
+    """Principal-axes candidates (4, 4, 4) of only the points within the model's extent at ``T_W_E``."""
+    inside = within_extent(model, T_W_E, points_E, margin)
+    if inside.sum() < 100:
+        return np.zeros((0, 4, 4))
+    return principal_axes_candidates(model, points_E[inside])
+
+

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import small_gicp
 
-from libcal._open3d import raycasting_scene
+from libcal._open3d import fpfh_features, raycasting_scene
 from libcal._validation import FloatArray
 from libcal.blade import Mesh, sample_surface
 
@@ -30,6 +30,9 @@ class RegistrationModel:
     coarse, coarse_tree : small_gicp cloud (with covariances) and tree on a ``coarse_voxel`` grid.
     medium, medium_tree : the same on a ``medium_voxel`` grid.
     coarse_voxel, medium_voxel : mm.
+    feature_points, features : (K, 3) mm in {W} and (K, 33) FPFH descriptors on a
+        ``feature_voxel`` grid, for the global search over feature matches.
+    feature_voxel : mm.
     """
 
     mesh: Mesh
@@ -45,6 +48,9 @@ class RegistrationModel:
     medium_tree: Any
     coarse_voxel: float
     medium_voxel: float
+    feature_points: FloatArray
+    features: FloatArray
+    feature_voxel: float
 
     @property
     def size(self) -> float:
@@ -67,14 +73,21 @@ def prepare_model(
     rng: np.random.Generator,
     *,
     spacing: float = 0.7,
-    medium_voxel: float = 4.0,
-    coarse_voxel: float = 10.0,
+    medium_voxel: float | None = None,
+    coarse_voxel: float | None = None,
 ) -> RegistrationModel:
     """Sample ``mesh`` ({W}, mm) about every ``spacing`` mm and build the matching structures.
 
     ``rng`` places the surface samples. Done once per CAD model; its time is not part of a scan's
-    registration. Voxel sizes in mm, ``spacing < medium_voxel < coarse_voxel``.
+    registration. Voxel sizes in mm, ``spacing < medium_voxel < coarse_voxel``; by default they
+    follow the part's size (bounding-box diagonal / 240 and / 96: 4 and 10 mm for a 900 mm blade,
+    at least 2 and 5 sample spacings for a small one), and the FPFH grid is diagonal / 50.
     """
+    size = float(np.linalg.norm(mesh.extent))
+    if medium_voxel is None:
+        medium_voxel = max(size / 240.0, 2.0 * spacing)
+    if coarse_voxel is None:
+        coarse_voxel = max(size / 96.0, 2.5 * medium_voxel)
     if not 0 < spacing < medium_voxel < coarse_voxel:
         raise ValueError(
             "spacing, medium_voxel, coarse_voxel: need 0 < spacing < medium_voxel < coarse_voxel, got "
@@ -85,6 +98,8 @@ def prepare_model(
     coarse, coarse_tree = small_gicp.preprocess_points(points, coarse_voxel, num_neighbors=10)
     centroid, axes = principal_axes(points)
     scene = raycasting_scene(mesh.vertices - centroid, mesh.faces)
+    feature_voxel = max(size / 50.0, coarse_voxel)
+    feature_points, features = fpfh_features(points, feature_voxel)
     return RegistrationModel(
         mesh=mesh,
         points=points,
@@ -99,4 +114,7 @@ def prepare_model(
         medium_tree=medium_tree,
         coarse_voxel=coarse_voxel,
         medium_voxel=medium_voxel,
+        feature_points=feature_points,
+        features=features,
+        feature_voxel=feature_voxel,
     )

@@ -1,12 +1,17 @@
 """Blade registration: scan in {E} → CAD model in {W}, coarse to fine (seed Section II, eq. 2–3).
 
-Stages: (1) starting alignments — the prior, or the four principal-axes candidates — each refined
-by small_gicp GICP on a coarse voxel grid and scored by their inlier fraction; (2) GICP on a
-medium grid from the best; (3) Gauss–Newton point-to-plane on raw (not voxel-averaged) scan points
-against the CAD faces' exact closest points and normals, with Tukey's biweight and a hard trim.
-Voxel centroids on the curved leading and trailing edges sit inside the surface, and nearest
+Stages: (1) hypotheses — the prior, RANSAC over FPFH feature matches, the four principal-axes
+candidates of the whole scan, then those of the points inside the CAD's extent at the best so far
+(the part segmented from its fixture) — each refined by small_gicp GICP on the coarse and medium
+voxel grids, then fitted to the CAD faces and **scored after that fit**: the fraction of a sample
+of the scan within ``inlier_distance`` of the surface by exact point-to-surface distance; (2) GICP
+on the medium grid from the best; (3) Gauss–Newton point-to-plane on raw (not voxel-averaged) scan
+points against the CAD faces' exact closest points and normals, with Tukey's biweight and a hard
+trim. Voxel centroids on the curved leading and trailing edges sit inside the surface, and nearest
 *samples* of the model lie on neighbouring facets: either biases a fit by microns, so the last
-stage uses neither.
+stage uses neither. A scan is ambiguous only when two fine-fitted hypotheses both fit well (both
+at least ``min_fitness``, the second at least ``ambiguity_ratio`` of the best) and place the part
+more than ``distinct_mm`` apart (RMS over the model).
 """
 
 from __future__ import annotations
@@ -21,7 +26,11 @@ from libcal._open3d import tensor
 from libcal._validation import FloatArray, as_array, as_transform
 from libcal.cell import CellModel
 from libcal.frames import invert, transform_points, twist_to_transform
-from libcal.registration._coarse import principal_axes_candidates
+from libcal.registration._coarse import (
+    feature_candidate,
+    principal_axes_candidates,
+    segmented_axes_candidates,
+)
 from libcal.registration._mapping import scan_to_flange
 from libcal.registration._model import RegistrationModel
 from libcal.registration._result import RegistrationResult, RegistrationSettings
@@ -81,6 +90,9 @@ def _fine(
 ) -> tuple[FloatArray, FloatArray, int, FloatArray, np.ndarray]:
     """Robust point-to-plane Gauss–Newton: T_W_E, the 6×6 normal matrix, iterations, residuals, mask.
 
+    The mask (N,) marks the points of ``sample`` (N, 3) within the trim distance after the fit; the
+    residuals are theirs, in order.
+
     With ``prior_precision`` (6, 6) (mm⁻², rad⁻² on the twist in {W}) the fit is a MAP estimate
     with the start ``T_W_E`` as the prior's mean and the data weighted by the residuals' robust σ;
     the normal matrix returned is then the posterior information (data + prior).
@@ -89,7 +101,13 @@ def _fine(
     H = np.zeros((6, 6))
     moved = np.zeros(6)  # twist from the start, for the prior's pull
     iterations = 0
-    while iterations < max_iterations:
+    # Clutter far from the part (the fixture, the belt) makes exact closest-point queries slow and
+    # can never be within the trim: drop it first with the model grid's k-d tree.
+    full = sample
+    reach = _nearest(model.medium_tree, transform_points(T, sample), s.num_threads)
+    near_model = reach < s.trim_distance + 2.0 * model.medium_voxel
+    sample = sample[near_model]
+    while iterations < max_iterations and len(sample) >= 6:
         iterations += 1
         x = transform_points(T, sample)
         d, r_all, n_all = _closest(model, x)
@@ -115,9 +133,55 @@ def _fine(
         T = twist_to_transform(step) @ T
         if np.linalg.norm(step[:3]) + model.size * np.linalg.norm(step[3:]) < 1e-4:
             break
-    d, r_all, _ = _closest(model, transform_points(T, sample))
-    keep = d < s.trim_distance
-    return T, H, iterations, np.asarray(r_all[keep]), keep
+    keep = np.zeros(len(full), dtype=bool)
+    r_out = np.zeros(0)
+    if len(sample):
+        d, r_all, _ = _closest(model, transform_points(T, sample))
+        keep[np.flatnonzero(near_model)[d < s.trim_distance]] = True
+        r_out = np.asarray(r_all[d < s.trim_distance])
+    return T, H, iterations, r_out, keep
+
+
+def _coarse(
+    model: RegistrationModel, src_c: object, pts_c: FloatArray, T: FloatArray, s: RegistrationSettings
+) -> tuple[FloatArray, float]:
+    """A starting ``T_W_E`` refined by GICP on the coarse grids, with a cheap score to rank it by.
+
+    The score (the fraction of the coarse grid's points within 3/4 of a medium voxel of the
+    model) only decides which hypotheses are worth a fine fit, never which one wins.
+    """
+    cv = model.coarse_voxel
+    T = _gicp(model.coarse, model.coarse_tree, src_c, T, 5 * cv, 10, s, _LOOSE)
+    T = _gicp(model.coarse, model.coarse_tree, src_c, T, 1.5 * cv, 10, s, _LOOSE)
+    near = _nearest(model.medium_tree, transform_points(T, pts_c), s.num_threads) < 0.75 * model.medium_voxel
+    return T, float(np.mean(near))
+
+
+def _hypothesis(
+    model: RegistrationModel, src_m: object, probe: FloatArray, T: FloatArray, s: RegistrationSettings
+) -> tuple[FloatArray, float]:
+    """A coarse hypothesis ``T_W_E`` refined (medium GICP, a short fine fit) and its score.
+
+    The score is the fraction of ``probe`` (the scan, strided) within ``inlier_distance`` of the
+    CAD surface after the fit, by exact point-to-surface distance.
+    """
+    mv = model.medium_voxel
+    T = _gicp(model.medium, model.medium_tree, src_m, T, 3 * mv, 10, s, _LOOSE)
+    T = _gicp(model.medium, model.medium_tree, src_m, T, mv, 10, s, _LOOSE)
+    T, _, _, _, keep = _fine(model, probe, T, s, s.score_iterations)
+    d, _, _ = _closest(model, transform_points(T, probe[keep]))
+    return T, float(np.sum(d < s.inlier_distance) / len(probe))
+
+
+def _distinct(
+    model: RegistrationModel, fitted: list[tuple[FloatArray, float]], distinct_mm: float
+) -> list[tuple[FloatArray, float]]:
+    """The fitted hypotheses best first, one per pose (those within ``distinct_mm`` RMS merged)."""
+    out: list[tuple[FloatArray, float]] = []
+    for T, score in sorted(fitted, key=lambda h: -h[1]):
+        if all(_rms_over_model(model, T, T_k) > distinct_mm for T_k, _ in out):
+            out.append((T, score))
+    return out
 
 
 def register_points(
@@ -161,39 +225,43 @@ def register_points(
     src_m, _ = small_gicp.preprocess_points(
         thin, model.medium_voxel, num_neighbors=10, num_threads=s.num_threads
     )
+    probe = P[:: max(1, len(P) // s.score_points)]
+    # The hypotheses' medium stage on a lighter grid: the fine fit that follows decides.
+    src_h, _ = small_gicp.preprocess_points(
+        np.ascontiguousarray(thin[:: max(1, len(thin) // s.score_points)]), model.medium_voxel,
+        num_neighbors=10, num_threads=s.num_threads,
+    )  # fmt: skip
     pts_c = np.asarray(src_c.points())[:, :3]
-    starts = invert(prior)[None] if prior is not None else principal_axes_candidates(model, pts_c)
-    cv = model.coarse_voxel
-    refined, scores = [], []
-    for T in starts:
-        T = _gicp(model.coarse, model.coarse_tree, src_c, T, 5 * cv, 10, s, _LOOSE)
-        T = _gicp(model.coarse, model.coarse_tree, src_c, T, 1.5 * cv, 10, s, _LOOSE)
-        refined.append(T)
-        near = (
-            _nearest(model.medium_tree, transform_points(T, pts_c), s.num_threads) < 0.75 * model.medium_voxel
-        )
-        scores.append(float(np.mean(near)))
-    order = np.argsort(scores)[::-1]
-    best = refined[order[0]]
-    scores_sorted = np.asarray(scores)[order]
+    starts = [] if prior is None else [invert(prior)]
+    if s.feature_iterations > 0:
+        starts.append(feature_candidate(model, thin, s.feature_iterations, s.seed))
+    starts += list(principal_axes_candidates(model, pts_c))
+    coarse = [_coarse(model, src_c, pts_c, T, s) for T in starts]
+    # The part segmented from its fixture by the CAD's extent at the best so far: its own axes.
+    best_so_far = max(coarse, key=lambda h: h[1])[0]
+    for T in segmented_axes_candidates(model, thin, best_so_far, 0.05 * model.size):
+        coarse.append(_coarse(model, src_c, pts_c, T, s))
+    top = max(score for _, score in coarse)
+    worth = [h for h in _distinct(model, coarse, s.distinct_mm) if h[1] >= 0.5 * top][: s.max_hypotheses]
+    fitted = [_hypothesis(model, src_h, probe, T, s) for T, _ in worth]
+    distinct = _distinct(model, fitted, s.distinct_mm)
+    best, best_score = distinct[0]
+    scores_sorted = np.asarray([score for _, score in distinct])
     timings["coarse"] = time.perf_counter() - t0
 
     ambiguous = ""
-    for k in order[1:]:
-        if scores[k] >= s.ambiguity_ratio * scores[order[0]]:
-            sep = _rms_over_model(model, best, refined[k])
-            if sep > s.distinct_mm:
-                ambiguous = (
-                    "ambiguous: two alignments fit about equally (inlier fractions "
-                    f"{scores[order[0]]:.3f} and "
-                    f"{scores[k]:.3f}) but differ by {sep:.1f} mm RMS over the model"
-                )
-                break
+    for T_k, score in distinct[1:]:
+        if score >= max(s.ambiguity_ratio * best_score, s.min_fitness):
+            ambiguous = (
+                "ambiguous: two alignments fit about equally after the fine fit (inlier fractions "
+                f"{best_score:.3f} and {score:.3f}) but differ by "
+                f"{_rms_over_model(model, best, T_k):.1f} mm RMS over the model"
+            )
+            break
 
     t1 = time.perf_counter()
     mv = model.medium_voxel
-    T = _gicp(model.medium, model.medium_tree, src_m, best, 3 * mv, 20, s, _LOOSE)
-    T = _gicp(model.medium, model.medium_tree, src_m, T, mv, 20, s, _TIGHT)
+    T = _gicp(model.medium, model.medium_tree, src_m, best, mv, 20, s, _TIGHT)
     timings["medium"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()

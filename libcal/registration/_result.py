@@ -12,7 +12,8 @@ from libcal._validation import FloatArray
 
 @dataclass(frozen=True)
 class RegistrationSettings:
-    """Knobs of :func:`register_points`; lengths mm.
+    """Knobs of :func:`register_points`, lengths mm: the one set of defaults the CLI, the API, the
+    path transformer on the bus and the gateway's REST jobs all take (each may override a field).
 
     Attributes
     ----------
@@ -25,9 +26,16 @@ class RegistrationSettings:
     max_iterations : of the fine stage's Gauss–Newton.
     min_fitness : refuse below this inlier fraction of the scan.
     min_overlap : refuse below this fraction of the model's surface covered by the scan.
-    ambiguity_ratio : refuse when a second coarse candidate, differing by more than
-        ``distinct_mm`` RMS over the model, scores at least this fraction of the best.
+    ambiguity_ratio : refuse when a second hypothesis, differing by more than ``distinct_mm`` RMS
+        over the model, scores after its fine fit at least this fraction of the best and at least
+        ``min_fitness`` (both fit well, far apart).
     distinct_mm : see ``ambiguity_ratio``.
+    max_hypotheses : at most this many distinct coarse hypotheses (those within half the best
+        coarse score) go on to the fine fit and its score.
+    score_points : points of the scan (evenly strided) each hypothesis is fitted and scored on.
+    score_iterations : Gauss–Newton iterations of that fit.
+    feature_iterations : RANSAC iterations over FPFH matches for the feature hypothesis (0: none).
+    seed : of the RANSAC's generator — a registration is reproducible.
     max_condition : refuse when the fine stage's normal matrix (rotations scaled by the part's size)
         has a larger condition number.
     num_threads : threads small_gicp may use (the reference PC has two cores; 1 is faster when the
@@ -45,14 +53,24 @@ class RegistrationSettings:
     min_overlap: float = 0.2
     ambiguity_ratio: float = 0.8
     distinct_mm: float = 5.0
+    max_hypotheses: int = 4
+    score_points: int = 5_000
+    score_iterations: int = 4
+    feature_iterations: int = 10_000
+    seed: int = 0
     max_condition: float = 1e6
     num_threads: int = 2
 
     def __post_init__(self) -> None:
-        if min(self.coarse_points, self.fine_points, self.final_points) < 100:
+        if min(self.coarse_points, self.fine_points, self.final_points, self.score_points) < 100:
             raise ValueError(
-                "coarse_points, fine_points, final_points: need ≥ 100, got "
-                f"{self.coarse_points}, {self.fine_points}, {self.final_points}"
+                "coarse_points, fine_points, final_points, score_points: need ≥ 100, got "
+                f"{self.coarse_points}, {self.fine_points}, {self.final_points}, {self.score_points}"
+            )
+        if min(self.score_iterations, self.max_hypotheses) < 1 or self.feature_iterations < 0:
+            raise ValueError(
+                "score_iterations, max_hypotheses, feature_iterations: need ≥ 1, ≥ 1 and ≥ 0, got "
+                f"{self.score_iterations}, {self.max_hypotheses}, {self.feature_iterations}"
             )
         for key in ("trim_distance", "inlier_distance", "tukey", "distinct_mm"):
             if not getattr(self, key) > 0:
@@ -74,7 +92,8 @@ class RegistrationResult:
     covariance : (6, 6) of the twist δ = (translation mm, rotation vector rad) in {W} with
         ``T_W_E_true = twist_to_transform(δ) · T_W_E`` — σ̂² (JᵀWJ)⁻¹ of the point-to-plane fit.
     condition_number : of the fine stage's normal matrix, rotations scaled by the part's size.
-    candidate_scores : (C,) coarse-stage inlier fractions of the tried starting alignments, best first.
+    candidate_scores : (C,) inlier fractions after the fine fit of the distinct hypotheses tried
+        (one per pose, hypotheses within ``distinct_mm`` merged), best first.
     n_points : scan points used by the fine refinement after trimming.
     iterations : fine-stage Gauss–Newton iterations.
     accepted : False when the result must not be used; ``message`` says why.
