@@ -16,6 +16,8 @@ import numpy as np
 def _o3d() -> Any:
     import open3d
 
+    # libcal prints nothing: Open3D's warnings (e.g. RANSAC's "too few correspondences") stay quiet.
+    open3d.utility.set_verbosity_level(open3d.utility.VerbosityLevel.Error)
     return open3d
 
 

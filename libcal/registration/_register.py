@@ -147,14 +147,22 @@ def _coarse(
 ) -> tuple[FloatArray, float]:
     """A starting ``T_W_E`` refined by GICP on the coarse grids, with a cheap score to rank it by.
 
+    Wide matches onto a fixture can pull a good start (the prior, a feature match) away: the
+    caller keeps the start beside its refinement.
+
     The score (the fraction of the coarse grid's points within 3/4 of a medium voxel of the
     model) only decides which hypotheses are worth a fine fit, never which one wins.
     """
     cv = model.coarse_voxel
     T = _gicp(model.coarse, model.coarse_tree, src_c, T, 5 * cv, 10, s, _LOOSE)
     T = _gicp(model.coarse, model.coarse_tree, src_c, T, 1.5 * cv, 10, s, _LOOSE)
-    near = _nearest(model.medium_tree, transform_points(T, pts_c), s.num_threads) < 0.75 * model.medium_voxel
-    return T, float(np.mean(near))
+    return T, _near_fraction(model, pts_c, T, s)
+
+
+def _near_fraction(model: RegistrationModel, pts: FloatArray, T: FloatArray, s: RegistrationSettings) -> float:
+    """Fraction of ``pts`` (N, 3) {E} within 3/4 of a medium voxel of the model's grid at ``T_W_E``."""
+    near = _nearest(model.medium_tree, transform_points(T, pts), s.num_threads) < 0.75 * model.medium_voxel
+    return float(np.mean(near))
 
 
 def _hypothesis(
@@ -232,11 +240,12 @@ def register_points(
         num_neighbors=10, num_threads=s.num_threads,
     )  # fmt: skip
     pts_c = np.asarray(src_c.points())[:, :3]
-    starts = [] if prior is None else [invert(prior)]
+    close = [] if prior is None else [invert(prior)]
     if s.feature_iterations > 0:
-        starts.append(feature_candidate(model, thin, s.feature_iterations, s.seed))
-    starts += list(principal_axes_candidates(model, pts_c))
-    coarse = [_coarse(model, src_c, pts_c, T, s) for T in starts]
+        close.append(feature_candidate(model, thin, s.feature_iterations, s.seed))
+    # A start good to a few mm (the prior, a feature match) also goes on as it is.
+    coarse = [(T, _near_fraction(model, pts_c, T, s)) for T in close]
+    coarse += [_coarse(model, src_c, pts_c, T, s) for T in [*close, *principal_axes_candidates(model, pts_c)]]
     # The part segmented from its fixture by the CAD's extent at the best so far: its own axes.
     best_so_far = max(coarse, key=lambda h: h[1])[0]
     for T in segmented_axes_candidates(model, thin, best_so_far, 0.05 * model.size):

@@ -21,7 +21,11 @@ class RegistrationSettings:
     fine_points : points of the scan (evenly strided, raw, not averaged) used by the fine refinement.
     final_points : points used by its last two iterations (when the scan has that many).
     trim_distance : scan points farther than this from the model after the medium stage are dropped.
-    inlier_distance : a scan point within this of the model surface counts as an inlier.
+    inlier_distance : a scan point within this of the model surface counts as an inlier (for the
+        fitness and the hypotheses' scores). 0.3 mm: views mapped with a sphere-based calibration
+        and a 0.11 mm-repeatable robot disagree by 0.1–0.4 mm, and a scanner 10× noisier than the
+        0.02 mm one still puts most points inside it; wrong blades score 0.04–0.26 at 0.1 mm and
+        0.10–0.14 at 0.3 mm, far below ``min_fitness``.
     tukey : Tukey biweight cut-off of the fine stage's robust kernel, in robust σ of the residuals.
     max_iterations : of the fine stage's Gauss–Newton.
     min_fitness : refuse below this inlier fraction of the scan.
@@ -46,7 +50,7 @@ class RegistrationSettings:
     fine_points: int = 30_000
     final_points: int = 200_000
     trim_distance: float = 3.0
-    inlier_distance: float = 0.1
+    inlier_distance: float = 0.3
     tukey: float = 4.685
     max_iterations: int = 8
     min_fitness: float = 0.5

@@ -36,8 +36,8 @@ class PathTransformerSettings(BladeSettings):
     transformer_inlier_distance: PositiveFloat = Field(
         default=INLIER_DISTANCE,
         description=(
-            "A scan point this close to the CAD surface is an inlier, mm; wider than libcal's 0.1 "
-            "(see services.workflows.blade.INLIER_DISTANCE)."
+            "A scan point this close to the CAD surface is an inlier, mm; libcal's default "
+            "(libcal.registration.RegistrationSettings), as the CLI's."
         ),
     )
     transformer_move_timeout_s: PositiveFloat = Field(default=60.0, description="Longest wait for a move, s.")

@@ -50,10 +50,9 @@ BladeKind = Literal["nuclear", "aviation"]
 #: The built-in blades by kind: the 900 mm nuclear and the 320 mm aviation blade of the seed's Fig. 1.
 BLADE_KINDS: Final[dict[str, BladeSpec]] = {"nuclear": NUCLEAR_SPEC, "aviation": AVIATION_SPEC}
 
-#: A scan point this close to the CAD surface is an inlier, mm (as the path transformer's default):
-#: views mapped with a sphere-based calibration and a 0.11 mm-repeatable robot disagree by
-#: 0.1–0.4 mm in the simulated cell, which libcal's 0.1 mm band counts as misfit.
-INLIER_DISTANCE: Final = 0.3
+#: A scan point this close to the CAD surface is an inlier, mm: libcal's one default
+#: (:class:`~libcal.registration.RegistrationSettings`), which the CLI, the bus and REST all take.
+INLIER_DISTANCE: Final = RegistrationSettings().inlier_distance
 
 
 def kind_blade(kind: BladeKind, *, n_span: int = 120, n_chord: int = 60) -> Blade:
