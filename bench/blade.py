@@ -21,7 +21,9 @@ from the merged views' spread) and the waypoints use it interpolated along their
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import open3d as o3d
@@ -44,9 +46,11 @@ from libcal.path import (
 from libcal.planning import plan_poses
 from libcal.registration import (
     RegistrationModel,
+    RegistrationSettings,
     local_prior_sigma,
     prepare_model,
     register_locally,
+    register_points,
     register_scan,
     scan_to_flange,
 )
@@ -69,6 +73,7 @@ REPEATABILITY = 0.11
 SIGMA_CENTRE_TOTAL = float(np.hypot(CENTRE_SIGMA, repeatability_sigma(REPEATABILITY)))
 BIG = BladeScanner(n_x=1080, n_y=640)  # ≈ 1.0M points over the four views
 SMALL = BladeScanner()  # ≈ 140k points
+BIG_POINTS = 1_000_000
 
 
 def surface_rms(surface: np.ndarray, T_a: np.ndarray, T_b: np.ndarray) -> float:
@@ -205,6 +210,157 @@ def peers(true, blade, model: RegistrationModel, q, surface) -> None:
         f" (+ {t_pre_sg:.2f} s voxels/covariances), RMS "
         f"{1e3 * surface_rms(surface, invert(r.T_target_source), T_true):.2f} µm"
         " (slow: the fixture's clutter far from the model makes its nearest-neighbour search expensive)\n"
+    )
+
+
+def _peer_fpfh_ransac(P: np.ndarray, target: np.ndarray, size: float):
+    """Open3D FPFH + RANSAC at the feature grid (diagonal / 50): T_target_source, seconds."""
+    reg = o3d.pipelines.registration
+    v = size / 50.0
+    t0 = time.perf_counter()
+    tgt, src = o3d_cloud(target, v, True), o3d_cloud(P, v, True)
+    param = o3d.geometry.KDTreeSearchParamHybrid(radius=5 * v, max_nn=100)
+    ft, fs = reg.compute_fpfh_feature(tgt, param), reg.compute_fpfh_feature(src, param)
+    r = reg.registration_ransac_based_on_feature_matching(
+        src, tgt, fs, ft, True, 1.5 * v, reg.TransformationEstimationPointToPoint(False), 3,
+        [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(1.5 * v)],
+        reg.RANSACConvergenceCriteria(100000, 0.999),
+    )  # fmt: skip
+    return np.asarray(r.transformation), time.perf_counter() - t0
+
+
+def _peer_icp(P: np.ndarray, target: np.ndarray, T: np.ndarray, voxel: float):
+    """Open3D point-to-plane ICP (Tukey) from ``T``: T_target_source, fitness at 0.3 mm, seconds."""
+    reg = o3d.pipelines.registration
+    t0 = time.perf_counter()
+    src, tgt = o3d_cloud(P, voxel, True), o3d_cloud(target, voxel, True)
+    crit = reg.ICPConvergenceCriteria(relative_fitness=1e-9, relative_rmse=1e-9, max_iteration=30)
+    for mcd in (6 * voxel, 2 * voxel, 0.3):
+        r = reg.registration_icp(
+            src, tgt, mcd, T, reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=0.1)), crit
+        )
+        T = r.transformation
+    return np.asarray(T), float(r.fitness), time.perf_counter() - t0
+
+
+def _peer_small_gicp(P: np.ndarray, target: np.ndarray, T: np.ndarray, voxel: float):
+    """small_gicp GICP from ``T``: T_target_source, fitness (inlier fraction), seconds."""
+    t0 = time.perf_counter()
+    src, _ = small_gicp.preprocess_points(P, voxel, num_neighbors=10)
+    tgt, tree = small_gicp.preprocess_points(target, voxel, num_neighbors=10)
+    for mcd in (6 * voxel, 2 * voxel, voxel):
+        r = small_gicp.align(tgt, src, tree, init_T_target_source=T, registration_type="GICP",
+                             max_correspondence_distance=mcd, max_iterations=30,
+                             rotation_epsilon=1e-7, translation_epsilon=1e-5)  # fmt: skip
+        T = r.T_target_source
+    return np.asarray(T), float(r.num_inliers / max(src.size(), 1)), time.perf_counter() - t0
+
+
+#: The peers' fine stages and their voxel, mm, after the same FPFH + RANSAC start.
+PEERS = (("Open3D FPFH+RANSAC+ICP", _peer_icp, 0.5), ("FPFH+small_gicp", _peer_small_gicp, 1.0))
+
+
+def corpus(seeds: int, n_points: int, big: int) -> None:
+    """The generalisation table over the independent corpus (tests/independent/blade_corpus.py)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "independent"))
+    import blade_corpus as bc
+
+    variants = (
+        ("plate+jaw 18 %", bc.ScanCase(n_points)),
+        ("chuck 18 %, prior", bc.ScanCase(n_points, fixture="chuck")),
+        ("V-block 30 %", bc.ScanCase(n_points, fixture="vblock", clutter=0.30)),
+        ("views 0,1,2", bc.ScanCase(n_points, views=(0, 1, 2))),
+        ("views 0,3", bc.ScanCase(n_points, views=(0, 3))),
+        ("10× noise", bc.ScanCase(n_points, sigma=0.2)),
+    )
+    print(
+        f"== Generalisation over the independent corpus: {len(bc.BLADES)} blades × {len(variants)} scans ×"
+        f" {seeds} seeds at {n_points // 1000}k points, clamped 10–20° and 15–30 mm off nominal ==\n"
+        "  blades: " + ", ".join(b.name for b in bc.BLADES) + "; 0.1 % strays; good = within 0.05 mm RMS;"
+        " wrong part: each blade's scan against the next blade's model"
+    )
+    rows = {k: {"good": 0, "acc": 0, "worst": 0.0, "wrong_pose": 0, "refused": 0, "n_wrong": 0, "t": []}
+            for k in ("grindcell", "Open3D FPFH+RANSAC+ICP", "FPFH+small_gicp")}  # fmt: skip
+    settings = RegistrationSettings()
+    built = {}
+    for case in bc.BLADES:
+        mesh = bc.blade_mesh(case)
+        spacing = max(0.7, float(np.linalg.norm(mesh.extent)) / 800)
+        built[case.name] = (case, mesh, prepare_model(mesh, np.random.default_rng(0), spacing=spacing),
+                            bc.surface_points(mesh, 5000, np.random.default_rng(1)))  # fmt: skip
+    names = list(built)
+    for b, name in enumerate(names):
+        case, mesh, model, surf = built[name]
+        size = float(np.linalg.norm(mesh.extent))
+        for v, (label, sc) in enumerate(variants):
+            for seed in range(seeds):
+                rng = np.random.default_rng(1000 * b + 10 * v + seed)
+                s = bc.scan(mesh, case, sc, rng)
+                prior = s.T_E_W_nominal if "prior" in label else None
+                res = register_points(model, s.points_E, T_E_W_prior=prior, settings=settings)
+                e = bc.rms_over_part(surf, res.T_E_W, s.T_E_W)
+                r = rows["grindcell"]
+                r["good"] += 1
+                r["t"].append(res.timings["total"])
+                if res.accepted:
+                    r["acc"] += int(e < 0.05)
+                    r["wrong_pose"] += int(e >= 0.05)
+                    r["worst"] = max(r["worst"], e if e < 0.05 else r["worst"])
+                    if e >= 0.05:
+                        print(f"  grindcell accepted a wrong pose: {name} {label} seed {seed}, {e:.3f} mm")
+                else:
+                    print(f"  grindcell refused {name} {label} seed {seed} ({1e3 * e:.1f} µm): {res.message}")
+                T0, t_r = _peer_fpfh_ransac(s.points_E, model.points, size)
+                for key, fine, voxel in PEERS:
+                    T, fit, t_f = fine(s.points_E, model.points, T0, voxel)
+                    ep = bc.rms_over_part(surf, invert(T), s.T_E_W)
+                    r = rows[key]
+                    r["good"] += 1
+                    r["t"].append(t_r + t_f)
+                    ok = fit >= settings.min_fitness  # a peer "accepts" by its own fitness
+                    r["acc"] += int(ok and ep < 0.05)
+                    r["wrong_pose"] += int(ok and ep >= 0.05)
+                    r["worst"] = max(r["worst"], ep if ok and ep < 0.05 else r["worst"])
+        # the wrong part: this blade's scan against the next blade's model
+        other = built[names[(b + 1) % len(names)]][2]
+        s = bc.scan(mesh, case, bc.ScanCase(n_points), np.random.default_rng(5000 + b))
+        res = register_points(other, s.points_E, settings=settings)
+        rows["grindcell"]["n_wrong"] += 1
+        rows["grindcell"]["refused"] += int(not res.accepted)
+        T0, _ = _peer_fpfh_ransac(s.points_E, other.points, float(np.linalg.norm(other.mesh.extent)))
+        for key, fine, voxel in PEERS:
+            _, fit, _ = fine(s.points_E, other.points, T0, voxel)
+            rows[key]["n_wrong"] += 1
+            rows[key]["refused"] += int(fit < settings.min_fitness)
+    print(
+        f"  {'method':24s} {'good scans accepted':>20s} {'worst accepted':>15s} {'wrong poses':>12s}"
+        f" {'wrong parts':>12s} {'median time':>12s}\n"
+        f"  {'':24s} {'(goal ≥ 99 %)':>20s} {'(≤ 2 µm)':>15s} {'accepted (0)':>12s}"
+        f" {'refused 100%':>12s} {'':>12s}"
+    )
+    for key, r in rows.items():
+        print(
+            f"  {key:24s} {r['acc']:>9d}/{r['good']} {100 * r['acc'] / r['good']:5.1f} %"
+            f" {1e3 * r['worst']:>12.2f} µm {r['wrong_pose']:>12d} {r['refused']:>6d}/{r['n_wrong']}"
+            f" {np.median(r['t']):>10.2f} s"
+        )
+    print("  (peers accept by their own fitness ≥ min_fitness; they have no ambiguity or overlap check)")
+    # 1M points in-process, one case, all three
+    case, mesh, model, surf = built["compressor-600"]
+    s = bc.scan(mesh, case, bc.ScanCase(big), np.random.default_rng(7))
+    res = register_points(model, s.points_E, settings=settings)
+    T0, t_r = _peer_fpfh_ransac(s.points_E, model.points, float(np.linalg.norm(mesh.extent)))
+    T1, _, t1 = _peer_icp(s.points_E, model.points, T0, 0.5)
+    T2, _, t2 = _peer_small_gicp(s.points_E, model.points, T0, 1.0)
+    print(
+        f"  {len(s.points_E)} points (compressor-600, plate+jaw), in-process: grindcell"
+        f" {res.timings['total']:.2f} s ({1e3 * bc.rms_over_part(surf, res.T_E_W, s.T_E_W):.2f} µm,"
+        f" {'accepted' if res.accepted else 'refused'}; goal ≤ 1.5 s); Open3D FPFH+RANSAC+ICP"
+        f" {t_r + t1:.2f} s ({1e3 * bc.rms_over_part(surf, invert(T1), s.T_E_W):.2f} µm);"
+        f" FPFH+small_gicp {t_r + t2:.2f} s ({1e3 * bc.rms_over_part(surf, invert(T2), s.T_E_W):.2f} µm)\n"
+        "    grindcell stages: "
+        + ", ".join(f"{k} {v:.3f} s" for k, v in res.timings.items() if k != "total")
+        + "\n"
     )
 
 
@@ -393,8 +549,10 @@ def main() -> None:
     parser.add_argument("--accuracy-trials", type=int, default=5, help="1M-point scans for the accuracy")
     parser.add_argument("--path-seeds", type=int, default=5, help="calibration seeds for the path accuracy")
     parser.add_argument("--check-views", type=int, default=3, help="check views per strip for the path rows")
+    parser.add_argument("--corpus-seeds", type=int, default=1, help="seeds per corpus blade and scan")
+    parser.add_argument("--corpus-points", type=int, default=20_000, help="points per corpus scan")
     parser.add_argument(
-        "--only", default="accuracy,peers,success,path,ik", help="comma-separated sections to run"
+        "--only", default="accuracy,peers,success,corpus,path,ik", help="comma-separated sections to run"
     )
     args = parser.parse_args()
     only = set(args.only.split(","))
@@ -415,6 +573,8 @@ def main() -> None:
         peers(true, blade, model, q, surface)
     if "success" in only:
         success(true, blade, model, q, surface, args.trials)
+    if "corpus" in only:
+        corpus(args.corpus_seeds, args.corpus_points, BIG_POINTS)
     if "path" in only:
         path_accuracy(true, nominal, blade, model, q, args.path_seeds, args.check_views)
     if "ik" in only:

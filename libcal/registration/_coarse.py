@@ -48,8 +48,10 @@ def feature_candidate(
     return T
 
 
-def within_extent(model: RegistrationModel, T_W_E: FloatArray, points_E: FloatArray, margin: float) -> np.ndarray:
-    """Mask (N,) of the points (N, 3) mm {E} inside the model's bounding box at ``T_W_E``, grown by ``margin`` mm.
+def within_extent(
+    model: RegistrationModel, T_W_E: FloatArray, points_E: FloatArray, margin: float
+) -> np.ndarray:
+    """Mask (N,) of the points (N, 3) mm {E} inside the model's box at ``T_W_E``, grown by ``margin`` mm.
 
     The segmentation by the CAD's extent: a fixture or a belt beyond the part's box is not the part.
     """
@@ -67,5 +69,3 @@ def segmented_axes_candidates(
     if inside.sum() < 100:
         return np.zeros((0, 4, 4))
     return principal_axes_candidates(model, points_E[inside])
-
-

@@ -1,10 +1,12 @@
 """Blade registration: scan in {E} → CAD model in {W}, coarse to fine (seed Section II, eq. 2–3).
 
-Stages: (1) hypotheses — the prior, RANSAC over FPFH feature matches, the four principal-axes
-candidates of the whole scan, then those of the points inside the CAD's extent at the best so far
-(the part segmented from its fixture) — each refined by small_gicp GICP on the coarse and medium
-voxel grids, then fitted to the CAD faces and **scored after that fit**: the fraction of a sample
-of the scan within ``inlier_distance`` of the surface by exact point-to-surface distance; (2) GICP
+Stages: (1) hypotheses — the prior, RANSAC over FPFH feature matches (both also as they are), the
+four principal-axes candidates of the whole scan, and when none of these fits, those of the points
+inside the CAD's extent at the best so far (the part segmented from its fixture) — each refined by
+small_gicp GICP on the coarse voxel grids; the distinct ones within half the best coarse score
+then refined on the medium grid, fitted to the CAD faces and **scored after that fit**: the
+fraction of a sample of the scan within ``inlier_distance`` of the surface by exact
+point-to-surface distance; (2) GICP
 on the medium grid from the best; (3) Gauss–Newton point-to-plane on raw (not voxel-averaged) scan
 points against the CAD faces' exact closest points and normals, with Tukey's biweight and a hard
 trim. Voxel centroids on the curved leading and trailing edges sit inside the surface, and nearest
@@ -159,7 +161,9 @@ def _coarse(
     return T, _near_fraction(model, pts_c, T, s)
 
 
-def _near_fraction(model: RegistrationModel, pts: FloatArray, T: FloatArray, s: RegistrationSettings) -> float:
+def _near_fraction(
+    model: RegistrationModel, pts: FloatArray, T: FloatArray, s: RegistrationSettings
+) -> float:
     """Fraction of ``pts`` (N, 3) {E} within 3/4 of a medium voxel of the model's grid at ``T_W_E``."""
     near = _nearest(model.medium_tree, transform_points(T, pts), s.num_threads) < 0.75 * model.medium_voxel
     return float(np.mean(near))
@@ -179,6 +183,20 @@ def _hypothesis(
     T, _, _, _, keep = _fine(model, probe, T, s, s.score_iterations)
     d, _, _ = _closest(model, transform_points(T, probe[keep]))
     return T, float(np.sum(d < s.inlier_distance) / len(probe))
+
+
+def _fine_scored(
+    model: RegistrationModel,
+    src_h: object,
+    probe: FloatArray,
+    coarse: list[tuple[FloatArray, float]],
+    s: RegistrationSettings,
+) -> list[tuple[FloatArray, float]]:
+    """The distinct coarse hypotheses within half the best coarse score (at most
+    ``max_hypotheses``), each fine-fitted and scored by :func:`_hypothesis`."""
+    top = max(score for _, score in coarse)
+    worth = [h for h in _distinct(model, coarse, s.distinct_mm) if h[1] >= 0.5 * top][: s.max_hypotheses]
+    return [_hypothesis(model, src_h, probe, T, s) for T, _ in worth]
 
 
 def _distinct(
@@ -246,13 +264,14 @@ def register_points(
     # A start good to a few mm (the prior, a feature match) also goes on as it is.
     coarse = [(T, _near_fraction(model, pts_c, T, s)) for T in close]
     coarse += [_coarse(model, src_c, pts_c, T, s) for T in [*close, *principal_axes_candidates(model, pts_c)]]
-    # The part segmented from its fixture by the CAD's extent at the best so far: its own axes.
-    best_so_far = max(coarse, key=lambda h: h[1])[0]
-    for T in segmented_axes_candidates(model, thin, best_so_far, 0.05 * model.size):
-        coarse.append(_coarse(model, src_c, pts_c, T, s))
-    top = max(score for _, score in coarse)
-    worth = [h for h in _distinct(model, coarse, s.distinct_mm) if h[1] >= 0.5 * top][: s.max_hypotheses]
-    fitted = [_hypothesis(model, src_h, probe, T, s) for T, _ in worth]
+    fitted = _fine_scored(model, src_h, probe, coarse, s)
+    best_so_far, best_score = max(fitted, key=lambda h: h[1])
+    if best_score < s.min_fitness:
+        # Clutter may have swayed the whole scan's axes: the part segmented from its fixture by
+        # the CAD's extent at the best so far, and its own axes.
+        more = [_coarse(model, src_c, pts_c, T, s)
+                for T in segmented_axes_candidates(model, thin, best_so_far, 0.05 * model.size)]  # fmt: skip
+        fitted += _fine_scored(model, src_h, probe, more, s) if more else []
     distinct = _distinct(model, fitted, s.distinct_mm)
     best, best_score = distinct[0]
     scores_sorted = np.asarray([score for _, score in distinct])

@@ -176,7 +176,9 @@ def blade_mesh(case: BladeCase, n_chord: int = 40, n_span: int = 40) -> Mesh:
         lo2, hi2 = v[:L, :2].min(axis=0), v[:L, :2].max(axis=0)
         m = 0.15 * case.chord_root
         h = 0.4 * case.chord_root
-        parts.append(_box(np.array([lo2[0] - m, lo2[1] - 2 * m, -h]), np.array([hi2[0] + m, hi2[1] + 2 * m, 0.0])))
+        parts.append(
+            _box(np.array([lo2[0] - m, lo2[1] - 2 * m, -h]), np.array([hi2[0] + m, hi2[1] + 2 * m, 0.0]))
+        )
     V, F = _merge(parts)
     return Mesh(V, F)
 
@@ -185,14 +187,22 @@ def fixture_mesh(kind: str, case: BladeCase, standoff: float) -> tuple[np.ndarra
     """Clutter fixed on the flange ({E}, mm) near the blade's nominal root at ``standoff`` along z_E."""
     c = case.chord_root
     if kind == "plate_jaw":
-        plate = _box(np.array([-1.2 * c, -0.9 * c, 0.2 * standoff]), np.array([1.2 * c, 0.9 * c, 0.45 * standoff]))
-        jaw = _box(np.array([-0.9 * c, 0.5 * c, 0.45 * standoff]), np.array([0.9 * c, 0.8 * c, standoff + 0.2 * c]))
+        plate = _box(
+            np.array([-1.2 * c, -0.9 * c, 0.2 * standoff]), np.array([1.2 * c, 0.9 * c, 0.45 * standoff])
+        )
+        jaw = _box(
+            np.array([-0.9 * c, 0.5 * c, 0.45 * standoff]), np.array([0.9 * c, 0.8 * c, standoff + 0.2 * c])
+        )
         return _merge([plate, jaw])
     if kind == "chuck":
         return _cylinder(0.9 * c, 0.1 * standoff, 0.8 * standoff)
     if kind == "vblock":
-        left = _box(np.array([-c, -0.8 * c, 0.3 * standoff]), np.array([-0.55 * c, 0.8 * c, standoff + 0.3 * c]))
-        right = _box(np.array([0.55 * c, -0.8 * c, 0.3 * standoff]), np.array([c, 0.8 * c, standoff + 0.3 * c]))
+        left = _box(
+            np.array([-c, -0.8 * c, 0.3 * standoff]), np.array([-0.55 * c, 0.8 * c, standoff + 0.3 * c])
+        )
+        right = _box(
+            np.array([0.55 * c, -0.8 * c, 0.3 * standoff]), np.array([c, 0.8 * c, standoff + 0.3 * c])
+        )
         base = _box(np.array([-c, -0.8 * c, 0.0]), np.array([c, 0.8 * c, 0.3 * standoff]))
         return _merge([left, right, base])
     raise ValueError(f"fixture: unknown kind {kind!r}")
@@ -235,7 +245,12 @@ def _views(centre: np.ndarray, distance: float) -> list[tuple[np.ndarray, np.nda
 
 
 def _cast(
-    scene: object, blade_id: int, sc: ScanCase, centre: np.ndarray, radius: float, n: int,
+    scene: object,
+    blade_id: int,
+    sc: ScanCase,
+    centre: np.ndarray,
+    radius: float,
+    n: int,
     rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points (M, 3), view (M,) and clutter flag (M,) of ``n``×``n`` rays per view."""

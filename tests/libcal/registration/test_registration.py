@@ -76,7 +76,9 @@ def test_prior_start_recovers_the_clamping(
     res = register_scan(
         blade_model, true, scan.points_S, scan.pose_index, scan.q, T_E_W_prior=nominal_blade_clamping()
     )
-    assert res.accepted and len(res.candidate_scores) == 1
+    # The prior is one hypothesis among the searched ones; all are scored after their fine fit.
+    assert res.accepted and res.candidate_scores[0] > 0.9
+    assert np.all(np.diff(res.candidate_scores) <= 0)
     assert _rms(blade, res.T_E_W, T_true) < TOLERANCE_MM
 
 
