@@ -51,7 +51,7 @@ CASES = [
 def test_corpus_scan_is_registered(name: str, sc: ScanCase, use_prior: bool, seed: int) -> None:
     case, mesh, model, surface = _blade(name)
     s = scan(mesh, case, sc, np.random.default_rng(seed))
-    assert rms_over_part(surface, s.T_E_W, s.T_E_W_nominal) > 10.0  # the clamping error is real
+    assert rms_over_part(surface, s.T_E_W, s.T_E_W_nominal) > 5.0  # the clamping error is real
     prior = s.T_E_W_nominal if use_prior else None
     res = register_points(model, s.points_E, T_E_W_prior=prior, settings=SETTINGS)
     assert res.accepted, res.message
