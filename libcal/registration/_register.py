@@ -19,6 +19,7 @@ more than ``distinct_mm`` apart (RMS over the model).
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 import small_gicp
@@ -180,6 +181,10 @@ def _hypothesis(
     mv = model.medium_voxel
     T = _gicp(model.medium, model.medium_tree, src_m, T, 3 * mv, 10, s, _LOOSE)
     T = _gicp(model.medium, model.medium_tree, src_m, T, mv, 10, s, _LOOSE)
+    # First with a trim as wide as the coarse grid, so a start a few mm off (a slide along the
+    # span) is pulled in; the robust kernel's scale shrinks with the residuals.
+    wide = replace(s, trim_distance=max(s.trim_distance, model.coarse_voxel))
+    T, _, _, _, _ = _fine(model, probe, T, wide, s.score_iterations)
     T, _, _, _, keep = _fine(model, probe, T, s, s.score_iterations)
     d, _, _ = _closest(model, transform_points(T, probe[keep]))
     return T, float(np.sum(d < s.inlier_distance) / len(probe))
@@ -259,8 +264,10 @@ def register_points(
     )  # fmt: skip
     pts_c = np.asarray(src_c.points())[:, :3]
     close = [] if prior is None else [invert(prior)]
-    if s.feature_iterations > 0:
-        close.append(feature_candidate(model, thin, s.feature_iterations, s.seed))
+    if s.feature_iterations > 0:  # RANSAC's draws miss now and then on a cluttered scan: a few runs
+        close += [
+            feature_candidate(model, thin, s.feature_iterations, s.seed + k) for k in range(s.feature_runs)
+        ]
     # A start good to a few mm (the prior, a feature match) also goes on as it is.
     coarse = [(T, _near_fraction(model, pts_c, T, s)) for T in close]
     coarse += [_coarse(model, src_c, pts_c, T, s) for T in [*close, *principal_axes_candidates(model, pts_c)]]

@@ -38,7 +38,8 @@ class RegistrationSettings:
         coarse score) go on to the fine fit and its score.
     score_points : points of the scan (evenly strided) each hypothesis is fitted and scored on.
     score_iterations : Gauss–Newton iterations of that fit.
-    feature_iterations : RANSAC iterations over FPFH matches for the feature hypothesis (0: none).
+    feature_iterations : RANSAC iterations over FPFH matches for each feature hypothesis (0: none).
+    feature_runs : RANSAC runs, seeded ``seed``, ``seed + 1``, …, each a hypothesis.
     seed : of the RANSAC's generator — a registration is reproducible.
     max_condition : refuse when the fine stage's normal matrix (rotations scaled by the part's size)
         has a larger condition number.
@@ -61,6 +62,7 @@ class RegistrationSettings:
     score_points: int = 5_000
     score_iterations: int = 4
     feature_iterations: int = 10_000
+    feature_runs: int = 3
     seed: int = 0
     max_condition: float = 1e6
     num_threads: int = 2
@@ -71,10 +73,14 @@ class RegistrationSettings:
                 "coarse_points, fine_points, final_points, score_points: need ≥ 100, got "
                 f"{self.coarse_points}, {self.fine_points}, {self.final_points}, {self.score_points}"
             )
-        if min(self.score_iterations, self.max_hypotheses) < 1 or self.feature_iterations < 0:
+        if (
+            min(self.score_iterations, self.max_hypotheses, self.feature_runs) < 1
+            or self.feature_iterations < 0
+        ):
             raise ValueError(
-                "score_iterations, max_hypotheses, feature_iterations: need ≥ 1, ≥ 1 and ≥ 0, got "
-                f"{self.score_iterations}, {self.max_hypotheses}, {self.feature_iterations}"
+                "score_iterations, max_hypotheses, feature_runs, feature_iterations: need ≥ 1, ≥ 1, ≥ 1"
+                f" and ≥ 0, got {self.score_iterations}, {self.max_hypotheses}, {self.feature_runs},"
+                f" {self.feature_iterations}"
             )
         for key in ("trim_distance", "inlier_distance", "tukey", "distinct_mm"):
             if not getattr(self, key) > 0:
