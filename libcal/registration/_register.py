@@ -90,6 +90,7 @@ def _fine(
     s: RegistrationSettings,
     max_iterations: int,
     prior_precision: FloatArray | None = None,
+    min_sigma: float = 0.0,
 ) -> tuple[FloatArray, FloatArray, int, FloatArray, np.ndarray]:
     """Robust point-to-plane Gauss–Newton: T_W_E, the 6×6 normal matrix, iterations, residuals, mask.
 
@@ -98,7 +99,10 @@ def _fine(
 
     With ``prior_precision`` (6, 6) (mm⁻², rad⁻² on the twist in {W}) the fit is a MAP estimate
     with the start ``T_W_E`` as the prior's mean and the data weighted by the residuals' robust σ;
-    the normal matrix returned is then the posterior information (data + prior).
+    the normal matrix returned is then the posterior information (data + prior). ``min_sigma``
+    (mm) floors the robust scale: a start millimetres off along a slide (a flat blade along its
+    span) is held there by a kernel as narrow as the noise, since the points that would pull it
+    on (the end faces) are the ones with the large residuals.
     """
     T = T_W_E.copy()
     H = np.zeros((6, 6))
@@ -121,7 +125,7 @@ def _fine(
         # Tukey's biweight on the distance to the surface (a point beyond a face edge is as far as
         # it is, whatever its plane residual), scale from the MAD: clutter close to the part (the
         # fixture's jaws 0.5 mm off the root) gets no pull at all, where a Huber kernel keeps pulling.
-        sigma = 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-9
+        sigma = max(1.4826 * np.median(np.abs(r - np.median(r))), min_sigma) + 1e-9
         w = np.clip(1.0 - (dk / (s.tukey * sigma)) ** 2, 0.0, None) ** 2
         J = np.concatenate([n, np.cross(xk, n)], axis=1)
         Jw = J * w[:, None]
@@ -186,6 +190,17 @@ def _hypothesis(
     wide = replace(s, trim_distance=max(s.trim_distance, model.coarse_voxel))
     T, _, _, _, _ = _fine(model, probe, T, wide, s.score_iterations)
     T, _, _, _, keep = _fine(model, probe, T, s, s.score_iterations)
+    d, _, _ = _closest(model, transform_points(T, probe[keep]))
+    return T, float(np.sum(d < s.inlier_distance) / len(probe))
+
+
+def _contender(
+    model: RegistrationModel, probe: FloatArray, T: FloatArray, s: RegistrationSettings
+) -> tuple[FloatArray, float]:
+    """A runner-up hypothesis fitted to convergence (``max_iterations``, wide trim first), rescored."""
+    wide = replace(s, trim_distance=max(s.trim_distance, model.coarse_voxel))
+    T, _, _, _, _ = _fine(model, probe, T, wide, s.max_iterations, min_sigma=model.medium_voxel / s.tukey)
+    T, _, _, _, keep = _fine(model, probe, T, s, s.max_iterations)
     d, _, _ = _closest(model, transform_points(T, probe[keep]))
     return T, float(np.sum(d < s.inlier_distance) / len(probe))
 
@@ -287,12 +302,16 @@ def register_points(
     ambiguous = ""
     for T_k, score in distinct[1:]:
         if score >= max(s.ambiguity_ratio * best_score, s.min_fitness):
-            ambiguous = (
-                "ambiguous: two alignments fit about equally after the fine fit (inlier fractions "
-                f"{best_score:.3f} and {score:.3f}) but differ by "
-                f"{_rms_over_model(model, best, T_k):.1f} mm RMS over the model"
-            )
-            break
+            # A contender may only be part-way along a slide (a flat blade along its span): fit it
+            # out before calling the scan ambiguous.
+            T_k, score = _contender(model, probe, T_k, s)
+            sep = _rms_over_model(model, best, T_k)
+            if sep > s.distinct_mm and score >= max(s.ambiguity_ratio * best_score, s.min_fitness):
+                ambiguous = (
+                    "ambiguous: two alignments fit about equally after the fine fit (inlier fractions "
+                    f"{best_score:.3f} and {score:.3f}) but differ by {sep:.1f} mm RMS over the model"
+                )
+                break
 
     t1 = time.perf_counter()
     mv = model.medium_voxel
