@@ -72,6 +72,20 @@ def _rms_over_model(model: RegistrationModel, T_a: FloatArray, T_b: FloatArray) 
     return float(np.sqrt(np.mean(np.sum((transform_points(D, p) - p) ** 2, axis=1))))
 
 
+def _rms_sigma_over_model(model: RegistrationModel, covariance: FloatArray) -> float:
+    """1σ RMS displacement (mm) over the model's coarse points of the twist covariance (6, 6).
+
+    The twist (translation, rotation vector) in {W} moves a point x of {W} by ``t + ω × x``.
+    """
+    x = np.asarray(model.coarse.points())[:, :3]
+    J = np.zeros((len(x), 3, 6))
+    J[:, :, :3] = np.eye(3)
+    J[:, 0, 4], J[:, 0, 5] = x[:, 2], -x[:, 1]  # ω × x = (ω_y z - ω_z y, ω_z x - ω_x z, ω_x y - ω_y x)
+    J[:, 1, 3], J[:, 1, 5] = -x[:, 2], x[:, 0]
+    J[:, 2, 3], J[:, 2, 4] = x[:, 1], -x[:, 0]
+    return float(np.sqrt(np.mean(np.einsum("nij,jk,nik->n", J, covariance, J))))
+
+
 def _closest(model: RegistrationModel, x_W: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Distance (N,) to the CAD surface, signed point-to-plane residual (N,) and face normal (N, 3)."""
     q = tensor((x_W - model.centroid).astype(np.float32))
@@ -347,6 +361,7 @@ def register_points(
     eig = np.linalg.eigvalsh(D @ H @ D)  # rotations in mm at the part's size: comparable units
     condition = float(eig[-1] / eig[0]) if eig[0] > 0 else float("inf")
     covariance = sigma2 * np.linalg.pinv(H, rcond=1e-12, hermitian=True)
+    uncertainty = _rms_sigma_over_model(model, covariance)
     view_offsets: FloatArray = np.zeros(0)
     if view_index is not None:
         views = np.asarray(view_index)
@@ -361,6 +376,11 @@ def register_points(
         problems.append(f"overlap {overlap:.3f} of the model below {s.min_overlap}")
     if ambiguous:
         problems.append(ambiguous)
+    if uncertainty > s.max_uncertainty:
+        problems.append(
+            f"uncertain: the scan pins the part to {1e3 * uncertainty:.0f} µm RMS over the model (1σ,"
+            f" limit {1e3 * s.max_uncertainty:.0f} µm; a surface that nearly slides over itself, or noise)"
+        )
     if condition > s.max_condition:
         problems.append(
             f"degenerate: the scan hardly constrains the pose (condition number {condition:.3g} > "

@@ -41,6 +41,8 @@ class RegistrationSettings:
     feature_iterations : RANSAC iterations over FPFH matches for each feature hypothesis (0: none).
     feature_runs : RANSAC runs, seeded ``seed``, ``seed + 1``, …, each a hypothesis.
     seed : of the RANSAC's generator — a registration is reproducible.
+    max_uncertainty : refuse when the covariance leaves the part this uncertain (1σ RMS
+        displacement over the model's surface, mm): the pose difference that matters.
     max_condition : refuse when the fine stage's normal matrix (rotations scaled by the part's size)
         has a larger condition number.
     num_threads : threads small_gicp may use (the reference PC has two cores; 1 is faster when the
@@ -65,6 +67,7 @@ class RegistrationSettings:
     feature_runs: int = 3
     seed: int = 0
     max_condition: float = 1e6
+    max_uncertainty: float = 0.05
     num_threads: int = 2
 
     def __post_init__(self) -> None:
