@@ -343,6 +343,13 @@ def register_points(
         sample = P[::stride]
         T, H, extra, r, keep = _fine(model, sample, T, s, 2)
         iterations += extra
+    # One more iteration: a fit still on its way along a slide (a nearly symmetric surface, a kernel
+    # as narrow as the noise holding back the points that pull) has not found the pose.
+    T_more, *_ = _fine(model, sample, T, s, 1)
+    surface = np.asarray(model.coarse.points())[:, :3]
+    drift = float(
+        np.sqrt(np.mean(np.sum((transform_points(T_more @ invert(T), surface) - surface) ** 2, axis=1)))
+    )
     timings["fine"] = time.perf_counter() - t2
 
     t3 = time.perf_counter()
@@ -376,6 +383,11 @@ def register_points(
         problems.append(f"overlap {overlap:.3f} of the model below {s.min_overlap}")
     if ambiguous:
         problems.append(ambiguous)
+    if drift > s.max_drift:
+        problems.append(
+            f"not converged: the fine fit still moves the part by {1e3 * drift:.1f} µm RMS over the model"
+            f" per iteration (limit {1e3 * s.max_drift:.1f} µm; a surface that nearly slides over itself)"
+        )
     if uncertainty > s.max_uncertainty:
         problems.append(
             f"uncertain: the scan pins the part to {1e3 * uncertainty:.0f} µm RMS over the model (1σ,"

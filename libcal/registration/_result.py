@@ -43,6 +43,8 @@ class RegistrationSettings:
     seed : of the RANSAC's generator — a registration is reproducible.
     max_uncertainty : refuse when the covariance leaves the part this uncertain (1σ RMS
         displacement over the model's surface, mm): the pose difference that matters.
+    max_drift : refuse when one more fine iteration still moves the part by more than this (RMS
+        over the model, mm): a fit on its way along a slide has not found the pose.
     max_condition : refuse when the fine stage's normal matrix (rotations scaled by the part's size)
         has a larger condition number.
     num_threads : threads small_gicp may use (the reference PC has two cores; 1 is faster when the
@@ -68,6 +70,7 @@ class RegistrationSettings:
     seed: int = 0
     max_condition: float = 1e6
     max_uncertainty: float = 0.05
+    max_drift: float = 0.002
     num_threads: int = 2
 
     def __post_init__(self) -> None:
