@@ -11,10 +11,19 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
+from schemas.blade import BladeRegistrationDocument, CheckViewsDocument
 from schemas.bus import ErrorReply
 from schemas.calibration import CalibrationDataset, CalibrationResultDocument
-from schemas.jobs import CancelCalibration, JobAck, ProgressEvent, ResultEvent, StartCalibration
-from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest
+from schemas.jobs import (
+    CancelCalibration,
+    JobAck,
+    JobStatus,
+    ProgressEvent,
+    QueryCalibration,
+    ResultEvent,
+    StartCalibration,
+)
+from schemas.motion import MoveReply, MoveRequest, RobotState, StateRequest, SweepReply, SweepRequest
 from schemas.path_transform import PathTransformReply, PathTransformRequest
 from schemas.planning import PosePlan
 from schemas.robot import RobotSpec
@@ -28,10 +37,12 @@ from schemas.verification import AcceptanceThresholdsFile, ComparisonReport, Rec
 DOCUMENTS: dict[str, type[BaseModel]] = {
     "acceptance-thresholds": AcceptanceThresholdsFile,
     "activation": Activation,
+    "blade-registration": BladeRegistrationDocument,
     "calibration-comparison": ComparisonReport,
     "calibration-dataset": CalibrationDataset,
     "calibration-result": CalibrationResultDocument,
     "cell-setup": CellSetupDocument,
+    "check-views": CheckViewsDocument,
     "ground-truth": GroundTruth,
     "pose-plan": PosePlan,
     "recheck-report": RecheckReport,
@@ -43,12 +54,16 @@ DOCUMENTS: dict[str, type[BaseModel]] = {
 MESSAGES: dict[str, type[BaseModel]] = {
     "bus-error": ErrorReply,
     "bus-calibration-cancel": CancelCalibration,
+    "bus-calibration-query": QueryCalibration,
     "bus-calibration-start": StartCalibration,
     "bus-job-ack": JobAck,
     "bus-job-progress": ProgressEvent,
+    "bus-job-status": JobStatus,
     "bus-job-result": ResultEvent,
     "bus-move-reply": MoveReply,
     "bus-move-request": MoveRequest,
+    "bus-sweep-reply": SweepReply,
+    "bus-sweep-request": SweepRequest,
     "bus-path-transform-reply": PathTransformReply,
     "bus-path-transform-request": PathTransformRequest,
     "bus-robot-state": RobotState,

@@ -13,13 +13,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
-from libcal import CellModel, MeasurementVolume
-from libcal._validation import FloatArray
-from libcal.fitting import fit_sphere
+from libcal import CellModel, FloatArray, MeasurementVolume
+from libcal.fitting import SphereAcceptance, fit_sphere
 from libcal.identification import calibrate_from_scans
 from libcal.planning import CellSetup, plan_poses
 from schemas.bus import BusMessage
@@ -27,6 +25,7 @@ from schemas.calibration import CalibrationDataset
 from schemas.jobs import JobState, ProgressEvent, ResultEvent, StartCalibration
 from schemas.motion import RobotState
 from services.bus import BusError
+from services.cell.port import CellPort
 from services.io import (
     check_plausible,
     default_ids,
@@ -37,22 +36,6 @@ from services.io import (
 )
 from services.io._cell import pose_to_spec
 from services.workflows import DEFAULT_REPEATABILITY, judge_fit, scan_centre_cov
-
-
-class CellPort(Protocol):
-    """What a job needs of the cell."""
-
-    def move(self, q: FloatArray) -> RobotState:
-        """Move to joint targets ``q`` (n,) rad; the state once settled."""
-        ...
-
-    def state(self) -> RobotState:
-        """The robot's readings now."""
-        ...
-
-    def scan(self, pitch_scale: float | None) -> np.ndarray:
-        """One scan ``(M, 3)`` float32 mm in {S}."""
-        ...
 
 
 class JobStopped(Exception):  # noqa: N818
@@ -141,10 +124,12 @@ def run_job(
     publish: Callable[[BusMessage], None],
     control: JobControl,
     setup: CellSetup | None = None,
+    acceptance: SphereAcceptance | None = None,
 ) -> ResultEvent:
     """Run ``job`` to its end and return the result event (also published).
 
-    ``setup`` (the cell's volume and obstacles) is where planned poses are planned.
+    ``setup`` (the cell's volume and obstacles) is where planned poses are planned;
+    ``acceptance`` the scans' acceptance rule (None: libcal's default).
 
     Failures (a refused move, a lost or silent adapter, joint readings the robot cannot have —
     :func:`services.io.check_plausible` —, too few accepted scans) end the job with state
@@ -182,7 +167,12 @@ def run_job(
         ids = default_ids("p", n)
         check_plausible(prior.robot, q_read, None, [repr(i) for i in ids])
         cal = calibrate_from_scans(
-            q_read, clouds, prior, np.random.default_rng(job.seed), repeatability=DEFAULT_REPEATABILITY
+            q_read,
+            clouds,
+            prior,
+            np.random.default_rng(job.seed),
+            repeatability=DEFAULT_REPEATABILITY,
+            acceptance=acceptance,
         )
         verdict = judge_fit(cal.result, scan_centre_cov(cal.scans, DEFAULT_REPEATABILITY))
         check = fit_check_record(verdict.reasons, verdict.consistency, verdict.noise)

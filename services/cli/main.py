@@ -17,6 +17,7 @@ given as mm; the fix is printed); 3 ``calibrate``: NO-GO, a fit not to be believ
 or its χ² inconsistent with the declared or expected noise), each reason printed and nothing
 written (``--accept-warnings`` writes it with the verdict recorded and exits 0). Typer's own usage
 errors exit 2 as well. ``plan`` and ``calibrate`` warn of σ over the limits on stderr and still exit 0.
+``cell up --scanner URL`` exits 2 on a URL it cannot use, naming the problem, before anything starts.
 
 Every command that takes ``--robot`` takes a built-in robot name or a robot file, and
 ``--setup`` a cell-set-up file (``grindcell setup new``); ``verify``, ``correct`` and
@@ -64,13 +65,14 @@ from services.cli._scans import (
     CloudFormatOpt,
     CloudsOpt,
     PitchScaleOpt,
+    ScannerNoiseOpt,
     calibrate_scan_file,
     load_measured,
     paper_json,
     paper_table,
+    parse_scanner_noise,
     references_clouds,
     save_scan_run,
-    scan_repeatability,
     scans_summary,
 )
 from services.cli.entry import app, main  # the root: every other command is imported lazily there
@@ -99,12 +101,15 @@ from services.workflows import (
     compare_methods,
     controller_mismatch,
     evaluate,
+    hand_eye_only,
     paper_rows,
     rejection_lines,
     result_warnings,
     simulate,
 )
+from services.workflows.archived import repeatability_of
 from services.workflows.calibrate import CONTROLLER_MISMATCH_MM, Robust
+from services.workflows.registry import DEFAULT_METHOD, DEFAULT_ROBOT, methods_help
 
 __all__ = ["app", "main"]
 
@@ -159,7 +164,7 @@ def simulate_command(
         Path | None,
         typer.Option("--truth", help="Ground-truth file [default: <output>.truth.json]."),
     ] = None,
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
     pose_set: Annotated[PoseSet, typer.Option("--pose-set", help="How poses are drawn.")] = ("physical"),
@@ -259,7 +264,7 @@ def _calibrate_file(
 def calibrate_command(
     dataset: Annotated[Path, typer.Argument(help="Calibration dataset file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Result file to write.")],
-    method: Annotated[CalibrationMethod, typer.Option("--method")] = "identified",
+    method: Annotated[CalibrationMethod, typer.Option("--method", help=methods_help())] = DEFAULT_METHOD,
     robust: Annotated[Robust, typer.Option("--robust", help="Robust loss (identified only).")] = "none",
     fix: Annotated[
         list[str] | None,
@@ -281,6 +286,7 @@ def calibrate_command(
             help="Leave out poses (whole scans) whose centre is a gross error (identified; on by default).",
         ),
     ] = True,
+    scanner_noise: ScannerNoiseOpt = None,
 ) -> None:
     """Calibrate a dataset and write the result file.
 
@@ -296,20 +302,25 @@ def calibrate_command(
     Poses whose centre is a gross error are found by a robust fit and a studentised test
     (χ²₃ > 21.11, α = 1e-4 per pose), listed, recorded in the result and left out of the fit
     (--no-outlier-rejection: kept, and then the χ² test above is what catches them).
+    --scanner-noise declares the scanner's noise model (σ along the view ray and across it):
+    each raw scan's sphere fit is then weighted by it (without it: unweighted).
     """
     limits = SigmaLimits(max_length_sigma, max_angle_sigma)
     gate = GateOptions(centre_sigma, repeatability, accept_warnings, limits)
     with exit_on_bad_input():
         steps = Steps(1)
+        noise = parse_scanner_noise(scanner_noise)
         if references_clouds(dataset):
             if method != "identified" or robust != "none":
                 raise ValueError("method: raw scans are calibrated with identified only, without --robust")
             steps(f"fitting every scan of {dataset}, calibrating ({approach})")
             run = calibrate_scan_file(
-                dataset, output, approach, repeatability, fix or [], gate, outlier_rejection
+                dataset, output, approach, repeatability, fix or [], gate, outlier_rejection, noise
             )
             result, check, scans = run.result, run.check, scans_summary(run.run)
         else:
+            if noise is not None:
+                raise ValueError("--scanner-noise: weights sphere fits, so it applies to raw scans only")
             steps(f"calibrating {dataset} with {method}")
             done = _calibrate_file(
                 dataset, output, method, robust, fix or [], gate, outlier_rejection, max_iterations
@@ -330,7 +341,7 @@ def _evaluate_files(
     """Figures of the result at the dataset's poses, against measured (or true) centres; and, if
     the dataset has clouds (its centres then fitted), the paper's Section IV-A figures."""
     result, doc = load_result(result_path)
-    measured = load_measured(dataset, scan_repeatability(doc))
+    measured = load_measured(dataset, repeatability_of(doc))
     data, digest = measured.data, measured.digest
     if digest == doc.dataset_sha256:
         note(
@@ -341,8 +352,10 @@ def _evaluate_files(
     with about_file(dataset):
         paper: tuple[PaperRow, ...] = ()
         if measured.scans is not None and measured.fitted is not None:
-            paper = paper_rows(result, measured.scans, measured.fitted)
-            if all(r.label != HAND_EYE_ONLY for r in paper):
+            scans, fitted = measured.scans, measured.fitted
+            hand_eye = hand_eye_only(result.prior, scans.q[fitted.used], fitted.centres_S)
+            paper = paper_rows(result, scans, fitted, hand_eye)
+            if hand_eye is None:
                 note(f"note: {dataset}: too few scans to fit T_S_B and c_E alone; no '{HAND_EYE_ONLY}' row")
             for line in rejection_lines(measured.rejected):
                 note(f"rejected scan {line}")
@@ -398,7 +411,7 @@ def evaluate_command(
 
 def compare_command(
     seed: SeedOpt = 0,
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=4, help="Training poses (equal-posture pairs).")] = 100,
     holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 50,
@@ -449,7 +462,7 @@ def demo_command(
     output_dir: Annotated[Path, typer.Option("--output-dir", help="Where the files are written.")] = Path(
         "out/demo"
     ),
-    robot: RobotOpt = "abb-irb6650s",
+    robot: RobotOpt = DEFAULT_ROBOT,
     setup: SetupOpt = None,
     poses: Annotated[int, typer.Option("--poses", min=1, help="Training poses.")] = 80,
     holdout: Annotated[int, typer.Option("--holdout", min=1, help="Held-out poses.")] = 40,

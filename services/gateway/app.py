@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
@@ -12,14 +14,18 @@ from services.gateway import problems
 from services.gateway.auth import KeyCache, register_key
 from services.gateway.blobs import BlobStore
 from services.gateway.cellbus import CellBus, ZenohCellBus
+from services.gateway.cellowner import CellOwner
 from services.gateway.computed import ComputedOnce
-from services.gateway.db import Database
+from services.gateway.guards import ApiKeyFirst, BodyLimit, ErrorGuard
 from services.gateway.jobs import JobEngine
 from services.gateway.metrics import Metrics
+from services.gateway.offload import Offload
 from services.gateway.problems import Problem
 from services.gateway.registrations import RegistrationEngine
 from services.gateway.routes import artifacts, calibrations, cell, health, jobs, keys, registrations
 from services.gateway.settings import GatewaySettings
+from services.gateway.startup import open_database
+from services.gateway.uploads import prepare_readers
 from services.gateway.writer import Writer
 from services.logs import CorrelationMiddleware
 from services.store import CalibrationStore
@@ -47,21 +53,30 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         data = settings.gateway_data_dir
+        db = open_database(settings)
         data.mkdir(parents=True, exist_ok=True)
-        db = Database(settings.database_url)
         if settings.gateway_bootstrap_key:
             register_key(db, "bootstrap", ["admin"], settings.gateway_bootstrap_key)
         bus = bus_factory(settings)
         store = CalibrationStore(data / "calibrations")
+        cell = CellOwner()
         engine = JobEngine(
-            db, bus, store, interval_s=settings.gateway_dispatch_interval_s, kfold=settings.gateway_kfold
+            db,
+            bus,
+            store,
+            cell,
+            interval_s=settings.gateway_dispatch_interval_s,
+            kfold=settings.gateway_kfold,
+            archive=settings.solver_archive_dir,
+            grace_s=settings.gateway_solver_grace_s,
         )
         blobs = BlobStore(data / "blobs")
-        regs = RegistrationEngine(db, bus, store, blobs, engine, settings.gateway_dispatch_interval_s)
-        engine.busy = regs.busy
+        regs = RegistrationEngine(db, bus, store, blobs, cell, settings.gateway_dispatch_interval_s)
         app.state.db, app.state.bus, app.state.store, app.state.engine = db, bus, store, engine
-        app.state.blobs, app.state.registrations = blobs, regs
+        app.state.blobs, app.state.registrations, app.state.cell = blobs, regs, cell
         app.state.computed = ComputedOnce(data / "computed")
+        offload = app.state.offload = Offload(settings.gateway_cpu_workers)
+        warming = asyncio.get_running_loop().create_task(offload.warm(prepare_readers))
         writer = Writer(db)
         app.state.writer = writer
         writer.start()
@@ -70,6 +85,9 @@ def create_app(
         try:
             yield
         finally:
+            warming.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await warming
             writer.stop()
             regs.stop()
             engine.stop()
@@ -91,20 +109,24 @@ def create_app(
     for module in (jobs, calibrations, registrations, artifacts, cell, keys, health):
         app.include_router(module.router)
     _register_problem_schema(app)
-    _outermost_correlation(app)
+    _outermost_guards(app, settings)
     return app
 
 
-def _outermost_correlation(app: FastAPI) -> None:
-    """Run every request in its correlation id's log context, outside even Starlette's error handler.
+def _outermost_guards(app: FastAPI, settings: GatewaySettings) -> None:
+    """Run every request in its correlation id's log context, then through the guards of
+    :mod:`services.gateway.guards` (errors, API key, body size), outside even Starlette's error
+    handler.
 
     ``add_middleware`` would put :class:`CorrelationMiddleware` inside ``ServerErrorMiddleware``,
-    so a 500 would leave without the ``X-Correlation-ID`` header and its log line without the id.
+    so a 500 would leave without the ``X-Correlation-ID`` header and its log line without the id;
+    and the guards must run before routing reads a body.
     """
     build = app.build_middleware_stack
 
     def stack() -> ASGIApp:
-        return CorrelationMiddleware(build())
+        guarded = ApiKeyFirst(BodyLimit(build(), settings), app.state.keys, lambda: app.state.db)
+        return CorrelationMiddleware(ErrorGuard(guarded))
 
     app.build_middleware_stack = stack  # type: ignore[method-assign]
 

@@ -1,5 +1,5 @@
 """Blade files: CAD meshes (STL, PLY, OBJ via Open3D), grinding paths (CSV, JSON), blade scans
-(NPZ), registrations and transforms (JSON), path outputs.
+(NPZ), registrations and check views (``schemas.blade`` documents), transforms (JSON), path outputs.
 
 Meshes are in mm in the blade's CAD frame {W}; a file in metres (or ×1000 off) is refused with
 that said (:class:`libcal.blade.Mesh` checks). A path file holds, per waypoint, the contact point
@@ -27,6 +27,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from libcal.blade import GrindingPath, Mesh, contact_frames
 from libcal.path import (
+    CheckViews,
     JointPath,
     RobotProgram,
     krl_program,
@@ -35,13 +36,20 @@ from libcal.path import (
     program_csv,
     rapid_program,
 )
+from schemas.blade import BladeRegistrationDocument, CheckViewRow, CheckViewsDocument
 from schemas.geometry import Transform
-from schemas.path_transform import RegistrationFigures
+from services.io._cloud_open3d import check_ply_counts
+from services.io._documents import D, document_data
 from services.io._errors import DocumentError, describe_validation_error
 from services.io._files import format_json, read_json, write_text
+from services.io.pointclouds import read_cloud
 
 MESH_SUFFIXES = (".stl", ".ply", ".obj")
 PATH_COLUMNS = ("x", "y", "z", "nx", "ny", "nz", "ax", "ay", "az", "feed", "strip", "side")
+#: Bytes of a binary STL's header (80) and triangle count (4), and of one triangle record.
+_STL_HEADER, _STL_TRIANGLE = 84, 50
+#: The largest strip or side index of a path: what an ``int32`` (the robot controllers') holds.
+MAX_PATH_INDEX = 2**31 - 1
 
 
 def _mesh_suffix(path: Path) -> str:
@@ -55,9 +63,10 @@ def _mesh_suffix(path: Path) -> str:
 
 def read_mesh(path: Path) -> Mesh:
     """Load a triangle mesh (mm, {W}); coincident vertices (STL stores them per face) are merged."""
-    _mesh_suffix(path)
+    suffix = _mesh_suffix(path)
     if not path.is_file():
         raise DocumentError(path, "no such file")
+    check_mesh_counts(path, suffix)
     import open3d as o3d  # half a second: loaded by the first mesh read, not by every importer
 
     mesh = o3d.io.read_triangle_mesh(path)
@@ -70,6 +79,35 @@ def read_mesh(path: Path) -> Mesh:
         return Mesh(v, f)
     except ValueError as exc:
         raise DocumentError(path, str(exc)) from exc
+
+
+def check_mesh_counts(path: Path, suffix: str) -> None:
+    """Refuse a mesh file whose header declares more vertices, faces or triangles than its data
+    can hold (PLY elements, a binary STL's triangle count), before Open3D allocates them.
+
+    An ASCII STL (``solid …``, not the size of a binary one) and OBJ declare no counts.
+    """
+    if suffix == ".ply":
+        with path.open("rb") as f:
+            check_ply_counts(path, f.read())
+        return
+    if suffix != ".stl":
+        return
+    size = path.stat().st_size
+    with path.open("rb") as f:
+        head = f.read(_STL_HEADER)
+    if len(head) < _STL_HEADER:
+        return  # shorter than a binary header: ASCII or nothing, which read_mesh refuses
+    declared = int.from_bytes(head[80:84], "little")
+    need = _STL_HEADER + declared * _STL_TRIANGLE
+    if need == size or head.startswith(b"solid"):
+        return
+    if need > size:
+        raise DocumentError(
+            path,
+            f"triangle count: the binary STL header declares {declared} triangles ({need} bytes); "
+            f"the file holds {size}",
+        )
 
 
 def write_mesh(path: Path, mesh: Mesh) -> None:
@@ -109,6 +147,16 @@ def _replacing(path: Path, suffix: str) -> Iterator[Path]:
 
 
 def _path_from_table(path: Path, table: np.ndarray) -> GrindingPath:
+    for k in (PATH_COLUMNS.index("strip"), PATH_COLUMNS.index("side")):
+        column = table[:, k]
+        bad = ~(np.isfinite(column) & (np.abs(column) <= MAX_PATH_INDEX) & (column == np.round(column)))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise DocumentError(
+                path,
+                f"waypoint {i}: {PATH_COLUMNS[k]} is {column[i]!r}; expected an integer within "
+                f"±{MAX_PATH_INDEX}",
+            )
     try:
         T = contact_frames(table[:, 0:3], table[:, 3:6], table[:, 6:9])
         return GrindingPath(T, table[:, 9], table[:, 10].astype(np.int64), table[:, 11].astype(np.int64))
@@ -145,10 +193,14 @@ def read_path(path: Path) -> GrindingPath:
         if not path.is_file():
             raise DocumentError(path, "no such file")
         reader = csv.DictReader(io.StringIO(path.read_text(encoding="utf-8")))
-        missing = [c for c in PATH_COLUMNS[:-1] if c not in (reader.fieldnames or [])]
-        if missing:
-            raise DocumentError(path, f"missing columns {missing}; need {', '.join(PATH_COLUMNS)}")
-        rows_csv = list(reader)
+        try:
+            fields = reader.fieldnames or []
+            missing = [c for c in PATH_COLUMNS[:-1] if c not in fields]
+            if missing:
+                raise DocumentError(path, f"missing columns {missing}; need {', '.join(PATH_COLUMNS)}")
+            rows_csv = list(reader)
+        except csv.Error as exc:  # e.g. a field longer than csv.field_size_limit()
+            raise DocumentError(path, f"line {reader.line_num}: {exc}") from None
         if not rows_csv:
             raise DocumentError(path, "no waypoints")
         try:
@@ -293,7 +345,10 @@ def read_blade_scan(path: Path) -> BladeScanFile:
             p.ndim == 2 and p.shape[1:] == (3,) and len(p) > 0,
             f"points_S: expected (M, 3), M ≥ 1, got {p.shape}",
         ),
-        (q.ndim == 2 and len(q) > 0, f"q: expected joint readings (K, n) rad, got shape {q.shape}"),
+        (
+            q.ndim == 2 and len(q) > 0 and q.shape[1] > 0,
+            f"q: expected joint readings (K, n) rad, K, n ≥ 1, got shape {q.shape}",
+        ),
         (floats, f"points_S, q: expected floating-point arrays, got {p.dtype}, {q.dtype}"),
         (
             floats and np.isfinite(p).all() and np.isfinite(q).all(),
@@ -331,57 +386,160 @@ def read_transform(path: Path, key: str) -> np.ndarray:
         raise DocumentError(path, where + describe_validation_error(exc)) from exc
 
 
-@dataclass(frozen=True, eq=False)
-class RegistrationRecord:
-    """What a blade registration found, and from what: the file ``grindcell register`` writes.
-
-    Attributes
-    ----------
-    figures : ``T_E_W`` (mm, {W} in the calibrated {E}), fitness, inlier RMSE (mm), overlap, the 6×6
-        covariance (mm, rad), condition number, acceptance and its reason, timings (s).
-    scan, model, calibration : the files it came from, as given.
-    calibration_sha256 : content digest of the calibration that mapped the scan into {E}; ``T_E_W``
-        holds on that calibration only.
-    T_E_W_prior : (4, 4) the starting clamping given, or None (searched without one).
-    """
-
-    figures: RegistrationFigures
-    scan: str
-    model: str
-    calibration: str
-    calibration_sha256: str
-    T_E_W_prior: np.ndarray | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        """The JSON object of the file (keys as the attributes, ``registration`` for the figures)."""
-        return {
-            "scan": self.scan,
-            "model": self.model,
-            "calibration": self.calibration,
-            "calibration_sha256": self.calibration_sha256,
-            "T_E_W_prior": None if self.T_E_W_prior is None else self.T_E_W_prior.tolist(),
-            "registration": self.figures.model_dump(mode="json"),
-        }
-
-
-def write_registration(path: Path, record: RegistrationRecord) -> None:
-    """Write ``record`` as JSON, atomically; :func:`read_registration` reads it back."""
-    write_text(path, format_json(record.to_json()) + "\n")
-
-
-def read_registration(path: Path) -> RegistrationRecord:
-    """Load a registration file; the figures are checked as the bus contract checks them."""
-    doc = read_json(path)
-    if not isinstance(doc, dict) or not isinstance(doc.get("registration"), dict):
-        raise DocumentError(path, "registration: missing; not a file written by grindcell register")
+def _blade_document(path: Path, cls: type[D], legacy_key: str) -> D:
+    """Load ``path`` as a ``cls`` document; a file without ``schema_id`` that has ``legacy_key``
+    (written before the schema had an id, with the same fields) is read as the current version."""
+    data = read_json(path)
+    expected = cls.schema_id_value()
+    if not isinstance(data, dict):
+        raise DocumentError(path, f"expected a JSON object (a {expected} document)")
+    if "schema_id" not in data and legacy_key in data:
+        data = {"schema_id": expected, **data}
+    found = data.get("schema_id")
+    if found != expected:
+        what = "missing" if found is None else f"this is a {found!r} document"
+        raise DocumentError(path, f"schema_id: {what}; expected {expected!r}")
     try:
-        figures = RegistrationFigures.model_validate(doc["registration"])
-        prior = doc.get("T_E_W_prior")
-        T_prior = None if prior is None else np.asarray(_TRANSFORM.validate_python(prior), dtype=np.float64)
+        return cls.model_validate(data)
     except ValidationError as exc:
         raise DocumentError(path, describe_validation_error(exc)) from exc
-    texts = {k: doc.get(k) for k in ("scan", "model", "calibration", "calibration_sha256")}
-    for key, value in texts.items():
-        if not isinstance(value, str):
-            raise DocumentError(path, f"{key}: expected a string, got {value!r}")
-    return RegistrationRecord(figures, T_E_W_prior=T_prior, **texts)  # type: ignore[arg-type]
+
+
+def write_registration(path: Path, document: BladeRegistrationDocument) -> None:
+    """Write a registration (:class:`schemas.blade.BladeRegistrationDocument`) as JSON, atomically."""
+    write_text(path, format_json(document_data(document)) + "\n")
+
+
+def read_registration(path: Path) -> BladeRegistrationDocument:
+    """Load a registration file (``grindcell.blade-registration/1``, or the same fields without a
+    ``schema_id`` as ``grindcell register`` wrote them before); :class:`DocumentError` naming the field."""
+    return _blade_document(path, BladeRegistrationDocument, "registration")
+
+
+def write_check_views(path: Path, document: CheckViewsDocument) -> None:
+    """Write a check-views file (:class:`schemas.blade.CheckViewsDocument`) as JSON, atomically."""
+    write_text(path, format_json(document_data(document)) + "\n")
+
+
+def read_check_views(path: Path) -> CheckViewsDocument:
+    """Load a check-views file (``grindcell.check-views/1``, or the same fields without a
+    ``schema_id``); :class:`DocumentError` naming the field. Every view has as many joints as the
+    first, the waypoints are in path order and within the path's ``waypoints``."""
+    return _blade_document(path, CheckViewsDocument, "views")
+
+
+def check_views_document(
+    views: CheckViews,
+    strip: np.ndarray,
+    *,
+    per_strip: int,
+    path: str,
+    waypoints: int,
+    registration: str,
+    calibration: str,
+    calibration_sha256: str,
+    T_E_W: np.ndarray,
+    T_T_S: np.ndarray,
+) -> CheckViewsDocument:
+    """The document of check ``views`` (K views, ``strip`` (K,)) planned for the path, clamping
+    ``T_E_W`` (4, 4) mm, calibration and belt ``T_T_S`` (4, 4) mm named."""
+    return CheckViewsDocument(
+        path=path,
+        waypoints=waypoints,
+        registration=registration,
+        calibration=calibration,
+        calibration_sha256=calibration_sha256,
+        T_E_W=np.asarray(T_E_W).tolist(),
+        T_T_S=np.asarray(T_T_S).tolist(),
+        per_strip=per_strip,
+        retract_mm=views.retract,
+        views=[
+            CheckViewRow(waypoint=int(i), strip=int(s), q_rad=q.tolist())
+            for i, s, q in zip(views.waypoint, strip, views.q, strict=True)
+        ],
+    )
+
+
+def check_views_of(document: CheckViewsDocument) -> CheckViews:
+    """The check views of a check-views document: joint targets (K, n) rad, waypoints, retract mm."""
+    return CheckViews(
+        q=np.array([row.q_rad for row in document.views], dtype=np.float64),
+        waypoint=np.array([row.waypoint for row in document.views], dtype=np.int64),
+        retract=document.retract_mm,
+    )
+
+
+def read_view_joints(path: Path) -> np.ndarray:
+    """The joint readings per view ``(K, n)`` rad of a sidecar file: JSON (``{"q_rad": [[…], …]}``
+    or a bare list of rows) or CSV (one row per view, an optional header line of names).
+
+    Raises :class:`DocumentError` naming the file, the row and the problem.
+    """
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        doc = read_json(path)
+        rows = doc.get("q_rad") if isinstance(doc, dict) else doc
+        if not isinstance(rows, list):
+            raise DocumentError(path, 'q_rad: expected a list of joint rows (rad), bare or under "q_rad"')
+    elif suffix == ".csv":
+        if not path.is_file():
+            raise DocumentError(path, "no such file")
+        lines = [r for r in csv.reader(io.StringIO(path.read_text(encoding="utf-8"))) if r]
+        if lines and not _numeric(lines[0][0]):
+            lines = lines[1:]  # a header of joint names
+        rows = lines
+    else:
+        raise DocumentError(path, f"unknown joint-readings format {path.suffix!r}; use .csv or .json")
+    if not rows:
+        raise DocumentError(path, "no joint readings (one row per view, rad)")
+    try:
+        q = np.array([[float(v) for v in row] for row in rows], dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise DocumentError(path, f"joint readings: not a table of numbers (rad): {exc}") from exc
+    if q.ndim != 2 or not np.isfinite(q).all():
+        raise DocumentError(path, "joint readings: rows of unequal length, or not all finite")
+    if np.abs(q).max() > 4 * np.pi:
+        raise DocumentError(
+            path, f"joint readings: {np.abs(q).max():.4g} is beyond ±4π; the readings are rad, not degrees"
+        )
+    return q
+
+
+def _numeric(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def read_blade_clouds(clouds: list[Path], joints: Path | None) -> BladeScanFile:
+    """A blade scan from ordinary point-cloud files, one per view (:func:`services.io.read_cloud`:
+    PLY, PCD, XYZ/CSV/TXT, E57; mm), with the joint readings of each view in the sidecar ``joints``
+    (:func:`read_view_joints`, rows in the order of ``clouds``), or none (a flange-frame or fixture
+    scan: ``q`` is then (K, 0)).
+
+    Raises :class:`DocumentError` naming the file and the problem.
+    """
+    points = [read_cloud(path).astype(np.float32) for path in clouds]
+    if joints is None:
+        q = np.zeros((len(points), 0))
+    else:
+        q = read_view_joints(joints)
+        if len(q) != len(points):
+            raise DocumentError(joints, f"joint readings: {len(q)} rows for {len(points)} cloud files")
+    index = np.concatenate([np.full(len(p), k, dtype=np.int64) for k, p in enumerate(points)])
+    return BladeScanFile(np.concatenate(points), index, q)
+
+
+def read_any_blade_scan(scans: list[Path], joints: Path | None) -> BladeScanFile:
+    """A blade scan from a ``.npz`` archive (:func:`read_blade_scan`) or from cloud files
+    (:func:`read_blade_clouds`)."""
+    if len(scans) == 1 and scans[0].suffix.lower() == ".npz":
+        if joints is not None:
+            raise DocumentError(joints, "joint readings: a .npz scan carries its own (q); give none")
+        return read_blade_scan(scans[0])
+    npz = [s for s in scans if s.suffix.lower() == ".npz"]
+    if npz:
+        raise DocumentError(npz[0], "a .npz scan is a whole scan: give it alone, not with other files")
+    return read_blade_clouds(scans, joints)

@@ -8,8 +8,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from libcal import CellModel, RobotModel
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, RobotModel
 from libcal.frames import euler_xyz_deg_to_matrix, make_transform
 from libcal.identification import choose_parameters
 from libcal.kinematics import (
@@ -18,7 +17,7 @@ from libcal.kinematics import (
     sphere_centre_jacobian,
     standard_to_modified_dh,
 )
-from libcal.simulation import uniform_joint_poses
+from libcal.planning import uniform_joint_poses
 from services.io._robot_table import ANGLE_SCALE, LENGTH_SCALE, AngleUnit, LengthUnit, RobotTable
 
 Convention = Literal["standard", "modified"]

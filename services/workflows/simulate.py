@@ -4,22 +4,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import get_args
+from typing import assert_never, get_args
 
 import numpy as np
 
-from libcal import CellModel, MeasurementVolume
-from libcal._validation import FloatArray
+from libcal import CellModel, FloatArray, MeasurementVolume
 from libcal.identification import Observations
 from libcal.kinematics import forward_kinematics
-from libcal.simulation import (
-    equal_posture_pairs,
-    measure_centres,
-    physical_poses,
-    uniform_joint_poses,
-)
+from libcal.planning import physical_poses, uniform_joint_poses
+from libcal.simulation import equal_posture_pairs, measure_centres
 from schemas.truth import GroundTruth, PoseSet
 from services.io import CalibrationData, default_ids, truth_to_document
+from services.workflows.registry import DEFAULT_ROBOT
 from services.workflows.setups import RobotCell, check_setup, resolve_cell, true_robot
 
 POSE_SETS: tuple[PoseSet, ...] = get_args(PoseSet)
@@ -49,7 +45,7 @@ class SimulationSettings:
     planned : (N, n) joint targets, rad, for ``pose_set="planned"`` (then ``poses`` = N).
     """
 
-    robot: str = "abb-irb6650s"
+    robot: str = DEFAULT_ROBOT
     poses: int = 80
     pose_set: PoseSet = "physical"
     centre_sigma: float = 0.015
@@ -106,13 +102,18 @@ class SimulatedRun:
 def _poses(
     nominal: CellModel, volume: MeasurementVolume, pose_set: PoseSet, n: int, rng: np.random.Generator
 ) -> FloatArray:
-    """``n`` joint readings ``(n, 6)`` rad of ``pose_set``; pairs are consecutive rows."""
-    if pose_set in ("physical", "planned"):
-        return physical_poses(nominal, volume, n, rng)
-    if pose_set == "uniform":
-        return uniform_joint_poses(nominal.robot, n, rng)
-    pairs = equal_posture_pairs(nominal.robot, (n + 1) // 2, rng)
-    return np.asarray(pairs.reshape(-1, nominal.robot.n_joints)[:n])
+    """``n`` joint readings ``(n, 6)`` rad of ``pose_set``; pairs are consecutive rows. Every
+    :data:`~schemas.truth.PoseSet` has its case (mypy checks it: ``assert_never``)."""
+    match pose_set:
+        case "physical" | "planned":
+            return physical_poses(nominal, volume, n, rng)
+        case "uniform":
+            return uniform_joint_poses(nominal.robot, n, rng)
+        case "paper-pairs":
+            pairs = equal_posture_pairs(nominal.robot, (n + 1) // 2, rng)
+            return np.asarray(pairs.reshape(-1, nominal.robot.n_joints)[:n])
+        case _:
+            assert_never(pose_set)
 
 
 def _planned(nominal: CellModel, planned: tuple[tuple[float, ...], ...]) -> FloatArray:

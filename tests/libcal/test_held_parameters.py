@@ -6,7 +6,8 @@ import pytest
 from libcal import CellModel
 from libcal.cell import POSE_PARAMETER_NAMES, SPHERE_PARAMETER_NAMES
 from libcal.identification import Observations, calibrate_identified
-from libcal.simulation import measure_centres, physical_poses, repeatability_sigma
+from libcal.planning import physical_poses
+from libcal.simulation import measure_centres, repeatability_sigma
 from libcal.verification import prediction_crb_rms, prediction_figures
 
 BASE = list(POSE_PARAMETER_NAMES)
@@ -47,6 +48,7 @@ def test_held_groups_free_the_parameters_they_duplicated(
     assert prediction_figures(res.model, held, true.predict_centres(held)).max < 1e-8
 
 
+@pytest.mark.slow
 def test_t_s_b_held_reaches_its_own_bound(paper, volume) -> None:
     true, nominal = paper
     prior = known(true, nominal, base=True, sphere=False)

@@ -20,15 +20,9 @@ from libcal.kinematics import (
     inverse_kinematics_in_branch,
     sphere_centre_jacobian,
 )
+from libcal.planning import physical_poses, uniform_joint_poses
 from libcal.robots import load_robot
-from libcal.simulation import (
-    measure_centres,
-    paper_cell,
-    physical_poses,
-    repeatability_sigma,
-    uniform_joint_poses,
-    ur10_cell,
-)
+from libcal.simulation import measure_centres, paper_cell, repeatability_sigma, ur10_cell
 from libcal.verification import prediction_crb_rms, prediction_figures
 from schemas.robot import RobotSpec
 
@@ -188,6 +182,7 @@ def test_ideal_data_recover_the_tilt_exactly_and_mdh_alone_cannot(cells, name: s
     assert not any(nm.startswith("beta") for nm in reasons)
 
 
+@pytest.mark.slow
 def test_noisy_data_with_tilt_reach_the_bound(cells) -> None:
     volume = MeasurementVolume()
     sigma_c, rp = 0.015, 0.11

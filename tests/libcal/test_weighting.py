@@ -5,7 +5,8 @@ import pytest
 
 from libcal.identification import CentreNoise, Observations, calibrate_identified
 from libcal.kinematics import sphere_centre_jacobian
-from libcal.simulation import measure_centres, physical_poses
+from libcal.planning import physical_poses
+from libcal.simulation import measure_centres
 from libcal.verification import prediction_crb_rms, prediction_figures
 
 SCANNER, JOINT = 0.01, 4e-5  # mm per axis; rad per joint (UR10-class repeatability ≈ ±0.1 mm)
@@ -18,6 +19,7 @@ def true_covariance(true, q: np.ndarray) -> np.ndarray:
     return SCANNER**2 * np.eye(3) + JOINT**2 * np.einsum("nij,nkj->nik", J_q, J_q)
 
 
+@pytest.mark.slow
 def test_repeatability_dominated_noise_weighted_reaches_the_bound(ur10, volume) -> None:
     true, nominal = ur10
     pool = physical_poses(nominal, volume, 500, np.random.default_rng(1))

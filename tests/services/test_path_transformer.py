@@ -12,7 +12,13 @@ from pydantic import ValidationError
 
 from libcal.blade import Blade, raster_path
 from libcal.kinematics import forward_kinematics
-from libcal.path import default_belt_frame, plan_joint_path, tool_in_base
+from libcal.path import (
+    blade_scan_poses,
+    default_belt_frame,
+    nominal_blade_clamping,
+    plan_joint_path,
+    tool_in_base,
+)
 from libcal.registration import (
     RegistrationSettings,
     local_prior_sigma,
@@ -20,15 +26,7 @@ from libcal.registration import (
     register_locally,
     register_scan,
 )
-from libcal.simulation import (
-    BladeScanner,
-    blade_scan_poses,
-    clamp_fixture,
-    clamping_error,
-    nominal_blade_clamping,
-    random_clamping,
-    scan_blade,
-)
+from libcal.simulation import BladeScanner, clamp_fixture, clamping_error, random_clamping, scan_blade
 from schemas.calibration import CalibrationResultDocument
 from schemas.motion import RobotState
 from schemas.path_transform import (
@@ -246,6 +244,36 @@ def test_check_views_out_of_reach_are_a_refusal_with_the_strip(
     assert reply.refusal is not None and "check views" in reply.refusal and "strip" in reply.refusal
     assert reply.registration.accepted and reply.check_views is None
     assert cell.targets == ["blade"] * 4  # the main scan only: nothing moved towards the belt
+
+
+class StoppingShortCell(SimulatedBladeCell):
+    """A robot that reaches the main scan's poses but stops 0.01 rad short at joint 2 afterwards."""
+
+    def move(self, q: np.ndarray) -> RobotState:
+        target = np.asarray(q, dtype=np.float64).copy()
+        if len(self.targets) >= 4:
+            target[1] += 0.01
+        return super().move(target)
+
+
+def test_check_view_readings_off_their_targets_are_refused_as_by_the_cli(
+    settings: PathTransformerSettings,
+    blade: Blade,
+    doc: CalibrationResultDocument,
+    small_run: SimulatedRun,
+    clamping: np.ndarray,
+) -> None:
+    # The check the CLI's path --check-scan makes (services.workflows.blade.check_clampings) runs
+    # on the bus as well: a scan not taken at the check views is refused, not registered.
+    cell = StoppingShortCell(small_run, blade, clamping)
+    scan = ScanNow(check_views_per_strip=1)
+    request = PathTransformRequest(
+        request_id="short", blade="nuclear-900", scan=scan, path=RASTER,
+        calibration=CarriedCalibration(document=doc),
+    )  # fmt: skip
+    with pytest.raises(Refused, match=r"check views: q: pose 0 is 0.01 rad off check view 0 at joint 2"):
+        _transformer(settings, cell).handle(request, {})
+    assert cell.targets == ["blade"] * (4 + 4)  # the main scan and one view per strip were taken
 
 
 def test_a_carried_scan_of_another_blade_is_refused_with_the_reason(

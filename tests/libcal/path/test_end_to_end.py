@@ -14,18 +14,17 @@ from libcal import CellModel, MeasurementVolume
 from libcal.blade import nuclear_blade, raster_path
 from libcal.identification import Observations, calibrate_identified, linear_initial_model
 from libcal.kinematics import forward_kinematics
-from libcal.path import T_T_P_CONTACT, default_belt_frame, plan_joint_path, tool_in_base
-from libcal.registration import prepare_model, register_scan
-from libcal.simulation import (
-    BladeScanner,
+from libcal.path import (
+    T_T_P_CONTACT,
     blade_scan_poses,
-    clamp_fixture,
-    measure_centres,
+    default_belt_frame,
     nominal_blade_clamping,
-    physical_poses,
-    random_clamping,
-    scan_blade,
+    plan_joint_path,
+    tool_in_base,
 )
+from libcal.planning import physical_poses
+from libcal.registration import prepare_model, register_scan
+from libcal.simulation import BladeScanner, clamp_fixture, measure_centres, random_clamping, scan_blade
 
 
 def _contact_errors(
@@ -58,6 +57,7 @@ def observations(paper: tuple[CellModel, CellModel]) -> Observations:
     return Observations(q, measure_centres(true, q, rng, centre_sigma=0.0, repeatability=0.0))
 
 
+@pytest.mark.slow
 def test_identified_calibration_puts_the_path_on_the_belt(
     paper: tuple[CellModel, CellModel], observations: Observations
 ) -> None:
@@ -69,6 +69,7 @@ def test_identified_calibration_puts_the_path_on_the_belt(
     assert np.sqrt(np.mean(np.sum(e**2, axis=1))) < 0.01
 
 
+@pytest.mark.slow
 def test_the_hand_eye_only_model_misses_the_belt_by_millimetres(
     paper: tuple[CellModel, CellModel], observations: Observations
 ) -> None:

@@ -8,6 +8,7 @@ import pytest
 from libcal import CellModel
 from libcal.blade import Blade, aviation_blade, box_mesh
 from libcal.frames import invert, make_transform, rotvec_to_matrix, transform_points
+from libcal.path import blade_scan_poses, nominal_blade_clamping
 from libcal.registration import (
     RegistrationModel,
     RegistrationSettings,
@@ -17,14 +18,7 @@ from libcal.registration import (
     register_scan,
     scan_to_flange,
 )
-from libcal.simulation import (
-    BladeScanner,
-    blade_scan_poses,
-    clamp_fixture,
-    nominal_blade_clamping,
-    random_clamping,
-    scan_blade,
-)
+from libcal.simulation import BladeScanner, clamp_fixture, random_clamping, scan_blade
 
 #: Stated tolerance: RMS over the blade's vertices between recovered and true placement, on a coarse
 #: mesh with ~25k points of σ_z = 0.02 mm. The bench's 1M-point figure is far below it.
@@ -162,6 +156,7 @@ def test_settings_and_inputs_are_checked(blade_model: RegistrationModel) -> None
         register_points(blade_model, np.zeros((200, 3)), T_E_W_prior=2 * np.eye(4))
 
 
+@pytest.mark.slow
 def test_pitched_views_pin_the_span_against_calibration_error(
     paper: tuple[CellModel, CellModel],
     blade: Blade,
@@ -193,6 +188,7 @@ def test_pitched_views_pin_the_span_against_calibration_error(
     assert pitched < 0.25 * square
 
 
+@pytest.mark.slow
 def test_a_view_off_the_others_shows_in_the_view_offsets(
     paper: tuple[CellModel, CellModel],
     blade: Blade,
