@@ -7,7 +7,7 @@ from __future__ import annotations
 import inspect
 
 from libcal.registration import RegistrationSettings
-from services.cli._blade import register_command
+from services.cli._blade_register import register_command
 from services.path_transformer.settings import PathTransformerSettings
 
 
