@@ -3,6 +3,8 @@ and RANSAC over FPFH feature matches — each only a hypothesis, judged after th
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from libcal._open3d import fpfh_features, ransac_on_features
@@ -33,19 +35,21 @@ def principal_axes_candidates(model: RegistrationModel, points_E: FloatArray) ->
     return np.asarray(out)
 
 
-def feature_candidate(
-    model: RegistrationModel, points_E: FloatArray, max_iterations: int, seed: int
+def feature_candidates(
+    model: RegistrationModel, points_E: FloatArray, max_iterations: int, seeds: Sequence[int]
 ) -> FloatArray:
-    """``T_W_E`` (4, 4) from RANSAC over mutual FPFH matches of the scan (N, 3) mm {E} to the model.
+    """``T_W_E`` (K, 4, 4): one RANSAC over mutual FPFH matches of the scan (N, 3) mm {E} to the
+    model per seed of ``seeds`` (K,), the scan's descriptors computed once.
 
-    Clutter only adds wrong matches, which RANSAC outvotes; the pose is good to about the feature
-    grid (:attr:`RegistrationModel.feature_voxel`), for the later stages to refine.
+    Clutter only adds wrong matches, which RANSAC outvotes (a run misses now and then, hence a
+    few); each pose is good to about the feature grid (:attr:`RegistrationModel.feature_voxel`),
+    for the later stages to refine.
     """
     src = fpfh_features(points_E, model.feature_voxel)
-    T, _ = ransac_on_features(
-        src, (model.feature_points, model.features), 1.5 * model.feature_voxel, max_iterations, seed
-    )
-    return T
+    target = (model.feature_points, model.features)
+    distance = 1.5 * model.feature_voxel
+    out = [ransac_on_features(src, target, distance, max_iterations, seed)[0] for seed in seeds]
+    return np.asarray(out).reshape(-1, 4, 4)
 
 
 def within_extent(

@@ -147,7 +147,8 @@ def register_locally(
                 f"view {k}: {len(sample)} points, fewer than {MIN_VIEW_POINTS}; global clamping kept"
             )
             continue
-        T, H, _, r, keep = _fine(model, sample, T_W_E, s, s.max_iterations, precision)
+        local = _fine(model, sample, T_W_E, s, s.max_iterations, precision)
+        T, H, r, keep = local.T, local.H, local.r, local.keep
         n_pts[k] = int(keep.sum())
         inlier = np.abs(r) < s.inlier_distance
         # Of the points near the model: with the prior this close, the rest is clutter (the belt,

@@ -6,10 +6,10 @@ inside the CAD's extent at the best so far (the part segmented from its fixture)
 small_gicp GICP on the coarse voxel grids; the distinct ones within half the best coarse score
 then refined on the medium grid, fitted to the CAD faces and **scored after that fit**: the
 fraction of a sample of the scan within ``inlier_distance`` of the surface by exact
-point-to-surface distance; (2) GICP
-on the medium grid from the best; (3) Gauss–Newton point-to-plane on raw (not voxel-averaged) scan
-points against the CAD faces' exact closest points and normals, with Tukey's biweight and a hard
-trim. Voxel centroids on the curved leading and trailing edges sit inside the surface, and nearest
+point-to-surface distance; (2) from the best one's fit, Gauss–Newton point-to-plane on raw (not
+voxel-averaged) scan points against the CAD faces' exact closest points and normals, with Tukey's
+biweight and a hard trim, each on a denser sample than the last and each to convergence.
+Voxel centroids on the curved leading and trailing edges sit inside the surface, and nearest
 *samples* of the model lie on neighbouring facets: either biases a fit by microns, so the last
 stage uses neither. A scan is ambiguous only when two fine-fitted hypotheses both fit well (both
 at least ``min_fitness``, the second at least ``ambiguity_ratio`` of the best) and place the part
@@ -19,7 +19,7 @@ more than ``distinct_mm`` apart (RMS over the model).
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import small_gicp
@@ -30,16 +30,16 @@ from libcal._validation import FloatArray, as_array, as_transform
 from libcal.cell import CellModel
 from libcal.frames import invert, transform_points, twist_to_transform
 from libcal.registration._coarse import (
-    feature_candidate,
+    feature_candidates,
     principal_axes_candidates,
     segmented_axes_candidates,
+    within_extent,
 )
 from libcal.registration._mapping import scan_to_flange
 from libcal.registration._model import RegistrationModel
 from libcal.registration._result import RegistrationResult, RegistrationSettings
 
 _LOOSE = {"rotation_epsilon": 1e-4, "translation_epsilon": 1e-2}
-_TIGHT = {"rotation_epsilon": 1e-7, "translation_epsilon": 1e-5}
 
 
 def _nearest(tree: object, points: FloatArray, threads: int) -> FloatArray:
@@ -72,18 +72,23 @@ def _rms_over_model(model: RegistrationModel, T_a: FloatArray, T_b: FloatArray) 
     return float(np.sqrt(np.mean(np.sum((transform_points(D, p) - p) ** 2, axis=1))))
 
 
-def _rms_sigma_over_model(model: RegistrationModel, covariance: FloatArray) -> float:
-    """1σ RMS displacement (mm) over the model's coarse points of the twist covariance (6, 6).
+def _motion_metric(model: RegistrationModel) -> FloatArray:
+    """The (6, 6) metric M of twists over the model: ``δᵀ M δ`` is the mean squared displacement (mm²)
+    of the model's coarse points moved by the twist δ = (translation mm, rotation vector rad) in {W}.
 
-    The twist (translation, rotation vector) in {W} moves a point x of {W} by ``t + ω × x``.
+    A point x moves by ``t + ω × x = J(x) δ`` with ``J = [I, -[x]×]``, so M is the mean of ``JᵀJ``:
+    ``[[I, -[x̄]×], [[x̄]×, tr(C) I - C]]`` with x̄ the mean and C the mean of ``x xᵀ``.
     """
     x = np.asarray(model.coarse.points())[:, :3]
-    J = np.zeros((len(x), 3, 6))
-    J[:, :, :3] = np.eye(3)
-    J[:, 0, 4], J[:, 0, 5] = x[:, 2], -x[:, 1]  # ω × x = (ω_y z - ω_z y, ω_z x - ω_x z, ω_x y - ω_y x)
-    J[:, 1, 3], J[:, 1, 5] = -x[:, 2], x[:, 0]
-    J[:, 2, 3], J[:, 2, 4] = x[:, 1], -x[:, 0]
-    return float(np.sqrt(np.mean(np.einsum("nij,jk,nik->n", J, covariance, J))))
+    m = x.mean(axis=0)
+    C = x.T @ x / len(x)
+    cross = np.array([[0.0, -m[2], m[1]], [m[2], 0.0, -m[0]], [-m[1], m[0], 0.0]])
+    return np.block([[np.eye(3), -cross], [cross, np.trace(C) * np.eye(3) - C]])
+
+
+def _rms_sigma_over_model(model: RegistrationModel, covariance: FloatArray) -> float:
+    """1σ RMS displacement (mm) over the model's coarse points of the twist covariance (6, 6)."""
+    return float(np.sqrt(max(np.trace(_motion_metric(model) @ covariance), 0.0)))
 
 
 def _closest(model: RegistrationModel, x_W: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -97,6 +102,22 @@ def _closest(model: RegistrationModel, x_W: FloatArray) -> tuple[FloatArray, Flo
     return dist, np.sum(n * (x_W - v0), axis=1), n
 
 
+@dataclass(frozen=True, eq=False)
+class _Fit:
+    """A fine fit: ``T`` (4, 4) T_W_E; ``H`` (6, 6) its normal matrix; ``iterations``; ``r`` the signed
+    residuals (mm) and ``d`` the distances to the CAD surface (mm) of the points ``keep`` (N,) marks
+    within the trim; ``step`` the RMS displacement over the model (mm) of its last iteration (how
+    far from converged it stopped)."""
+
+    T: FloatArray
+    H: FloatArray
+    iterations: int
+    r: FloatArray
+    d: FloatArray
+    keep: np.ndarray
+    step: float
+
+
 def _fine(
     model: RegistrationModel,
     sample: FloatArray,
@@ -105,11 +126,13 @@ def _fine(
     max_iterations: int,
     prior_precision: FloatArray | None = None,
     min_sigma: float = 0.0,
-) -> tuple[FloatArray, FloatArray, int, FloatArray, np.ndarray]:
-    """Robust point-to-plane Gauss–Newton: T_W_E, the 6×6 normal matrix, iterations, residuals, mask.
+    tolerance: float | None = None,
+) -> _Fit:
+    """Robust point-to-plane Gauss–Newton from ``T_W_E`` on ``sample`` (N, 3) {E}, mm.
 
-    The mask (N,) marks the points of ``sample`` (N, 3) within the trim distance after the fit; the
-    residuals are theirs, in order.
+    Iterates until an iteration moves the part by less than ``tolerance`` (mm RMS over the model;
+    a quarter of ``max_drift`` by default) or ``max_iterations`` are done. A nearly symmetric part
+    (a flat blade along its span) slides there over many iterations, each as long as the last.
 
     With ``prior_precision`` (6, 6) (mm⁻², rad⁻² on the twist in {W}) the fit is a MAP estimate
     with the start ``T_W_E`` as the prior's mean and the data weighted by the residuals' robust σ;
@@ -118,15 +141,18 @@ def _fine(
     span) is held there by a kernel as narrow as the noise, since the points that would pull it
     on (the end faces) are the ones with the large residuals.
     """
+    tol = 0.25 * s.max_drift if tolerance is None else tolerance
+    metric = _motion_metric(model)
     T = T_W_E.copy()
     H = np.zeros((6, 6))
     moved = np.zeros(6)  # twist from the start, for the prior's pull
     iterations = 0
+    last = float("inf")
     # Clutter far from the part (the fixture, the belt) makes exact closest-point queries slow and
-    # can never be within the trim: drop it first with the model grid's k-d tree.
+    # can never be within the trim: drop what is outside the CAD's box (grown by the trim and the
+    # most a fit moves) first — a test per point, where a k-d tree query costs as much as the fit.
     full = sample
-    reach = _nearest(model.medium_tree, transform_points(T, sample), s.num_threads)
-    near_model = reach < s.trim_distance + 2.0 * model.medium_voxel
+    near_model = within_extent(model, T, sample, s.trim_distance + 2.0 * model.medium_voxel)
     sample = sample[near_model]
     while iterations < max_iterations and len(sample) >= 6:
         iterations += 1
@@ -152,15 +178,19 @@ def _fine(
             step = -np.linalg.solve(H, g / sigma**2 + prior_precision @ moved)
         moved += step
         T = twist_to_transform(step) @ T
-        if np.linalg.norm(step[:3]) + model.size * np.linalg.norm(step[3:]) < 1e-4:
+        last = float(np.sqrt(max(step @ metric @ step, 0.0)))
+        if last < tol:
             break
     keep = np.zeros(len(full), dtype=bool)
-    r_out = np.zeros(0)
+    r_out, d_out = np.zeros(0), np.zeros(0)
     if len(sample):
-        d, r_all, _ = _closest(model, transform_points(T, sample))
-        keep[np.flatnonzero(near_model)[d < s.trim_distance]] = True
-        r_out = np.asarray(r_all[d < s.trim_distance])
-    return T, H, iterations, r_out, keep
+        if last >= tol:  # stopped short: the residuals where it stopped
+            d, r_all, _ = _closest(model, transform_points(T, sample))
+        # else converged: the last iteration's residuals, a move of less than ``tol`` before T
+        inside = d < s.trim_distance
+        keep[np.flatnonzero(near_model)[inside]] = True
+        r_out, d_out = np.asarray(r_all[inside]), np.asarray(d[inside])
+    return _Fit(T, H, iterations, r_out, d_out, keep, last)
 
 
 def _coarse(
@@ -202,10 +232,9 @@ def _hypothesis(
     # First with a trim as wide as the coarse grid, so a start a few mm off (a slide along the
     # span) is pulled in; the robust kernel's scale shrinks with the residuals.
     wide = replace(s, trim_distance=max(s.trim_distance, model.coarse_voxel))
-    T, _, _, _, _ = _fine(model, probe, T, wide, s.score_iterations)
-    T, _, _, _, keep = _fine(model, probe, T, s, s.score_iterations)
-    d, _, _ = _closest(model, transform_points(T, probe[keep]))
-    return T, float(np.sum(d < s.inlier_distance) / len(probe))
+    T = _fine(model, probe, T, wide, s.score_iterations).T
+    fit = _fine(model, probe, T, s, s.score_iterations)
+    return fit.T, float(np.sum(fit.d < s.inlier_distance) / len(probe))
 
 
 def _contender(
@@ -213,10 +242,9 @@ def _contender(
 ) -> tuple[FloatArray, float]:
     """A runner-up hypothesis fitted to convergence (``max_iterations``, wide trim first), rescored."""
     wide = replace(s, trim_distance=max(s.trim_distance, model.coarse_voxel))
-    T, _, _, _, _ = _fine(model, probe, T, wide, s.max_iterations, min_sigma=model.medium_voxel / s.tukey)
-    T, _, _, _, keep = _fine(model, probe, T, s, s.max_iterations)
-    d, _, _ = _closest(model, transform_points(T, probe[keep]))
-    return T, float(np.sum(d < s.inlier_distance) / len(probe))
+    T = _fine(model, probe, T, wide, s.max_iterations, min_sigma=model.medium_voxel / s.tukey).T
+    fit = _fine(model, probe, T, s, s.max_iterations)
+    return fit.T, float(np.sum(fit.d < s.inlier_distance) / len(probe))
 
 
 def _fine_scored(
@@ -282,9 +310,6 @@ def register_points(
     src_c, _ = small_gicp.preprocess_points(
         thin, model.coarse_voxel, num_neighbors=10, num_threads=s.num_threads
     )
-    src_m, _ = small_gicp.preprocess_points(
-        thin, model.medium_voxel, num_neighbors=10, num_threads=s.num_threads
-    )
     probe = P[:: max(1, len(P) // s.score_points)]
     # The hypotheses' medium stage on a lighter grid: the fine fit that follows decides.
     src_h, _ = small_gicp.preprocess_points(
@@ -294,12 +319,14 @@ def register_points(
     pts_c = np.asarray(src_c.points())[:, :3]
     close = [] if prior is None else [invert(prior)]
     if s.feature_iterations > 0:  # RANSAC's draws miss now and then on a cluttered scan: a few runs
-        close += [
-            feature_candidate(model, thin, s.feature_iterations, s.seed + k) for k in range(s.feature_runs)
-        ]
+        seeds = range(s.seed, s.seed + s.feature_runs)
+        close += list(feature_candidates(model, thin, s.feature_iterations, seeds))
     # A start good to a few mm (the prior, a feature match) also goes on as it is.
     coarse = [(T, _near_fraction(model, pts_c, T, s)) for T in close]
-    coarse += [_coarse(model, src_c, pts_c, T, s) for T in [*close, *principal_axes_candidates(model, pts_c)]]
+    # RANSAC's runs mostly agree: one coarse refinement per distinct start.
+    starts = [T for T, _ in _distinct(model, coarse, s.distinct_mm)] if coarse else []
+    starts += list(principal_axes_candidates(model, pts_c))
+    coarse += [_coarse(model, src_c, pts_c, T, s) for T in starts]
     fitted = _fine_scored(model, src_h, probe, coarse, s)
     best_so_far, best_score = max(fitted, key=lambda h: h[1])
     if best_score < s.min_fitness:
@@ -327,29 +354,28 @@ def register_points(
                 )
                 break
 
-    t1 = time.perf_counter()
-    mv = model.medium_voxel
-    T = _gicp(model.medium, model.medium_tree, src_m, best, mv, 20, s, _TIGHT)
-    timings["medium"] = time.perf_counter() - t1
-
+    # The fine stage starts from the best hypothesis's fine fit, not from a GICP on the medium grid:
+    # voxel centroids pull a long blade hundreds of µm along its span, which the fine fit would
+    # have to slide back over many iterations.
     t2 = time.perf_counter()
-    stride = max(1, len(P) // s.fine_points)
-    sample = P[::stride]
-    T, H, iterations, r, keep = _fine(model, sample, T, s, s.max_iterations)
-    if len(P) > 1.5 * len(sample):
-        # Polish on more points: the span direction of a long blade is constrained only weakly
-        # (by taper, twist and the end faces), so its uncertainty is what more points buy down.
-        stride = max(1, len(P) // s.final_points)
+    T = best
+    # Coarse to fine in density: the many iterations of a slide (a long blade along its span, a
+    # start from the medium grid a few hundred µm off) on a light sample, each denser one from the
+    # last one's pose, each to convergence. A sample of more points pins the span direction better
+    # (taper, twist and the end faces constrain it only weakly), so each moves the part a little on.
+    iterations = 0
+    for n_points in (s.score_points, s.fine_points, s.final_points):
+        stride = max(1, len(P) // n_points)
         sample = P[::stride]
-        T, H, extra, r, keep = _fine(model, sample, T, s, 2)
-        iterations += extra
-    # One more iteration: a fit still on its way along a slide (a nearly symmetric surface, a kernel
-    # as narrow as the noise holding back the points that pull) has not found the pose.
-    T_more, *_ = _fine(model, sample, T, s, 1)
-    surface = np.asarray(model.coarse.points())[:, :3]
-    drift = float(
-        np.sqrt(np.mean(np.sum((transform_points(T_more @ invert(T), surface) - surface) ** 2, axis=1)))
-    )
+        fit = _fine(model, sample, T, s, s.max_iterations)
+        T, iterations = fit.T, iterations + fit.iterations
+        if len(P) < 1.5 * n_points:
+            break
+    H, r, keep = fit.H, fit.r, fit.keep
+    # The last iteration's move: a fit stopped by ``max_iterations`` still on its way along a slide
+    # (a nearly symmetric surface, a kernel as narrow as the noise holding back the points that
+    # pull) has not found the pose.
+    drift = fit.step
     timings["fine"] = time.perf_counter() - t2
 
     t3 = time.perf_counter()
@@ -358,10 +384,12 @@ def register_points(
     rmse = float(np.sqrt(np.mean(r[inlier] ** 2))) if inlier.any() else float("inf")
     x_in = transform_points(T, sample[keep][inlier])
     model_pts = np.asarray(model.medium.points())[:, :3]
-    d_cov, _ = (
-        cKDTree(x_in).query(model_pts, distance_upper_bound=mv) if len(x_in) else (np.full(1, np.inf), None)
+    covered = (
+        np.isfinite(cKDTree(x_in).query(model_pts, distance_upper_bound=model.medium_voxel)[0])
+        if len(x_in)
+        else np.zeros(1, dtype=bool)
     )
-    overlap = float(np.mean(np.isfinite(d_cov)))
+    overlap = float(np.mean(covered))
     dof = max(int(inlier.sum()) - 6, 1)
     sigma2 = float(np.sum(r[inlier] ** 2) / dof) if inlier.any() else float("inf")
     D = np.diag([1.0, 1.0, 1.0, 1.0 / model.size, 1.0 / model.size, 1.0 / model.size])
@@ -385,8 +413,9 @@ def register_points(
         problems.append(ambiguous)
     if drift > s.max_drift:
         problems.append(
-            f"not converged: the fine fit still moves the part by {1e3 * drift:.1f} µm RMS over the model"
-            f" per iteration (limit {1e3 * s.max_drift:.1f} µm; a surface that nearly slides over itself)"
+            f"not converged: the fine fit's last iteration still moved the part by {1e3 * drift:.1f} µm"
+            f" RMS over the model (limit {1e3 * s.max_drift:.1f} µm after {s.max_iterations} iterations;"
+            " a surface that nearly slides over itself)"
         )
     if uncertainty > s.max_uncertainty:
         problems.append(

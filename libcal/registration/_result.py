@@ -27,7 +27,8 @@ class RegistrationSettings:
         0.02 mm one still puts most points inside it; wrong blades score 0.04–0.26 at 0.1 mm and
         0.10–0.14 at 0.3 mm, far below ``min_fitness``.
     tukey : Tukey biweight cut-off of the fine stage's robust kernel, in robust σ of the residuals.
-    max_iterations : of the fine stage's Gauss–Newton.
+    max_iterations : at most, of each of the fine stage's Gauss–Newton fits; each stops sooner once an
+        iteration moves the part by less than a quarter of ``max_drift`` (RMS over the model).
     min_fitness : refuse below this inlier fraction of the scan.
     min_overlap : refuse below this fraction of the model's surface covered by the scan.
     ambiguity_ratio : refuse when a second hypothesis, differing by more than ``distinct_mm`` RMS
@@ -43,8 +44,8 @@ class RegistrationSettings:
     seed : of the RANSAC's generator — a registration is reproducible.
     max_uncertainty : refuse when the covariance leaves the part this uncertain (1σ RMS
         displacement over the model's surface, mm): the pose difference that matters.
-    max_drift : refuse when one more fine iteration still moves the part by more than this (RMS
-        over the model, mm): a fit on its way along a slide has not found the pose.
+    max_drift : refuse when the fine fit's last iteration still moved the part by more than this
+        (RMS over the model, mm): a fit stopped on its way along a slide has not found the pose.
     max_condition : refuse when the fine stage's normal matrix (rotations scaled by the part's size)
         has a larger condition number.
     num_threads : threads small_gicp may use (the reference PC has two cores; 1 is faster when the
@@ -57,7 +58,7 @@ class RegistrationSettings:
     trim_distance: float = 3.0
     inlier_distance: float = 0.3
     tukey: float = 4.685
-    max_iterations: int = 8
+    max_iterations: int = 40
     min_fitness: float = 0.5
     min_overlap: float = 0.2
     ambiguity_ratio: float = 0.8
