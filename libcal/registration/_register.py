@@ -6,9 +6,10 @@ inside the CAD's extent at the best so far (the part segmented from its fixture)
 small_gicp GICP on the coarse voxel grids; the distinct ones within half the best coarse score
 then refined on the medium grid, fitted to the CAD faces and **scored after that fit**: the
 fraction of a sample of the scan within ``inlier_distance`` of the surface by exact
-point-to-surface distance; (2) from the best one's fit, Gauss–Newton point-to-plane on raw (not
-voxel-averaged) scan points against the CAD faces' exact closest points and normals, with Tukey's
-biweight and a hard trim, each on a denser sample than the last and each to convergence.
+point-to-surface distance; (2) GICP on the medium grid from the best one's fit; (3) Gauss–Newton
+point-to-plane on raw (not voxel-averaged) scan points against the CAD faces' exact closest points
+and normals, with Tukey's biweight and a hard trim, each on a denser sample than the last and
+each to convergence.
 Voxel centroids on the curved leading and trailing edges sit inside the surface, and nearest
 *samples* of the model lie on neighbouring facets: either biases a fit by microns, so the last
 stage uses neither. A scan is ambiguous only when two fine-fitted hypotheses both fit well (both
@@ -40,6 +41,7 @@ from libcal.registration._model import RegistrationModel
 from libcal.registration._result import RegistrationResult, RegistrationSettings
 
 _LOOSE = {"rotation_epsilon": 1e-4, "translation_epsilon": 1e-2}
+_TIGHT = {"rotation_epsilon": 1e-7, "translation_epsilon": 1e-5}
 
 
 def _nearest(tree: object, points: FloatArray, threads: int) -> FloatArray:
@@ -354,20 +356,28 @@ def register_points(
                 )
                 break
 
-    # The fine stage starts from the best hypothesis's fine fit, not from a GICP on the medium grid:
-    # voxel centroids pull a long blade hundreds of µm along its span, which the fine fit would
-    # have to slide back over many iterations.
+    # GICP on the medium grid from the best hypothesis's fit: its voxels hold the end faces and the
+    # root with full weight, which pins the span of a flat blade that the fine fit's narrow robust
+    # kernel would let stall part-way along a slide; the fine fit then slides it the last few
+    # hundred µm (voxel centroids sit inside the curved edges) on a light sample first.
+    t1 = time.perf_counter()
+    src_m, _ = small_gicp.preprocess_points(
+        thin, model.medium_voxel, num_neighbors=10, num_threads=s.num_threads
+    )
+    T = _gicp(model.medium, model.medium_tree, src_m, best, model.medium_voxel, 20, s, _TIGHT)
+    timings["medium"] = time.perf_counter() - t1
+
     t2 = time.perf_counter()
-    T = best
     # Coarse to fine in density: the many iterations of a slide (a long blade along its span, a
     # start from the medium grid a few hundred µm off) on a light sample, each denser one from the
     # last one's pose, each to convergence. A sample of more points pins the span direction better
     # (taper, twist and the end faces constrain it only weakly), so each moves the part a little on.
     iterations = 0
-    for n_points in (s.score_points, s.fine_points, s.final_points):
+    for k, n_points in enumerate((s.score_points, s.fine_points, s.final_points)):
         stride = max(1, len(P) // n_points)
         sample = P[::stride]
-        fit = _fine(model, sample, T, s, s.max_iterations)
+        floor = model.medium_voxel / s.tukey if k == 0 else 0.0
+        fit = _fine(model, sample, T, s, s.max_iterations, min_sigma=floor)
         T, iterations = fit.T, iterations + fit.iterations
         if len(P) < 1.5 * n_points:
             break
@@ -376,6 +386,10 @@ def register_points(
     # (a nearly symmetric surface, a kernel as narrow as the noise holding back the points that
     # pull) has not found the pose.
     drift = fit.step
+    # How far the fine stage took the part from the hypothesis that was scored and weighed against
+    # the others: beyond a few inlier bands the pose found is not the one judged (a slide along a
+    # flat blade's span that the hypotheses' short fits had not finished, ending anywhere along it).
+    unscored = _rms_over_model(model, best, T)
     timings["fine"] = time.perf_counter() - t2
 
     t3 = time.perf_counter()
@@ -416,6 +430,12 @@ def register_points(
             f"not converged: the fine fit's last iteration still moved the part by {1e3 * drift:.1f} µm"
             f" RMS over the model (limit {1e3 * s.max_drift:.1f} µm after {s.max_iterations} iterations;"
             " a surface that nearly slides over itself)"
+        )
+    if unscored > s.max_unscored:
+        problems.append(
+            f"unjudged: the fine fit moved the part {unscored:.2f} mm RMS over the model from the best"
+            f" hypothesis (limit {s.max_unscored:.2f} mm), so the pose found was neither scored nor"
+            " weighed against the others (a slide along a surface that nearly slides over itself)"
         )
     if uncertainty > s.max_uncertainty:
         problems.append(

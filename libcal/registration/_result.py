@@ -46,6 +46,9 @@ class RegistrationSettings:
         displacement over the model's surface, mm): the pose difference that matters.
     max_drift : refuse when the fine fit's last iteration still moved the part by more than this
         (RMS over the model, mm): a fit stopped on its way along a slide has not found the pose.
+    max_unscored : refuse when the fine stage moves the part farther than this (RMS over the model,
+        mm) from the best hypothesis: the pose found is then not the one scored and weighed against
+        the others (the hypotheses are fitted on ``score_points`` points for ``score_iterations``).
     max_condition : refuse when the fine stage's normal matrix (rotations scaled by the part's size)
         has a larger condition number.
     num_threads : threads small_gicp may use (the reference PC has two cores; 1 is faster when the
@@ -72,6 +75,7 @@ class RegistrationSettings:
     max_condition: float = 1e6
     max_uncertainty: float = 0.05
     max_drift: float = 0.002
+    max_unscored: float = 1.0
     num_threads: int = 2
 
     def __post_init__(self) -> None:
