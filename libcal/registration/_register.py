@@ -343,11 +343,18 @@ def register_points(
     timings["coarse"] = time.perf_counter() - t0
 
     ambiguous = ""
+    fitted_out = False
     for T_k, score in distinct[1:]:
         if score >= max(s.ambiguity_ratio * best_score, s.min_fitness):
             # A contender may only be part-way along a slide (a flat blade along its span): fit it
             # out before calling the scan ambiguous.
             T_k, score = _contender(model, probe, T_k, s)
+            if score > best_score and not fitted_out:
+                # It now fits better than the best: fit that one out as well, then weigh them alike.
+                best, best_score = _contender(model, probe, best, s)
+                fitted_out = True
+            if score > best_score:
+                (best, best_score), (T_k, score) = (T_k, score), (best, best_score)
             sep = _rms_over_model(model, best, T_k)
             if sep > s.distinct_mm and score >= max(s.ambiguity_ratio * best_score, s.min_fitness):
                 ambiguous = (
