@@ -368,10 +368,7 @@ def register_points(
     # kernel would let stall part-way along a slide; the fine fit then slides it the last few
     # hundred µm (voxel centroids sit inside the curved edges) on a light sample first.
     t1 = time.perf_counter()
-    src_m, _ = small_gicp.preprocess_points(
-        thin, model.medium_voxel, num_neighbors=10, num_threads=s.num_threads
-    )
-    T = _gicp(model.medium, model.medium_tree, src_m, best, model.medium_voxel, 20, s, _TIGHT)
+    T = _gicp(model.medium, model.medium_tree, src_h, best, model.medium_voxel, 20, s, _TIGHT)
     timings["medium"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()
