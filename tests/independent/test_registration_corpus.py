@@ -66,3 +66,16 @@ def test_wrong_blade_is_refused() -> None:
     res = register_points(model, s.points_E, settings=SETTINGS)
     assert not res.accepted
     assert "fitness" in res.message and "wrong part" in res.message
+
+
+def test_a_slide_to_another_pose_is_refused_not_accepted() -> None:
+    # The 1000 mm compressor blade seen from three views: no hypothesis lands on the pose, and the
+    # fine stage, run to convergence, slides the best one 72 mm along the span (twist compensating)
+    # to a fitness above the minimum — a pose nobody scored against the others.
+    case, mesh, model, surface = _blade("compressor-1000")
+    s = scan(mesh, case, ScanCase(20_000, views=(0, 1, 2)), np.random.default_rng(5030))
+    res = register_points(model, s.points_E, settings=SETTINGS)
+    assert rms_over_part(surface, res.T_E_W, s.T_E_W) > 1.0  # the pose found is wrong
+    assert not res.accepted
+    assert "unjudged: the fine fit moved the part" in res.message
+    assert "from the best hypothesis" in res.message
