@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,8 +76,9 @@ class Cell:
 
 
 @contextmanager
-def running_cell(tmp_path: Path, secure: bool = True) -> Iterator[Cell]:
-    """Start the cell's processes (and, secure, its router); yield once every service is alive."""
+def running_cell(tmp_path: Path, secure: bool = True, *, wait_alive: bool = True) -> Iterator[Cell]:
+    """Start the cell's processes (and, secure, its router); yield once every service is alive
+    (``wait_alive``; else at once, the router listening, for the caller to start more beside)."""
     base = free_base_port()
     env = {
         "GRINDCELL_LEASE_MS": "1000",
@@ -106,7 +107,8 @@ def running_cell(tmp_path: Path, secure: bool = True) -> Iterator[Cell]:
         launcher.start()
         with bus_session(launcher.client_settings("operator", lease_ms=1000)) as session:
             c = Cell(launcher, session, Topics(CELL), tmp_path / "runs", tmp_path / "store", base)
-            c.wait_alive()
+            if wait_alive:
+                c.wait_alive()
             yield c
     finally:
         launcher.stop()
@@ -139,6 +141,36 @@ def running_gateway(
     finally:
         client.close()
         gw.stop()
+
+
+@dataclass
+class ServedCell:
+    """A running cell with its gateway, shared by the tests of a module (see :func:`served_cells`)."""
+
+    cell: Cell
+    gateway: GatewayProcess
+    mes: MesClient
+
+
+@contextmanager
+def served_cells(folder: Path, modes: tuple[str, ...] = ("secure", "dev")) -> Iterator[dict[str, ServedCell]]:
+    """A cell (:func:`running_cell`) and its gateway (:func:`running_gateway`) per mode ("secure",
+    or "dev": the development peer mode), each ready (``/readyz``), by mode: for module-scoped
+    fixtures, so that tests which each need only a job or two share one start. Every process of
+    every mode starts at once (a gateway beside its services), then each is waited on: a start
+    is mostly waiting for imports, which overlap."""
+    with ExitStack() as stack:
+        cells = {
+            mode: stack.enter_context(running_cell(folder / mode, mode == "secure", wait_alive=False))
+            for mode in modes
+        }
+        gateways = {
+            mode: stack.enter_context(running_gateway(c, folder / mode / "gw")) for mode, c in cells.items()
+        }
+        for mode, c in cells.items():
+            c.wait_alive()
+            wait_ready_http(gateways[mode][1])
+        yield {mode: ServedCell(c, *gateways[mode]) for mode, c in cells.items()}
 
 
 def wait_ready_http(client: MesClient) -> None:

@@ -10,7 +10,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -23,14 +22,12 @@ from services.cell.ports import free_port
 from services.gateway.settings import GatewaySettings
 from services.io.blade_files import PATH_COLUMNS
 
+# The attack suite runs alone: /healthz within 50 ms while an upload is parsed.
+pytestmark = pytest.mark.serial
+
 #: The longest /healthz answer allowed while an upload is parsed, ms.
 STALL_MS = 50.0
 JOB = {"job_order": "WO-LOAD", "equipment": "CELL-03", "plan": 13}
-
-
-@pytest.fixture(scope="module")
-def gateway(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
-    yield from serve(tmp_path_factory.mktemp("load"), free_port())
 
 
 def _largest_path_csv() -> bytes:
@@ -193,10 +190,11 @@ def test_the_gateway_serves_https_with_its_certificate(tmp_path: Path, attack_ta
         assert request(conn, "GET", "/healthz")[0] == 200
         status, _, _ = request(conn, "GET", "/v1/calibration-jobs", headers=served.headers("read"))
         assert status == 200
+        conn.close()  # an open keep-alive connection holds up the child's shutdown
         plain = Served(port, served.keys, served.log)
         with pytest.raises(OSError):  # http.client.RemoteDisconnected / BadStatusLine are OSErrors or not
             try:
-                request(plain.connection(5.0), "GET", "/healthz")
+                request(plain.connection(1.0), "GET", "/healthz")
             except Exception as exc:
                 raise OSError(str(exc)) from exc
         attack_tally.tried(3)

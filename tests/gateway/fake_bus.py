@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
@@ -68,8 +69,11 @@ class FakeBus:
         alive: list[str] | None = None,
         hold: threading.Event | None = None,
         survive_close: bool = False,
+        drop_results: bool = False,
     ) -> None:
         self.archive = archive
+        #: Result events are kept in the archive but never delivered (lost on the way).
+        self.drop_results = drop_results
         #: A job goes on after the gateway closed the bus (the solver outlives a gateway restart).
         self.survive_close = survive_close
         self.alive = list(SERVICES if alive is None else alive)
@@ -118,6 +122,8 @@ class FakeBus:
             if isinstance(message, ResultEvent):
                 record_result(self.archive / start.job_id, signed)
                 self._running = None
+                if self.drop_results:
+                    return
             self.deliver(JobEvent(message, signed))
 
         return publish
@@ -128,10 +134,13 @@ class FakeBus:
             self._on_event(event)
 
     def wait_job_end(self, timeout_s: float = 60.0) -> None:
-        """Until the fake solver's job thread has ended."""
-        if self._thread is not None:
-            self._thread.join(timeout_s)
-            assert not self._thread.is_alive()
+        """Until the fake solver has been handed a job and its job thread has ended."""
+        deadline = time.monotonic() + timeout_s
+        while (thread := self._thread) is None or thread.ident is None:  # not handed or not started yet
+            assert time.monotonic() < deadline, "no job was handed to the fake solver"
+            time.sleep(0.01)
+        thread.join(max(deadline - time.monotonic(), 0.0))
+        assert not thread.is_alive()
 
     def job_status(self, job_id: str) -> JobStatus:
         if "calibration_solver" not in self.alive or not self.link:
@@ -239,10 +248,16 @@ class FakeBus:
             self._on_event(Presence(service, False))
 
     def cut(self) -> None:
-        """This process loses its link: every service seems to leave, events are lost."""
-        for s in list(self.alive):
-            self.deliver(Presence(s, False))
+        """This process loses its link: every service seems to leave, events are lost.
+
+        The link goes first, as with Zenoh: the tokens' loss is reported once the link is down, so
+        a gateway that asks the solver about it then cannot reach it (asked before, it was told
+        "running" and lost the result event that came during the cut).
+        """
         self.link = False
+        for s in list(self.alive):
+            if self._on_event is not None:
+                self._on_event(Presence(s, False))
 
     def rejoin(self) -> None:
         """The link is back: the services' tokens are seen again."""
