@@ -235,7 +235,24 @@ def test_cli_and_rest_give_the_same_verdict_and_figures(cell: Cell) -> None:
     assert got["calibration_sha256"] == cli["calibration_sha256"] and got["T_E_W_prior"] == cli["T_E_W_prior"]
     a, b = (dict(d["registration"]) for d in (got, cli))
     assert a.pop("timings").keys() == b.pop("timings").keys()
-    assert a == b  # verdict, message, T_E_W, fitness, RMSE, overlap, covariance: the same numbers
+    _same(a, b)  # verdict, message, T_E_W, fitness, RMSE, overlap, covariance
+
+
+def _same(a: Any, b: Any, where: str = "registration") -> None:
+    """``a`` and ``b`` equal but for floats, which agree to 1e-9 relative: two processes register
+    alike to ~1e-13, not to the bit (Open3D's OpenMP reductions)."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), where
+        for key in a:
+            _same(a[key], b[key], f"{where}.{key}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same(x, y, f"{where}[{i}]")
+    elif isinstance(a, float):
+        assert isinstance(b, float) and abs(a - b) <= 1e-9 * max(1.0, abs(a)), (where, a, b)
+    else:
+        assert a == b, (where, a, b)
 
 
 def _stored(c: Cell) -> dict[str, bytes]:

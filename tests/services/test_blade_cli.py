@@ -718,4 +718,6 @@ def test_cli_and_bus_give_the_same_verdict_on_the_same_scan(files: BladeFiles, t
         assert (bus.accepted, bus.message) == (cli.accepted, cli.message)
         assert reply.state == ("transformed" if cli.accepted else "refused")
         np.testing.assert_allclose(bus.T_E_W, cli.T_E_W, rtol=0, atol=1e-9)
-        assert (bus.fitness, bus.overlap, bus.view_offsets) == (cli.fitness, cli.overlap, cli.view_offsets)
+        assert (bus.fitness, bus.overlap) == (cli.fitness, cli.overlap)
+        # Two processes agree to ~1e-13 mm, not to the bit: Open3D's OpenMP reductions.
+        np.testing.assert_allclose(bus.view_offsets, cli.view_offsets, rtol=0, atol=1e-9)
