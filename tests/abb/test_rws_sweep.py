@@ -80,8 +80,8 @@ def _sine(times: np.ndarray, start: float) -> np.ndarray:
 
 def _fit_start(times: np.ndarray, q: np.ndarray, around: float) -> tuple[float, float]:
     """The start (s) of the sine that best explains the stream, searched 0.1 ms apart within
-    −20 … +100 ms of ``around``, and its largest joint error, rad."""
-    grid = around + np.arange(-0.02, 0.1, 1e-4)
+    −20 … +300 ms of ``around``, and its largest joint error, rad."""
+    grid = around + np.arange(-0.02, 0.3, 1e-4)
     errors = [float(np.max(np.abs(q - _sine(times, t0)))) for t0 in grid]
     best = int(np.argmin(errors))
     return float(grid[best]), errors[best]
@@ -110,7 +110,9 @@ def test_readings_and_the_controllers_egm_follow_the_sweep(egm: EgmReceiver, rob
     assert len(times) > SWEEP_S * 250 * 0.7  # most of the 250 Hz stream
     # the controller's stream is the sine, on the controller's clock, started just after the request
     start, worst = _fit_start(times - CLOCK, q, sent)
-    assert sent - 0.005 <= start <= sent + 0.05
+    # not before the request; after it by what the emulator process takes to be scheduled (96 ms
+    # seen with the machine busy)
+    assert sent - 0.005 <= start <= sent + 0.25
     speed = 2 * np.pi / SWEEP_S * np.abs(DQ).max()  # the fastest joint's top speed, rad/s
     assert worst < speed * 0.004  # stamped at reading, within a few ms
     assert np.max(np.abs(q - Q_REF)) > 0.95 * np.abs(DQ).max()  # it did swing all the way
